@@ -1,0 +1,19 @@
+"""e2esus: exact frequency-domain mechanics of suspensions.
+
+Elements (wires, point masses, driven points) are modules whose Laplace-domain
+Green's functions map the forces at their attachment points to accelerations
+there; equating accelerations at every joint gives ``T R = A X``.
+"""
+
+from .assembly import Assembly, Joint, assemble
+from .errors import BackendError, ChannelError, E2esusError, ModelError, ParameterError
+from .model import Model
+from .modelfile import load_model
+from .response import FrequencyResponse
+
+__all__ = [
+    "Assembly", "Joint", "assemble", "Model", "load_model", "FrequencyResponse",
+    "E2esusError", "ModelError", "ParameterError", "ChannelError", "BackendError",
+]
+
+__version__ = "0.1.0"

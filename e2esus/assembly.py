@@ -1,0 +1,278 @@
+r"""Assembler: Steps 3 and 4 of the formalism.
+
+Every joint connects two ports ``a`` and ``b`` (of the same number of
+components).  Its reaction ``R_j`` is the force that ``b`` exerts on ``a``:
+``+R_j`` acts on ``a`` and ``-R_j`` on ``b`` (action and reaction).  With the
+global signed incidence matrix ``P`` (port components x reactions), the
+block-diagonal element accelerances ``Y`` and input maps ``B``, the port
+forces are ``F = P R`` and the port accelerations ``a = Y P R + B X``.
+Equating the accelerations of the two ports of every joint,
+``P^T a = 0``, gives the seed's eq. (33),
+
+.. math::  T\,R = A\,X,\qquad T = P^T Y P,\qquad A = -P^T B .
+
+``T`` is symmetric whenever the element accelerances are (reciprocity), and
+sparse: the row of a joint only involves the reactions acting on the two
+elements it joins.  Outputs are linear in ``R`` and ``X``: a port
+displacement is ``(Y P R + B X)/s^2`` (its acceleration over ``s^2``, zero
+initial conditions), and elements may add outputs of their own (angles).
+Hence
+
+.. math::  y = C_R R + C_X X,\qquad H(s) = C_R T^{-1} A + C_X .
+
+Nothing here knows what an element is made of: the loop below only reads
+each element's :class:`~e2esus.elements.base.Stamp`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .errors import ChannelError, ModelError
+
+__all__ = ["Assembly", "Joint", "assemble", "S"]
+
+#: The Laplace variable (rad/s) used by every element and matrix.
+S = sp.Symbol("s")
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A connection of port ``a`` to port ``b``; ``a`` and ``b`` are ``(element, port)`` names."""
+
+    a: tuple
+    b: tuple
+
+    @property
+    def label(self) -> str:
+        return f"{self.a[0]}.{self.a[1]}|{self.b[0]}.{self.b[1]}"
+
+
+@dataclass
+class Assembly:
+    """The assembled system ``T R = A X``, ``y = C_R R + C_X X``.
+
+    Attributes
+    ----------
+    T : sympy.Matrix
+        ``(n, n)`` matrix of the acceleration balances, m s^-2 N^-1.
+    A : sympy.Matrix
+        ``(n, m)`` drive matrix (acceleration per unit input).
+    C_R : sympy.Matrix
+        ``(p, n)`` output map from the reactions (output unit per N).
+    C_X : sympy.Matrix
+        ``(p, m)`` direct output map from the inputs.
+    s : sympy.Symbol
+        Laplace variable, rad/s.
+    parameters : tuple of sympy.Symbol
+        The parameter vector's order for numeric backends.
+    unknowns, inputs, outputs : tuple of str
+        Names of the reactions (rows/columns of ``T``), input channels
+        (columns of ``A``) and output channels (rows of ``C_R``).
+    blocks : list of (str, int, int)
+        ``(joint label, first row, row count)`` of every joint, for plots of
+        the structure of ``T``.
+    output_units : tuple of str
+        Unit of every output channel (``"m"`` or ``"rad"``).
+    input_units : tuple of str
+        Unit of every input channel (``"m"`` or ``"N"``).
+    """
+
+    T: sp.Matrix
+    A: sp.Matrix
+    C_R: sp.Matrix
+    C_X: sp.Matrix
+    s: sp.Symbol
+    parameters: tuple
+    unknowns: tuple
+    inputs: tuple
+    outputs: tuple
+    blocks: list = field(default_factory=list)
+    output_units: tuple = ()
+    input_units: tuple = ()
+
+    @property
+    def free_symbols(self) -> set:
+        """All free symbols of ``T``, ``A``, ``C_R`` and ``C_X``."""
+        out = set()
+        for M in (self.T, self.A, self.C_R, self.C_X):
+            out |= M.free_symbols
+        return out
+
+    def check_symbols(self, source="<model>"):
+        """Raise :class:`ModelError` naming any symbol that is neither ``s`` nor a parameter."""
+        allowed = set(self.parameters) | {self.s}
+        extra = sorted(str(x) for x in self.free_symbols - allowed)
+        if extra:
+            raise ModelError(source, "parameters", f"undeclared symbol(s) {', '.join(extra)} in the assembled matrices")
+
+    def subs(self, values: dict) -> "Assembly":
+        """Return a copy with parameter values substituted (``{Symbol: number}``)."""
+        sub = {k: (v if isinstance(v, sp.Basic) else sp.Float(float(v))) for k, v in values.items()}
+        return Assembly(
+            T=self.T.xreplace(sub), A=self.A.xreplace(sub), C_R=self.C_R.xreplace(sub),
+            C_X=self.C_X.xreplace(sub), s=self.s,
+            parameters=tuple(p for p in self.parameters if p not in sub),
+            unknowns=self.unknowns, inputs=self.inputs, outputs=self.outputs,
+            blocks=self.blocks, output_units=self.output_units, input_units=self.input_units,
+        )
+
+
+def _add(d, key, value):
+    if value == 0:
+        return
+    d[key] = d.get(key, sp.Integer(0)) + value
+
+
+def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) -> Assembly:
+    """Stamp every element and assemble ``T``, ``A``, ``C_R``, ``C_X``.
+
+    Parameters
+    ----------
+    elements : sequence of Element
+        The elements; names must be unique.
+    joints : sequence of Joint
+        Connections between ports.
+    parameters : sequence of sympy.Symbol
+        The model's parameter Symbols (order of the numeric parameter vector).
+    outputs : sequence of str, optional
+        Output channels to build; default: every element's port outputs
+        followed by its extra outputs.
+    source : str
+        Model file name for error messages.
+    s : sympy.Symbol
+        Laplace variable (rad/s).
+
+    Returns
+    -------
+    Assembly
+    """
+    by_name = {}
+    for el in elements:
+        if el.name in by_name:
+            raise ModelError(source, f"elements.{el.name}", "duplicate element name")
+        by_name[el.name] = el
+    if not elements:
+        raise ModelError(source, "elements", "the model has no elements")
+
+    # -- global port-component rows ------------------------------------
+    row_of = {}      # (element, port, dof) -> global row
+    n_rows = 0
+    for el in elements:
+        for p in el.ports:
+            for d in el.dofs:
+                row_of[(el.name, p, d)] = n_rows
+                n_rows += 1
+
+    # -- reactions (unknowns) and signed incidence P -------------------
+    unknowns, blocks = [], []
+    P = {}           # row -> list of (unknown, sign)
+    used_ports = set()
+    for j in joints:
+        for end in (j.a, j.b):
+            if end[0] not in by_name:
+                raise ModelError(source, "connect", f"unknown element {end[0]!r} in joint {j.label}")
+            if end[1] not in by_name[end[0]].ports:
+                raise ModelError(source, "connect",
+                                 f"element {end[0]!r} has no port {end[1]!r} (ports: {', '.join(by_name[end[0]].ports)})")
+        ea, eb = by_name[j.a[0]], by_name[j.b[0]]
+        if tuple(ea.dofs) != tuple(eb.dofs):
+            raise ModelError(source, "connect", f"joint {j.label} joins ports with components {ea.dofs} and {eb.dofs}")
+        if j.a == j.b:
+            raise ModelError(source, "connect", f"joint {j.label} joins a port to itself")
+        first = len(unknowns)
+        for d in ea.dofs:
+            u = len(unknowns)
+            unknowns.append(f"R[{j.label}].{d}")
+            P.setdefault(row_of[(j.a[0], j.a[1], d)], []).append((u, 1))
+            P.setdefault(row_of[(j.b[0], j.b[1], d)], []).append((u, -1))
+        blocks.append((j.label, first, len(ea.dofs)))
+        used_ports.add(j.a)
+        used_ports.add(j.b)
+    for el in elements:
+        for p in el.ports:
+            if (el.name, p) not in used_ports:
+                raise ModelError(source, f"elements.{el.name}.{p}", "port is not connected to anything")
+
+    # -- inputs ----------------------------------------------------------
+    inputs, input_units, owner = [], [], {}
+    for el in elements:
+        for name in el.inputs():
+            if name in owner:
+                raise ModelError(source, f"elements.{el.name}", f"input channel {name!r} is also defined by {owner[name]!r}")
+            owner[name] = el.name
+            inputs.append(name)
+            input_units.append("m" if el.kind == "displacement" else "N")
+    col_of = {name: k for k, name in enumerate(inputs)}
+
+    n, m = len(unknowns), len(inputs)
+    T, A = {}, {}
+    stamps, port_rows = {}, {}
+    for el in elements:
+        st = el.stamp(s)
+        rows = [row_of[(el.name, p, d)] for p in el.ports for d in el.dofs]
+        if st.Y.shape != (len(rows), len(rows)):
+            raise ModelError(source, f"elements.{el.name}", f"stamp has shape {st.Y.shape}, expected {(len(rows),) * 2}")
+        cols = [col_of[c] for c in el.inputs()]
+        if st.B.shape != (len(rows), len(cols)):
+            raise ModelError(source, f"elements.{el.name}", f"input map has shape {st.B.shape}, expected {(len(rows), len(cols))}")
+        stamps[el.name], port_rows[el.name] = st, rows
+        for i, ri in enumerate(rows):
+            for ui, si in P.get(ri, ()):
+                for k, rk in enumerate(rows):
+                    y = st.Y[i, k]
+                    if y == 0:
+                        continue
+                    for uk, sk in P.get(rk, ()):
+                        _add(T, (ui, uk), si * sk * y)
+                for c, col in enumerate(cols):
+                    _add(A, (ui, col), -si * st.B[i, c])
+
+    # -- outputs -----------------------------------------------------------
+    available = {}
+    for el in elements:
+        st, rows = stamps[el.name], port_rows[el.name]
+        local = {(p, d): i for i, (p, d) in enumerate((p, d) for p in el.ports for d in el.dofs)}
+        cols = [col_of[c] for c in el.inputs()]
+        for ch, (p, d) in el.port_outputs().items():
+            available[ch] = ("port", el, local[(p, d)], rows, cols, "m")
+        for eo in st.extra_outputs:
+            available[f"{el.name}.{eo.name}"] = ("extra", el, eo, rows, cols, eo.unit or "m")
+    if outputs is None:
+        outputs = list(available)
+    else:
+        for o in outputs:
+            if o not in available:
+                raise ChannelError(source, "outputs", f"unknown output channel {o!r} (known: {', '.join(available)})")
+    p_out = len(outputs)
+    CR, CX = {}, {}
+    for oi, o in enumerate(outputs):
+        kind, el, what, rows, cols, _unit = available[o]
+        st = stamps[el.name]
+        if kind == "port":
+            frow = st.Y[what, :] / s**2
+            irow = st.B[what, :] / s**2
+        else:
+            frow, irow = what.force_row, what.input_row
+        for k, rk in enumerate(rows):
+            if frow[k] == 0:
+                continue
+            for uk, sk in P.get(rk, ()):
+                _add(CR, (oi, uk), sk * frow[k])
+        for c, col in enumerate(cols):
+            _add(CX, (oi, col), irow[c])
+
+    def _mat(d, shape):
+        M = sp.zeros(*shape)
+        for (i, k), v in d.items():
+            M[i, k] = v
+        return M
+
+    return Assembly(
+        T=_mat(T, (n, n)), A=_mat(A, (n, m)), C_R=_mat(CR, (p_out, n)), C_X=_mat(CX, (p_out, m)),
+        s=s, parameters=tuple(parameters), unknowns=tuple(unknowns), inputs=tuple(inputs),
+        outputs=tuple(outputs), blocks=blocks,
+        output_units=tuple(available[o][5] for o in outputs), input_units=tuple(input_units),
+    )

@@ -1,0 +1,1 @@
+"""Numeric backends: the numpy reference and the CasADi evaluators."""

@@ -1,0 +1,110 @@
+"""Vectorised numpy evaluation of ``H(s) = C_R T^{-1} A + C_X``.
+
+This is the correctness reference of the package: every nonzero entry of the
+assembled matrices is turned into a numpy function with
+:func:`sympy.lambdify` (with common sub-expressions shared), evaluated on a
+whole chunk of frequencies at once, and the linear systems are solved with a
+batched :func:`numpy.linalg.solve` (LAPACK ``gesv``, partial pivoting).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["NumpyEvaluator", "coth", "csch", "sech"]
+
+_BIG = 350.0  # beyond |Re z| = _BIG, sinh/cosh are evaluated through exp(-|z|)
+
+
+def coth(z):
+    """Hyperbolic cotangent, complex, without overflow (``1/tanh``)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return 1.0 / np.tanh(z)
+
+
+def csch(z):
+    """Hyperbolic cosecant, complex, without overflow for large ``|Re z|``."""
+    z = np.asarray(z, dtype=complex)
+    sign = np.where(z.real >= 0, 1.0, -1.0)
+    w = z * sign  # Re w >= 0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        small = 1.0 / np.sinh(np.where(w.real < _BIG, w, 0.0))
+        e = np.exp(-np.where(w.real >= _BIG, w, _BIG))
+        large = 2.0 * e / (1.0 - e * e)
+    return sign * np.where(w.real < _BIG, small, large)
+
+
+def sech(z):
+    """Hyperbolic secant, complex, without overflow for large ``|Re z|``."""
+    z = np.asarray(z, dtype=complex)
+    w = np.where(z.real >= 0, z, -z)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        small = 1.0 / np.cosh(np.where(w.real < _BIG, w, 0.0))
+        e = np.exp(-np.where(w.real >= _BIG, w, _BIG))
+        large = 2.0 * e / (1.0 + e * e)
+    return np.where(w.real < _BIG, small, large)
+
+
+_MODULES = [{"coth": coth, "csch": csch, "sech": sech}, "numpy"]
+
+
+class NumpyEvaluator:
+    """Batched numpy evaluator of an :class:`~e2esus.assembly.Assembly`.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        The assembled symbolic system.
+    chunk : int
+        Number of frequencies evaluated per batch (bounds memory).
+    """
+
+    def __init__(self, assembly, chunk=4096):
+        self.assembly = assembly
+        self.chunk = int(chunk)
+        mats = {"T": assembly.T, "A": assembly.A, "C_R": assembly.C_R, "C_X": assembly.C_X}
+        self._shapes = {k: M.shape for k, M in mats.items()}
+        self._slots = []   # (matrix name, i, k)
+        exprs = []
+        for key, M in mats.items():
+            for i in range(M.rows):
+                for k in range(M.cols):
+                    if M[i, k] != 0:
+                        self._slots.append((key, i, k))
+                        exprs.append(M[i, k])
+        args = [assembly.s, *assembly.parameters]
+        self._fn = sp.lambdify(args, exprs, modules=_MODULES, cse=True) if exprs else None
+
+    def matrices(self, s, param_values):
+        """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).
+
+        Returns
+        -------
+        dict of ndarray
+            Each of shape ``(len(s),) + matrix shape``, complex.
+        """
+        s = np.asarray(s, dtype=complex).ravel()
+        out = {k: np.zeros((s.size,) + shp, dtype=complex) for k, shp in self._shapes.items()}
+        if self._fn is None:
+            return out
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            vals = self._fn(s, *[float(v) for v in param_values])
+        for (key, i, k), v in zip(self._slots, vals):
+            out[key][:, i, k] = v
+        return out
+
+    def __call__(self, f, param_values):
+        """Frequency response at ``f`` (Hz): complex array ``(len(f), p, m)``."""
+        f = np.asarray(f, dtype=float).ravel()
+        p, m = self._shapes["C_X"]
+        H = np.empty((f.size, p, m), dtype=complex)
+        for start in range(0, f.size, self.chunk):
+            sl = slice(start, min(start + self.chunk, f.size))
+            M = self.matrices(2j * np.pi * f[sl], param_values)
+            if M["T"].shape[1] == 0:
+                H[sl] = M["C_X"]
+                continue
+            RX = np.linalg.solve(M["T"], M["A"])
+            H[sl] = M["C_R"] @ RX + M["C_X"]
+        return H

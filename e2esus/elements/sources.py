@@ -1,0 +1,47 @@
+"""Displacement-driven point (seed eq. 16, generalised).
+
+The seed eliminates the unknown force ``G(s)`` at a wire's suspension point
+with eq. (16) so that the point follows a given displacement ``X_s(s)``.
+Here the same constraint is an element of its own: a point whose
+acceleration is ``s^2 X_s(s)`` whatever force acts on it (an infinitely heavy
+body moved by hand).  Its accelerance is zero and its input map is ``s^2``.
+A joint between it and a wire end then carries exactly the seed's ``G(s)``
+as an ordinary reaction; solving ``T R = A X`` with that reaction included is
+algebraically identical to eliminating it with eq. (16) (the seed's eq. 37 is
+the Schur complement of our ``T`` on the drive row), and it works for any
+element attached to the driven point, not only wires.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .base import Element, Stamp
+
+__all__ = ["DisplacementSource"]
+
+
+class DisplacementSource(Element):
+    """A point with a prescribed displacement.
+
+    Parameters
+    ----------
+    name : str
+        Element name; input channels are ``name.<dof>`` (m).
+    dofs : tuple of str
+        Displacement components.
+    """
+
+    kind = "displacement"
+    port_names = ("p",)
+
+    def __init__(self, name, dofs=("x",)):
+        super().__init__(name)
+        self.dofs = tuple(dofs)
+
+    def inputs(self):
+        return [f"{self.name}.{d}" for d in self.dofs]
+
+    def stamp(self, s):
+        n = len(self.dofs)
+        return Stamp(Y=sp.zeros(n, n), B=s**2 * sp.eye(n))

@@ -1,0 +1,139 @@
+r"""Straight wire: one transverse polarisation, viscous damping (seed III A 1).
+
+Derivation
+----------
+The wire lies along ``z`` from its top ``z = 0`` to its bottom ``z = l``, with
+tension ``T`` (N), linear density ``rho`` (kg/m) and viscous damping
+``gamma`` (kg m^-1 s^-1).  Seed eqs. (1)-(2):
+
+.. math::
+
+    \rho\,\ddot u - T u'' + \gamma\,\dot u = 0,\qquad
+    -T u'(0) = g(t),\qquad T u'(l) = r(t),
+
+where ``g`` and ``r`` are the transverse forces acting *on the wire* at its
+top and bottom.  With zero initial conditions the Laplace transform gives
+``U'' = s'^2 U`` with
+
+.. math::  s'^2 = \frac{s^2 + (\gamma/\rho)\,s}{a^2},\qquad a^2 = T/\rho .
+
+This is what the PDE gives; the seed's eq. (14) prints
+``s'^2 = (s^2 + 2 s \gamma/\rho)/a^2``, which would correspond to a PDE with
+``2\gamma`` in place of ``\gamma``.  We follow the PDE, so the parameter
+``gamma_over_rho`` (1/s) is exactly the coefficient of ``\dot u`` in eq. (1).
+
+Writing ``U = c_1\cosh s'z + c_2\sinh s'z`` and imposing the two force
+conditions gives the end displacements
+
+.. math::
+
+    U(0) = \frac{\coth(s'l)}{T s'}\,G + \frac{\operatorname{csch}(s'l)}{T s'}\,R,\qquad
+    U(l) = \frac{\operatorname{csch}(s'l)}{T s'}\,G + \frac{\coth(s'l)}{T s'}\,R ,
+
+i.e. ``(a^2/T) W(l,l,s) = coth(s'l)/(T s')`` and
+``(a^2/T) W(l,0,s) = csch(s'l)/(T s')``, the seed's eqs. (12)-(13); the
+symmetry ``W(0,l) = W(l,0)`` and ``W(0,0) = W(l,l)`` (eqs. 17-18) is manifest.
+Both compliances are even in ``s'``, so the branch of the square root is
+irrelevant.  Checks: the units are m/N; as ``s -> 0`` (``gamma = 0``) both
+tend to ``1/(rho l s^2)``, the free rigid wire of mass ``rho l``; their
+difference ``tanh(s'l/2)/(T s') -> l/(2T)`` is the static stretch
+compliance of a string under tension.
+
+The port accelerations are ``s^2`` times the displacements, so the stamp is
+
+.. math::  Y = \frac{s^2}{T s'}\begin{pmatrix}\coth s'l & \operatorname{csch} s'l\\
+                                              \operatorname{csch} s'l & \coth s'l\end{pmatrix} .
+
+``count`` identical wires in parallel share the load equally; they are the
+same element with ``T`` and ``rho`` multiplied by ``count`` (the wave speed
+is unchanged).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .base import Element, Stamp
+
+__all__ = ["Wire"]
+
+
+class Wire(Element):
+    """An ideal (tensioned, flexible) wire with viscous damping.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    length : sympy expression
+        Length ``l`` in m.
+    linear_density : sympy expression
+        Mass per unit length ``rho`` of one wire, kg/m.
+    gamma_over_rho : sympy expression
+        Viscous damping rate ``gamma/rho`` of eq. (1), 1/s (0 for no damping).
+    tension : sympy expression, optional
+        Tension of one wire in N.  ``None`` lets the model compute it as the
+        weight hanging below the wire (see :mod:`e2esus.model`).
+    count : int
+        Number of identical wires in parallel.
+
+    Notes
+    -----
+    Ports: ``top`` (z = 0) and ``bottom`` (z = l).
+    """
+
+    kind = "wire"
+    port_names = ("top", "bottom")
+
+    def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1):
+        super().__init__(name)
+        self.length = sp.sympify(length)
+        self.rho = sp.sympify(linear_density)
+        self.gamma_over_rho = sp.sympify(gamma_over_rho)
+        self.tension = None if tension is None else sp.sympify(tension)
+        self.count = int(count)
+
+    def symbols(self):
+        syms = set()
+        for e in (self.length, self.rho, self.gamma_over_rho, self.tension):
+            if e is not None:
+                syms |= e.free_symbols
+        return syms
+
+    def mass(self):
+        return self.count * self.rho * self.length
+
+    def wave_speed(self):
+        """Transverse wave speed ``a = sqrt(T/rho)`` in m/s."""
+        self._need_tension()
+        return sp.sqrt(self.tension / self.rho)
+
+    def violin_frequency(self, n=1):
+        """Estimated n-th violin frequency ``n a / (2 l)`` of the clamped string, Hz."""
+        return n * self.wave_speed() / (2 * self.length)
+
+    def _need_tension(self):
+        if self.tension is None:
+            raise ValueError(f"wire {self.name!r} has no tension yet")
+
+    def s_prime(self, s):
+        """``s'`` of the wire (1/m), principal square root."""
+        self._need_tension()
+        return sp.sqrt((s**2 + self.gamma_over_rho * s) * self.rho / self.tension)
+
+    def compliances(self, s):
+        """End compliances ``(C_same, C_cross)`` in m/N of the whole wire bundle.
+
+        ``C_same = coth(s'l)/(T s')`` relates a force at one end to the
+        displacement of the same end, ``C_cross = csch(s'l)/(T s')`` to the
+        other end (seed eqs. 12-13 times ``a^2/T``).
+        """
+        sprime = self.s_prime(s)
+        Ttot = self.count * self.tension
+        x = sprime * self.length
+        return sp.coth(x) / (Ttot * sprime), sp.csch(x) / (Ttot * sprime)
+
+    def stamp(self, s):
+        same, cross = self.compliances(s)
+        Y = s**2 * sp.Matrix([[same, cross], [cross, same]])
+        return Stamp(Y=Y, B=sp.zeros(2, 0))

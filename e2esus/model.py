@@ -1,0 +1,362 @@
+"""The :class:`Model`: elements, joints, parameters and channels.
+
+A model owns its symbolic :class:`~e2esus.assembly.Assembly`, built once from
+the structure.  Parameter values are *not* baked into the assembly: numeric
+backends receive them as a vector, so changing a value (``with_params``)
+never rebuilds or recompiles anything.
+
+Wire tensions that are not given explicitly are computed from statics as the
+weight hanging below the wire: ``g`` times the masses of every point mass and
+every wire reached from the wire's bottom end without passing through the
+wire itself (wires entered at their top end are followed down).  If that
+sub-system is also held by something else (another wire's bottom end or a
+displacement source), the load split is statically indeterminate in 1-D and
+the tension must be given.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import sympy as sp
+
+from .assembly import S, Joint, assemble
+from .errors import BackendError, ChannelError, ModelError, ParameterError
+from .response import FrequencyResponse
+
+__all__ = ["Model"]
+
+BACKENDS = ("compiled", "casadi", "numpy")
+
+
+class Model:
+    """A suspension model.
+
+    Parameters
+    ----------
+    elements : list of Element
+        Elements, with unique names.
+    joints : list of Joint or list of (str, str)
+        Connections ``(a, b)`` as ``"element.port"`` strings or
+        :class:`~e2esus.assembly.Joint`; the reaction is the force ``b``
+        exerts on ``a``.  A bare element name means its single port.
+    parameters : dict
+        Parameter name -> numeric value (SI units).
+    symbols : dict, optional
+        Parameter name -> sympy Symbol used in the element expressions;
+        default ``sympy.Symbol(name, real=True)``.
+    outputs : list of str, optional
+        Output channels; default every port output of every element.
+    name, description : str
+        Model name and description.
+    source : str
+        File the model came from (used in error messages).
+    gravity : str
+        Name of the parameter holding the gravitational acceleration (m/s^2).
+    constraints : list of (str, str, sympy expression, str)
+        ``(key, what, expression, relation)`` checks on physical values;
+        relation is ``">0"`` or ``">=0"``.
+    drives : dict, optional
+        Named input combinations ``{name: {input: weight}}``.
+    """
+
+    def __init__(self, elements, joints, parameters, symbols=None, outputs=None, name="model",
+                 description="", source="<model>", gravity="g", constraints=(), drives=None):
+        self.name = name
+        self.description = description
+        self.source = str(source)
+        self.elements = list(elements)
+        self._by_name = {e.name: e for e in self.elements}
+        self.parameter_values = {k: float(v) for k, v in parameters.items()}
+        self.symbols = dict(symbols) if symbols else {k: sp.Symbol(k, real=True) for k in parameters}
+        self.gravity = gravity
+        self.constraints = list(constraints)
+        self.drives = dict(drives or {})
+        self.joints = [self._joint(j) for j in joints]
+        self._requested_outputs = None if outputs is None else list(outputs)
+        self._resolve_tensions()
+        self._check_symbols()
+        self.check_parameters(self.parameter_values)
+        self._assembly = None
+        self._evaluators = {}
+
+    # -- construction helpers ------------------------------------------
+    def _joint(self, j):
+        if isinstance(j, Joint):
+            return j
+        a, b = j
+        return Joint(self._port(a), self._port(b))
+
+    def _port(self, text):
+        text = str(text)
+        if "." in text:
+            el, port = text.rsplit(".", 1)
+        else:
+            el, port = text, None
+        if el not in self._by_name:
+            raise ModelError(self.source, "model.connect", f"unknown element {el!r} in {text!r}")
+        ports = self._by_name[el].ports
+        if port is None:
+            if len(ports) != 1:
+                raise ModelError(self.source, "model.connect",
+                                 f"element {el!r} has ports {', '.join(ports)}; say which one in {text!r}")
+            port = ports[0]
+        if port not in ports:
+            raise ModelError(self.source, "model.connect",
+                             f"element {el!r} has no port {port!r} (ports: {', '.join(ports)})")
+        return (el, port)
+
+    def _resolve_tensions(self):
+        from .elements.wire import Wire
+        from .elements.sources import DisplacementSource
+
+        neighbours = {}
+        for j in self.joints:
+            neighbours.setdefault(j.a, []).append(j.b)
+            neighbours.setdefault(j.b, []).append(j.a)
+        for w in self.elements:
+            if not isinstance(w, Wire) or w.tension is not None:
+                continue
+            if self.gravity not in self.symbols:
+                raise ModelError(self.source, f"elements.{w.name}.tension",
+                                 f"no tension given and no gravity parameter {self.gravity!r} to compute it")
+            load = sp.Integer(0)
+            seen = {w.name}
+            stack = list(neighbours.get((w.name, "bottom"), []))
+            while stack:
+                el_name, port = stack.pop()
+                el = self._by_name[el_name]
+                if el_name in seen:
+                    continue
+                if isinstance(el, DisplacementSource) or (isinstance(el, Wire) and port == "bottom"):
+                    raise ModelError(self.source, f"elements.{w.name}.tension",
+                                     f"the load below wire {w.name!r} is also held by {el_name!r}: "
+                                     "statically indeterminate, give the tension explicitly")
+                seen.add(el_name)
+                load = load + el.mass()
+                nxt_ports = ["bottom"] if isinstance(el, Wire) else list(el.ports)
+                for p in nxt_ports:
+                    stack.extend(neighbours.get((el_name, p), []))
+            if load == 0:
+                raise ModelError(self.source, f"elements.{w.name}.tension",
+                                 "nothing hangs below this wire, so its tension cannot be computed: give it")
+            w.tension = self.symbols[self.gravity] * load / w.count
+
+    def _check_symbols(self):
+        known = set(self.symbols.values())
+        for el in self.elements:
+            extra = sorted(str(x) for x in el.symbols() - known)
+            if extra:
+                raise ModelError(self.source, f"elements.{el.name}", f"unknown parameter(s) {', '.join(extra)}")
+
+    # -- parameters -------------------------------------------------------
+    @property
+    def parameter_names(self):
+        """Names of the parameters, in the order of the numeric parameter vector."""
+        return list(self.symbols)
+
+    def parameter_vector(self, params=None):
+        """Numeric parameter vector (SI units), with optional overrides ``{name: value}``."""
+        vals = self._merged(params)
+        return np.array([vals[k] for k in self.symbols], dtype=float)
+
+    def _merged(self, params):
+        vals = dict(self.parameter_values)
+        if params:
+            for k, v in params.items():
+                if k not in self.symbols:
+                    raise ParameterError(self.source, f"parameters.{k}",
+                                         f"unknown parameter (known: {', '.join(self.symbols)})")
+                try:
+                    v = float(v)
+                except (TypeError, ValueError):
+                    raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not a number") from None
+                vals[k] = v
+            self.check_parameters(vals)
+        return vals
+
+    def check_parameters(self, values):
+        """Raise :class:`ParameterError` if a value is non-finite or non-physical."""
+        for k, v in values.items():
+            if not math.isfinite(v):
+                raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not finite")
+        sub = {self.symbols[k]: v for k, v in values.items()}
+        for key, what, expr, rel in self.constraints:
+            try:
+                val = float(sp.sympify(expr).xreplace(sub))
+            except TypeError:
+                continue
+            bad = (val <= 0) if rel == ">0" else (val < 0)
+            if bad:
+                raise ParameterError(self.source, key, f"{what} must be {'> 0' if rel == '>0' else '>= 0'}, got {val:g}")
+
+    def with_params(self, **params):
+        """Return a model sharing this one's structure and evaluators, with new parameter values."""
+        vals = self._merged(params)
+        new = object.__new__(Model)
+        new.__dict__.update(self.__dict__)
+        new.parameter_values = vals
+        return new
+
+    # -- channels -----------------------------------------------------------
+    @property
+    def assembly(self):
+        """The symbolic :class:`~e2esus.assembly.Assembly` (built on first use)."""
+        if self._assembly is None:
+            self._assembly = assemble(self.elements, self.joints, list(self.symbols.values()),
+                                      outputs=self._requested_outputs, source=self.source, s=S)
+            self._assembly.check_symbols(self.source)
+        return self._assembly
+
+    @property
+    def inputs(self):
+        """Input channel names (columns of ``A``)."""
+        return list(self.assembly.inputs)
+
+    @property
+    def outputs(self):
+        """Output channel names."""
+        return list(self.assembly.outputs)
+
+    def _index(self, names, kind):
+        allnames = self.inputs if kind == "input" else self.outputs
+        if names is None:
+            return list(range(len(allnames)))
+        if isinstance(names, str):
+            names = [names]
+        idx = []
+        for n in names:
+            if n not in allnames:
+                raise ChannelError(self.source, f"{kind}s", f"unknown {kind} channel {n!r} (known: {', '.join(allnames)})")
+            idx.append(allnames.index(n))
+        return idx
+
+    # -- closed forms ---------------------------------------------------------
+    def transfer_function(self, output, input, symbolic=False, simplify=True, params=None):
+        """Closed-form transfer function from ``input`` to ``output``.
+
+        Parameters
+        ----------
+        output, input : str
+            Channel names (see :attr:`outputs`, :attr:`inputs`).
+        symbolic : bool
+            Keep the parameters as Symbols named as in the model file;
+            otherwise substitute their numeric values.
+        simplify : bool
+            Simplify the result (can be slow for large models).
+        params : dict, optional
+            Parameter overrides (only with ``symbolic=False``).
+
+        Returns
+        -------
+        sympy.Expr
+            Expression in the Laplace variable ``s`` (rad/s); m/m for a
+            displacement input, m/N for a force input.
+        """
+        oi = self._index(output, "output")[0]
+        ii = self._index(input, "input")[0]
+        asm = self.assembly
+        T, A, CR, CX = asm.T, asm.A[:, ii], asm.C_R[oi, :], asm.C_X[oi, ii]
+        if not symbolic:
+            vals = self._merged(params)
+            sub = {self.symbols[k]: sp.Float(v) for k, v in vals.items()}
+            T, A, CR, CX = (M.xreplace(sub) for M in (T, A, CR, CX))
+        if T.rows:
+            r = T.LUsolve(A)
+            expr = (CR * r)[0, 0] + CX
+        else:
+            expr = CX
+        if simplify:
+            expr = sp.simplify(expr) if T.rows <= 4 else sp.together(expr)
+        return expr
+
+    # -- numeric responses ------------------------------------------------------
+    def _evaluator(self, backend):
+        if backend not in BACKENDS:
+            raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+        if backend not in self._evaluators:
+            if backend == "numpy":
+                from .backends.numpy_backend import NumpyEvaluator
+                self._evaluators[backend] = NumpyEvaluator(self.assembly)
+            else:
+                from .backends.compiled import build_evaluator
+                self._evaluators[backend] = build_evaluator(self.assembly, backend=backend, source=self.source)
+        return self._evaluators[backend]
+
+    def frequency_response(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
+        """Complex frequency response ``H(i 2 pi f)``.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies in Hz.
+        outputs, inputs : list of str, optional
+            Channel subsets (default: all, in the order of :attr:`outputs`, :attr:`inputs`).
+        backend : {"compiled", "casadi", "numpy"}
+            ``"compiled"``: generated C, compiled and cached (falls back to
+            ``"casadi"`` without a C compiler); ``"casadi"``: CasADi's
+            in-process virtual machine; ``"numpy"``: the vectorised reference.
+        params : dict, optional
+            Parameter overrides ``{name: value}`` (SI units); no rebuild.
+        threads : int
+            Worker threads for the compiled backends.
+
+        Returns
+        -------
+        ndarray
+            Complex array of shape ``(len(f), n_outputs, n_inputs)``: m/m for
+            displacement inputs, m/N for force inputs (rad/... for angles).
+        """
+        f = np.atleast_1d(np.asarray(f, dtype=float))
+        if f.ndim != 1:
+            raise ValueError("f must be one-dimensional")
+        oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
+        pvec = self.parameter_vector(params)
+        ev = self._evaluator(backend)
+        if backend == "numpy":
+            H = ev(f, pvec)
+        else:
+            H = ev(f, pvec, threads=threads)
+        return H[:, oi, :][:, :, ii]
+
+    def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
+        """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names."""
+        H = self.frequency_response(f, outputs, inputs, backend=backend, params=params, threads=threads)
+        outs = [self.outputs[i] for i in self._index(outputs, "output")]
+        ins = [self.inputs[i] for i in self._index(inputs, "input")]
+        asm = self.assembly
+        return FrequencyResponse(
+            f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=ins,
+            output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],
+            input_units=[asm.input_units[asm.inputs.index(i)] for i in ins],
+            parameters=self._merged(params), model=self.name,
+        )
+
+    # -- derived quantities ------------------------------------------------------
+    def derived(self, params=None):
+        """Derived quantities of every element (SI units) as a nested dict."""
+        from .elements.wire import Wire
+
+        vals = self._merged(params)
+        sub = {self.symbols[k]: v for k, v in vals.items()}
+        out = {}
+        for el in self.elements:
+            if isinstance(el, Wire):
+                a = float(el.wave_speed().xreplace(sub))
+                out[el.name] = {
+                    "length": float(el.length.xreplace(sub)),
+                    "count": el.count,
+                    "tension": float(el.tension.xreplace(sub)),
+                    "linear_density": float(el.rho.xreplace(sub)),
+                    "wave_speed": a,
+                    "gamma_over_rho": float(el.gamma_over_rho.xreplace(sub)),
+                    "violin_estimate_hz": [n * a / (2 * float(el.length.xreplace(sub))) for n in (1, 2, 3)],
+                }
+            elif el.kind == "mass":
+                out[el.name] = {"mass": float(el.mass().xreplace(sub))}
+        return out
+
+    def __repr__(self):
+        return f"Model({self.name!r}, {len(self.elements)} elements, {len(self.joints)} joints)"

@@ -1,0 +1,269 @@
+"""Model files (TOML): loading and validation.
+
+The format is documented in the README ("Model files").  Every problem is
+reported as a :class:`~e2esus.errors.ModelError` naming the file, the key
+and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+
+import sympy as sp
+
+from .elements.mass import PointMass
+from .elements.sources import DisplacementSource
+from .elements.wire import Wire
+from .errors import ModelError, ParameterError
+
+__all__ = ["load_model", "ELEMENT_TYPES"]
+
+_EXPR_OK = re.compile(r"^[A-Za-z0-9_+\-*/(). \t]*$")
+_FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.tan,
+          "acos": sp.acos, "asin": sp.asin, "atan": sp.atan, "exp": sp.exp}
+
+#: element type -> (required keys, optional keys)
+ELEMENT_TYPES = {
+    "mass": ({"mass"}, {"force"}),
+    "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count"}),
+    "displacement": (set(), set()),
+}
+
+_TOP_KEYS = {"model", "parameters", "elements", "drives"}
+_MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity"}
+
+
+class _Ctx:
+    def __init__(self, source, symbols):
+        self.source = source
+        self.symbols = symbols
+        self.constraints = []
+
+    def err(self, key, msg):
+        return ModelError(self.source, key, msg)
+
+    def expr(self, key, value, what, rel=">0"):
+        """Parse a numeric or string value into a sympy expression and record its constraint."""
+        if isinstance(value, bool):
+            raise self.err(key, f"{what} must be a number or an expression of parameters, got {value!r}")
+        if isinstance(value, (int, float)):
+            if not math.isfinite(value):
+                raise self.err(key, f"{what} must be finite, got {value!r}")
+            e = sp.Float(value) if isinstance(value, float) else sp.Integer(value)
+        elif isinstance(value, str):
+            text = value.strip()
+            if not text or not _EXPR_OK.match(text) or "__" in text:
+                raise self.err(key, f"{what}: cannot read {value!r} as an expression of parameters")
+            try:
+                e = sp.sympify(text, locals={**_FUNCS, **self.symbols})
+            except (sp.SympifyError, SyntaxError, TypeError, ValueError, AttributeError):
+                raise self.err(key, f"{what}: cannot read {value!r} as an expression of parameters") from None
+            if not isinstance(e, sp.Expr):
+                raise self.err(key, f"{what}: {value!r} is not a numeric expression")
+            unknown = sorted(str(x) for x in e.free_symbols if str(x) not in self.symbols)
+            if unknown:
+                raise ParameterError(self.source, key, f"unknown parameter {', '.join(repr(u) for u in unknown)} "
+                                     f"in {value!r} (declared: {', '.join(self.symbols) or 'none'})")
+        else:
+            raise self.err(key, f"{what} must be a number or an expression of parameters, got {value!r}")
+        if rel:
+            ckey = f"parameters.{e}" if isinstance(e, sp.Symbol) else key
+            self.constraints.append((ckey, what, e, rel))
+        return e
+
+
+def _read(path):
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except FileNotFoundError:
+        raise ModelError(path, "file", "no such file") from None
+    except IsADirectoryError:
+        raise ModelError(path, "file", "is a directory, not a model file") from None
+    except OSError as exc:
+        raise ModelError(path, "file", f"cannot read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ModelError(path, "file", "not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(path, "toml", f"invalid TOML: {exc}") from None
+
+
+def _parameters(path, data):
+    params = data.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ModelError(path, "parameters", "must be a table of name = number")
+    values = {}
+    for k, v in params.items():
+        if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", k):
+            raise ParameterError(path, f"parameters.{k}", "parameter names must be identifiers")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(path, f"parameters.{k}", f"value {v!r} is not a number")
+        if not math.isfinite(v):
+            raise ParameterError(path, f"parameters.{k}", f"value {v!r} is not finite")
+        values[k] = float(v)
+    return values
+
+
+def build_from_dict(data, source="<model>", params=None):
+    """Build a :class:`~e2esus.model.Model` from a parsed model-file dictionary.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+    source : str
+        Name used in error messages.
+    params : dict, optional
+        Parameter overrides ``{name: value}`` (SI units).
+
+    Returns
+    -------
+    Model
+    """
+    from .model import Model
+
+    path = source
+    if not isinstance(data, dict):
+        raise ModelError(path, "file", "not a TOML table")
+    for k in data:
+        if k not in _TOP_KEYS:
+            raise ModelError(path, k, f"unknown top-level key (known: {', '.join(sorted(_TOP_KEYS))})")
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise ModelError(path, "model", "must be a table")
+    for k in model:
+        if k not in _MODEL_KEYS:
+            raise ModelError(path, f"model.{k}", f"unknown key (known: {', '.join(sorted(_MODEL_KEYS))})")
+    values = _parameters(path, data)
+    symbols = {k: sp.Symbol(k, real=True) for k in values}
+    ctx = _Ctx(path, symbols)
+
+    elements_raw = data.get("elements", [])
+    if not isinstance(elements_raw, list) or not elements_raw:
+        raise ModelError(path, "elements", "the model has no elements ([[elements]] tables)")
+    elements, names = [], set()
+    for idx, raw in enumerate(elements_raw):
+        if not isinstance(raw, dict):
+            raise ModelError(path, f"elements[{idx}]", "must be a table")
+        name = raw.get("name")
+        if not isinstance(name, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", name):
+            raise ModelError(path, f"elements[{idx}].name", f"missing or invalid element name {name!r}")
+        if name in names:
+            raise ModelError(path, f"elements[{idx}].name", f"duplicate element name {name!r}")
+        names.add(name)
+        etype = raw.get("type")
+        if etype not in ELEMENT_TYPES:
+            raise ModelError(path, f"elements.{name}.type",
+                             f"unknown element type {etype!r} (known: {', '.join(ELEMENT_TYPES)})")
+        req, opt = ELEMENT_TYPES[etype]
+        for k in raw:
+            if k not in req | opt | {"name", "type"}:
+                raise ModelError(path, f"elements.{name}.{k}",
+                                 f"unknown key for a {etype} (known: {', '.join(sorted(req | opt))})")
+        for k in sorted(req):
+            if k not in raw:
+                raise ModelError(path, f"elements.{name}.{k}", f"missing required key for a {etype}")
+        key = f"elements.{name}"
+        if etype == "mass":
+            force = raw.get("force")
+            if force is not None and (not isinstance(force, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", force)):
+                raise ModelError(path, f"{key}.force", f"force name must be an identifier, got {force!r}")
+            elements.append(PointMass(name, ctx.expr(f"{key}.mass", raw["mass"], f"mass of {name!r}"), force=force))
+        elif etype == "displacement":
+            elements.append(DisplacementSource(name))
+        elif etype == "wire":
+            length = ctx.expr(f"{key}.length", raw["length"], f"length of {name!r}")
+            if "linear_density" in raw:
+                if any(k in raw for k in ("radius", "diameter", "density")):
+                    raise ModelError(path, f"{key}.linear_density", "give either linear_density or radius/diameter and density")
+                rho = ctx.expr(f"{key}.linear_density", raw["linear_density"], f"linear density of {name!r}")
+            else:
+                if ("radius" in raw) == ("diameter" in raw):
+                    raise ModelError(path, f"{key}.radius", "give exactly one of radius or diameter (or linear_density)")
+                if "density" not in raw:
+                    raise ModelError(path, f"{key}.density", "missing required key (material density, kg/m^3)")
+                if "radius" in raw:
+                    r = ctx.expr(f"{key}.radius", raw["radius"], f"radius of {name!r}")
+                else:
+                    r = ctx.expr(f"{key}.diameter", raw["diameter"], f"diameter of {name!r}") / 2
+                dens = ctx.expr(f"{key}.density", raw["density"], f"density of {name!r}")
+                rho = sp.pi * r**2 * dens
+            gr = ctx.expr(f"{key}.gamma_over_rho", raw.get("gamma_over_rho", 0), f"gamma_over_rho of {name!r}", rel=">=0")
+            tension = None
+            if "tension" in raw:
+                tension = ctx.expr(f"{key}.tension", raw["tension"], f"tension of {name!r}")
+            count = raw.get("count", 1)
+            if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+                raise ModelError(path, f"{key}.count", f"count must be a positive integer, got {count!r}")
+            elements.append(Wire(name, length, rho, gr, tension=tension, count=count))
+
+    connect = model.get("connect")
+    if not isinstance(connect, list) or not connect:
+        raise ModelError(path, "model.connect", "missing or empty list of joints [[a, b], ...]")
+    joints = []
+    for k, j in enumerate(connect):
+        if not (isinstance(j, list) and len(j) == 2 and all(isinstance(x, str) for x in j)):
+            raise ModelError(path, f"model.connect[{k}]", f"a joint is a pair of port names, got {j!r}")
+        joints.append(tuple(j))
+
+    gravity = model.get("gravity", "g")
+    if not isinstance(gravity, str):
+        raise ModelError(path, "model.gravity", f"must be a parameter name, got {gravity!r}")
+    if gravity in symbols:
+        ctx.constraints.append((f"parameters.{gravity}", "gravitational acceleration", symbols[gravity], ">0"))
+    outputs = model.get("outputs")
+    if outputs is not None and not (isinstance(outputs, list) and all(isinstance(o, str) for o in outputs)):
+        raise ModelError(path, "model.outputs", f"must be a list of channel names, got {outputs!r}")
+
+    drives = data.get("drives", {})
+    if not isinstance(drives, dict):
+        raise ModelError(path, "drives", "must be a table of name = {input = weight}")
+    for dn, combo in drives.items():
+        if not isinstance(combo, dict) or not combo:
+            raise ModelError(path, f"drives.{dn}", "must be a table of input channel = weight")
+        for ch, wgt in combo.items():
+            if isinstance(wgt, bool) or not isinstance(wgt, (int, float)):
+                raise ModelError(path, f"drives.{dn}.{ch}", f"weight must be a number, got {wgt!r}")
+
+    name = model.get("name", os.path.splitext(os.path.basename(str(path)))[0])
+    m = Model(elements, joints, values, symbols=symbols, outputs=outputs, name=str(name),
+              description=str(model.get("description", "")), source=path, gravity=gravity,
+              constraints=ctx.constraints, drives=drives)
+    for dn, combo in drives.items():
+        for ch in combo:
+            if ch not in m.inputs:
+                raise ModelError(path, f"drives.{dn}.{ch}", f"unknown input channel (known: {', '.join(m.inputs)})")
+    if params:
+        m = m.with_params(**params)
+    return m
+
+
+def load_model(path, params=None):
+    """Load a model file.
+
+    Parameters
+    ----------
+    path : str or Path
+        TOML model file (format in the README).
+    params : dict, optional
+        Parameter overrides ``{name: value}`` in SI units.
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    ModelError
+        For any problem with the file, naming the file, key and value.
+    """
+    path = os.fspath(path)
+    data = _read(path)
+    m = build_from_dict(data, source=path, params=params)
+    _ = m.assembly  # validate the topology now (unconnected ports, channels)
+    return m

@@ -1,0 +1,119 @@
+"""Frequency-response data: compute first, plot second."""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FrequencyResponse", "atomic_write"]
+
+
+def atomic_write(path, writer, mode="w", **open_kw):
+    """Write a file through a temporary name in the same directory, then rename.
+
+    Parameters
+    ----------
+    path : str or Path
+        Final file name.
+    writer : callable
+        Called with the open file object.
+    mode : str
+        ``"w"`` (text) or ``"wb"`` (binary).
+    """
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, mode, **open_kw) as fh:
+            writer(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+@dataclass
+class FrequencyResponse:
+    """A computed frequency response.
+
+    Attributes
+    ----------
+    f : ndarray
+        Frequencies, Hz, shape ``(n_f,)``.
+    H : ndarray
+        Complex response, shape ``(n_f, n_outputs, n_inputs)``.
+    outputs, inputs : list of str
+        Channel names.
+    output_units, input_units : list of str
+        ``"m"``, ``"rad"`` or ``"N"`` per channel.
+    parameters : dict
+        Parameter values used (SI units).
+    model : str
+        Model name.
+    """
+
+    f: np.ndarray
+    H: np.ndarray
+    outputs: list
+    inputs: list
+    output_units: list = field(default_factory=list)
+    input_units: list = field(default_factory=list)
+    parameters: dict = field(default_factory=dict)
+    model: str = ""
+
+    def __getitem__(self, key):
+        """``resp[output, input]`` -> complex array over frequency."""
+        out, inp = key
+        return self.H[:, self.outputs.index(out), self.inputs.index(inp)]
+
+    def unit(self, output, input):
+        """Unit string of one transfer function, e.g. ``"m/N"``."""
+        ou = self.output_units[self.outputs.index(output)] if self.output_units else "m"
+        iu = self.input_units[self.inputs.index(input)] if self.input_units else "m"
+        return f"{ou}/{iu}"
+
+    @property
+    def magnitude(self):
+        """``|H|``, same shape as :attr:`H`."""
+        return np.abs(self.H)
+
+    @property
+    def phase_deg(self):
+        """Phase in degrees, in (-180, 180], same shape as :attr:`H`."""
+        return np.degrees(np.angle(self.H))
+
+    def pairs(self):
+        """Iterate over ``(output, input)`` channel pairs."""
+        for o in self.outputs:
+            for i in self.inputs:
+                yield o, i
+
+    def to_csv(self, path):
+        """Write a long-format CSV.
+
+        Columns: ``f_hz, output, input, unit, magnitude, phase_deg, real, imag``;
+        one row per frequency and channel pair.
+        """
+        def w(fh):
+            wr = csv.writer(fh)
+            wr.writerow(["f_hz", "output", "input", "unit", "magnitude", "phase_deg", "real", "imag"])
+            for oi, o in enumerate(self.outputs):
+                for ii, i in enumerate(self.inputs):
+                    h = self.H[:, oi, ii]
+                    u = self.unit(o, i)
+                    for fk, hk in zip(self.f, h):
+                        wr.writerow([repr(float(fk)), o, i, u, repr(float(abs(hk))),
+                                     repr(float(np.degrees(np.angle(hk)))), repr(float(hk.real)), repr(float(hk.imag))])
+        atomic_write(path, w, newline="")
+
+    def to_npz(self, path):
+        """Write ``f``, ``H``, ``outputs``, ``inputs`` and units to a ``.npz`` file."""
+        def w(fh):
+            np.savez(fh, f=self.f, H=self.H, outputs=np.array(self.outputs), inputs=np.array(self.inputs),
+                     output_units=np.array(self.output_units), input_units=np.array(self.input_units))
+        atomic_write(path, w, mode="wb")
