@@ -1,0 +1,390 @@
+r"""Complex arithmetic over CasADi's real scalar expressions.
+
+CasADi's ``SX`` and ``MX`` are real: a complex number is carried here as a
+pair ``(re, im)`` of ``SX`` scalars, the class :class:`CSX`.  Every function
+works on the principal branch and is written to avoid overflow and
+cancellation:
+
+* division uses Smith's algorithm, written without branches (the larger of
+  the two denominator components is selected with ``if_else`` and divided
+  into the smaller), so ``|c|^2 + |d|^2`` is never formed;
+* the principal square root computes the larger of its two components first,
+  ``t = sqrt((|a| + |z|)/2)``, and the other one as ``|b|/(2t)``; the naive
+  ``sqrt((|z| - a)/2)`` loses about ``|z|/|b|`` in relative accuracy when
+  ``a > 0`` and ``b`` is small;
+* the hyperbolic functions are evaluated on ``w = ±z`` with ``Re w >= 0``
+  through ``q = 1 - exp(-2w)``, computed as ``-expm1(-2w)`` with a complex
+  ``expm1`` free of cancellation for ``Re w >= 0``, and ``exp(-w)``:
+
+  .. math::
+
+     \tanh w = \frac{q}{2-q},\quad \coth w = \frac{2-q}{q},\quad
+     \operatorname{csch} w = \frac{2e^{-w}}{q},\quad
+     \operatorname{sech} w = \frac{2e^{-w}}{2-q},\quad
+     \sinh w = \frac{q}{2e^{-w}},\quad \cosh w = \frac{2-q}{2e^{-w}} .
+
+  These neither overflow for large ``Re w`` (``e^{-w}`` underflows to the
+  correct limit) nor cancel for small ``|w|`` (``q`` is relatively accurate).
+
+Structural zeros are kept: a real quantity is a pair whose imaginary part is
+the ``SX`` constant zero, and CasADi's own simplification of ``0 * x`` and
+``x + 0`` removes the corresponding operations from the generated code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+__all__ = [
+    "CSX", "as_csx", "add", "sub", "mul", "div", "recip", "neg", "conj", "absval",
+    "sqrt", "exp", "expm1", "log", "pow_int", "pow_real",
+    "sinh", "cosh", "tanh", "coth", "csch", "sech", "sin", "cos", "tan",
+    "hyperbolic_kernel",
+]
+
+
+def _is_zero(x) -> bool:
+    """True when ``x`` is the structural (constant) zero."""
+    if isinstance(x, (int, float)):
+        return x == 0
+    return bool(x.is_zero())
+
+
+def _sx(x):
+    return x if isinstance(x, ca.SX) else ca.SX(float(x))
+
+
+class CSX:
+    """A complex scalar ``re + 1j*im`` with ``re``, ``im`` scalar ``casadi.SX``.
+
+    Parameters
+    ----------
+    re, im : casadi.SX or float
+        Real and imaginary parts (1x1).
+    """
+
+    __slots__ = ("re", "im")
+
+    def __init__(self, re, im=0.0):
+        self.re = _sx(re)
+        self.im = _sx(im)
+
+    @property
+    def is_real(self) -> bool:
+        """True when the imaginary part is structurally zero."""
+        return _is_zero(self.im)
+
+    def __add__(self, other):
+        return add(self, as_csx(other))
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        return sub(self, as_csx(other))
+
+    def __rsub__(self, other):
+        return sub(as_csx(other), self)
+
+    def __mul__(self, other):
+        return mul(self, as_csx(other))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other):
+        return div(self, as_csx(other))
+
+    def __rtruediv__(self, other):
+        return div(as_csx(other), self)
+
+    def __neg__(self):
+        return neg(self)
+
+    def __repr__(self) -> str:
+        return f"CSX({self.re}, {self.im})"
+
+
+def as_csx(x) -> CSX:
+    """Convert a number, ``SX`` scalar or :class:`CSX` to :class:`CSX`."""
+    if isinstance(x, CSX):
+        return x
+    if isinstance(x, complex):
+        return CSX(x.real, x.imag)
+    return CSX(x, 0.0)
+
+
+def add(a: CSX, b: CSX) -> CSX:
+    """``a + b``."""
+    return CSX(a.re + b.re, a.im + b.im)
+
+
+def sub(a: CSX, b: CSX) -> CSX:
+    """``a - b``."""
+    return CSX(a.re - b.re, a.im - b.im)
+
+
+def neg(a: CSX) -> CSX:
+    """``-a``."""
+    return CSX(-a.re, -a.im)
+
+
+def conj(a: CSX) -> CSX:
+    """Complex conjugate of ``a``."""
+    return CSX(a.re, -a.im)
+
+
+def mul(a: CSX, b: CSX) -> CSX:
+    """``a * b`` (four real products, fewer when a part is structurally zero)."""
+    if a.is_real and b.is_real:
+        return CSX(a.re * b.re, 0.0)
+    if b.is_real:
+        return CSX(a.re * b.re, a.im * b.re)
+    if a.is_real:
+        return CSX(a.re * b.re, a.re * b.im)
+    return CSX(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re)
+
+
+def scale(a: CSX, r) -> CSX:
+    """``a * r`` for a real ``r``."""
+    return CSX(a.re * r, a.im * r)
+
+
+def div(a: CSX, b: CSX) -> CSX:
+    """``a / b`` by Smith's algorithm (no overflow of ``|b|^2``).
+
+    With ``p`` the denominator component of larger modulus and ``q`` the
+    other, ``r = q/p`` and ``den = p + q r``; both branches of Smith's
+    algorithm then share one formula up to a swap of the numerator's parts,
+    which is done with selections rather than branches.
+    """
+    if b.is_real:
+        inv = 1.0 / b.re
+        return CSX(a.re * inv, a.im * inv)
+    if _is_zero(b.re):
+        # a / (i d) = (a_im - i a_re) / d
+        inv = 1.0 / b.im
+        return CSX(a.im * inv, -a.re * inv)
+    c, d = b.re, b.im
+    big = ca.fabs(c) >= ca.fabs(d)
+    p = ca.if_else(big, c, d)
+    q = ca.if_else(big, d, c)
+    r = q / p
+    inv = 1.0 / (p + q * r)
+    # branch |c|>=|d|: re = (a + b r)/den, im = (b - a r)/den
+    # branch |c|< |d|: re = (b + a r)/den, im = -(a - b r)/den
+    if a.is_real:
+        u = ca.if_else(big, a.re, 0.0)
+        v = ca.if_else(big, 0.0, a.re)
+    else:
+        u = ca.if_else(big, a.re, a.im)
+        v = ca.if_else(big, a.im, a.re)
+    sgn = ca.if_else(big, 1.0, -1.0)
+    return CSX((u + v * r) * inv, sgn * (v - u * r) * inv)
+
+
+def recip(b: CSX) -> CSX:
+    """``1 / b`` (Smith's algorithm)."""
+    return div(CSX(1.0, 0.0), b)
+
+
+def absval(a: CSX):
+    """``|a|`` as a real ``SX`` (``hypot``, no overflow)."""
+    if a.is_real:
+        return ca.fabs(a.re)
+    if _is_zero(a.re):
+        return ca.fabs(a.im)
+    return ca.hypot(a.re, a.im)
+
+
+def sqrt(a: CSX) -> CSX:
+    """Principal square root (``Re >= 0``; ``Im`` has the sign of ``Im a``).
+
+    The larger component ``t = sqrt((|a_re| + |a|)/2)`` is computed first, the
+    other as ``|a_im| / (2t)``.  A zero imaginary part is treated as ``+0``
+    (the negative real axis maps to the positive imaginary axis).
+    """
+    if a.is_real:
+        x = a.re
+        t = ca.sqrt(ca.fabs(x))
+        nonneg = x >= 0
+        return CSX(ca.if_else(nonneg, t, 0.0), ca.if_else(nonneg, 0.0, t))
+    x, y = a.re, a.im
+    t = ca.sqrt((ca.fabs(x) + absval(a)) * 0.5)
+    # t == 0 only for a == 0, where the other component is 0 as well
+    other = ca.fabs(y) / (2.0 * ca.if_else(t > 0, t, 1.0))
+    nonneg = x >= 0
+    re = ca.if_else(nonneg, t, other)
+    im = ca.if_else(nonneg, other, t)
+    return CSX(re, ca.copysign(im, y))
+
+
+def exp(a: CSX) -> CSX:
+    """``exp(a)``."""
+    if a.is_real:
+        return CSX(ca.exp(a.re), 0.0)
+    m = ca.exp(a.re)
+    return CSX(m * ca.cos(a.im), m * ca.sin(a.im))
+
+
+def expm1(a: CSX) -> CSX:
+    r"""``exp(a) - 1``, accurate for small ``|a|``.
+
+    ``Re = expm1(x) cos y - 2 sin^2(y/2)``, ``Im = e^x sin y`` (with
+    ``sin y = 2 sin(y/2) cos(y/2)``); for ``x <= 0`` both terms of the real
+    part are of one sign when ``cos y >= 0`` and the sum is ``<= -1`` otherwise,
+    so nothing cancels.  (For ``x > 0`` the real part can cancel near
+    ``expm1(x) cos y = 2 sin^2(y/2)``; the absolute error stays ``O(eps |a|)``.)
+    """
+    if a.is_real:
+        return CSX(ca.expm1(a.re), 0.0)
+    x, y = a.re, a.im
+    em1 = ca.expm1(x)
+    sh = ca.sin(0.5 * y)
+    ch = ca.cos(0.5 * y)
+    two_s2 = 2.0 * sh * sh
+    cos_y = 1.0 - two_s2
+    sin_y = 2.0 * sh * ch
+    return CSX(em1 * cos_y - two_s2, (1.0 + em1) * sin_y)
+
+
+def log(a: CSX) -> CSX:
+    """Principal logarithm, ``Im`` in ``(-pi, pi]``."""
+    return CSX(ca.log(absval(a)), ca.atan2(a.im, a.re))
+
+
+def pow_int(a: CSX, n: int) -> CSX:
+    """``a**n`` for an integer ``n`` (binary powering; one reciprocal if ``n < 0``)."""
+    n = int(n)
+    if n == 0:
+        return CSX(1.0, 0.0)
+    if n < 0:
+        return recip(pow_int(a, -n))
+    result = None
+    base = a
+    while n:
+        if n & 1:
+            result = base if result is None else mul(result, base)
+        n >>= 1
+        if n:
+            base = mul(base, base)
+    return result
+
+
+def pow_real(a: CSX, e: float) -> CSX:
+    """Principal ``a**e`` for a real exponent ``e``, ``exp(e log a)``."""
+    lg = log(a)
+    return exp(CSX(lg.re * e, lg.im * e))
+
+
+def hyperbolic_kernel(z: CSX):
+    """Common parts of the hyperbolic functions of ``z``.
+
+    Returns
+    -------
+    sgn : casadi.SX
+        ``+1`` if ``Re z >= 0`` else ``-1``; ``w = sgn z`` has ``Re w >= 0``.
+    q : CSX
+        ``1 - exp(-2w)``, relatively accurate for small ``|w|``.
+    e1 : CSX
+        ``exp(-w)``.
+    """
+    if z.is_real:
+        x = z.re
+        sgn = ca.if_else(x >= 0, 1.0, -1.0)
+        a = ca.fabs(x)
+        em1 = ca.expm1(-a)                # exp(-a) - 1
+        q = -(em1 * (em1 + 2.0))          # 1 - exp(-2a)
+        return sgn, CSX(q, 0.0), CSX(1.0 + em1, 0.0)
+    if _is_zero(z.re):
+        # w = i y (sign of Re is +0): q = 1 - exp(-2iy) = 2 sin y (sin y + i cos y)
+        y = z.im
+        sy, cy = ca.sin(y), ca.cos(y)
+        return ca.SX(1.0), CSX(2.0 * sy * sy, 2.0 * sy * cy), CSX(cy, -sy)
+    sgn = ca.if_else(z.re >= 0, 1.0, -1.0)
+    a = ca.fabs(z.re)
+    b = sgn * z.im
+    # exp(-w) = exp(-a) (cos b - i sin b); 1 - exp(-2w) = -expm1(-2a - 2ib)
+    em1 = ca.expm1(-a)
+    em2 = em1 * (em1 + 2.0)               # expm1(-2a)
+    sb, cb = ca.sin(b), ca.cos(b)
+    two_s2 = 2.0 * sb * sb                # 1 - cos 2b
+    # expm1(-2a - 2ib) = em2 cos 2b - 2 sin^2 b  - i exp(-2a) sin 2b
+    q_re = two_s2 - em2 * (1.0 - two_s2)
+    q_im = (1.0 + em2) * (2.0 * sb * cb)
+    e = 1.0 + em1
+    return sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb)
+
+
+def _odd(sgn, v: CSX) -> CSX:
+    if isinstance(sgn, ca.SX) and sgn.is_constant() and float(sgn) == 1.0:
+        return v
+    return CSX(sgn * v.re, sgn * v.im)
+
+
+def tanh(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic tangent, ``q/(2-q)``."""
+    sgn, q, _ = kernel or hyperbolic_kernel(z)
+    return _odd(sgn, div(q, sub(CSX(2.0), q)))
+
+
+def coth(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic cotangent, ``(2-q)/q``."""
+    sgn, q, _ = kernel or hyperbolic_kernel(z)
+    return _odd(sgn, div(sub(CSX(2.0), q), q))
+
+
+def csch(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic cosecant, ``2 exp(-w)/q``."""
+    sgn, q, e1 = kernel or hyperbolic_kernel(z)
+    return _odd(sgn, div(scale(e1, 2.0), q))
+
+
+def sech(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic secant, ``2 exp(-w)/(2-q)``."""
+    _, q, e1 = kernel or hyperbolic_kernel(z)
+    return div(scale(e1, 2.0), sub(CSX(2.0), q))
+
+
+def sinh(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic sine, ``q/(2 exp(-w))`` (overflows only where ``sinh`` does)."""
+    sgn, q, e1 = kernel or hyperbolic_kernel(z)
+    return _odd(sgn, div(q, scale(e1, 2.0)))
+
+
+def cosh(z: CSX, kernel=None) -> CSX:
+    """Hyperbolic cosine, ``(2-q)/(2 exp(-w))``."""
+    _, q, e1 = kernel or hyperbolic_kernel(z)
+    return div(sub(CSX(2.0), q), scale(e1, 2.0))
+
+
+def _times_i(z: CSX) -> CSX:
+    return CSX(-z.im, z.re)
+
+
+def _times_minus_i(z: CSX) -> CSX:
+    return CSX(z.im, -z.re)
+
+
+def sin(z: CSX) -> CSX:
+    """Sine, ``-i sinh(i z)``."""
+    if z.is_real:
+        return CSX(ca.sin(z.re), 0.0)
+    return _times_minus_i(sinh(_times_i(z)))
+
+
+def cos(z: CSX) -> CSX:
+    """Cosine, ``cosh(i z)``."""
+    if z.is_real:
+        return CSX(ca.cos(z.re), 0.0)
+    return cosh(_times_i(z))
+
+
+def tan(z: CSX) -> CSX:
+    """Tangent, ``-i tanh(i z)``."""
+    if z.is_real:
+        return CSX(ca.tan(z.re), 0.0)
+    return _times_minus_i(tanh(_times_i(z)))
+
+
+PI = math.pi

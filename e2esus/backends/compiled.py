@@ -1,0 +1,593 @@
+r"""CasADi evaluators of ``H(f) = C_R T^{-1} A + C_X``: in-process VM or compiled C.
+
+The assembled sympy matrices are translated once into a CasADi ``SX``
+function of one frequency ``f`` (Hz) and the parameter vector ``p`` (in the
+order of :attr:`Assembly.parameters`):
+
+.. code-block:: text
+
+    point(f[1], p[n_p]) -> H[2*n_out*n_in]   (Re, Im interleaved, row-major (output, input))
+
+Parameters are inputs, so one evaluator (and one compiled library) serves
+every parameter value.  The linear solve is a sparse elimination in complex
+pairs on the pattern of ``T`` with a static pivot order
+(:mod:`e2esus.backends.csolve`); only the requested output rows and input
+columns are computed, solving for whichever of the two sets is smaller.
+
+``backend="compiled"`` generates C for a block of ``block`` points with
+CasADi's ``CodeGenerator``, compiles it with the system C compiler
+(``cc -O3 -shared -fPIC``) into the user cache directory
+(``$XDG_CACHE_HOME/e2esus`` or ``~/.cache/e2esus``) under a name derived from
+a hash of the code, the compiler and the flags, and loads it with
+``casadi.external``; another process with the same model finds the library
+there.  ``backend="casadi"`` evaluates the same function in CasADi's virtual
+machine; it is also the fallback, with one warning, when there is no C
+compiler.  Sweeps run in chunks through CasADi's zero-copy buffer interface,
+optionally over several threads.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from ..errors import BackendError, ParameterError
+from . import casadi_complex as cc
+from .csolve import embedded_solve, lu_solve, pivot_order
+from .translate import Translator, check_symbols
+
+__all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "cache_directory",
+           "write_standalone_c", "COMPILE_FLAGS"]
+
+#: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
+#: inline ``sqrt``; IEEE results are unchanged).
+COMPILE_FLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC")
+
+#: Points per compiled block (the generated code loops over a block).
+DEFAULT_BLOCK = 64
+#: Points per call into CasADi (bounds the temporary memory of a sweep).
+DEFAULT_CHUNK = 8192
+
+_FUNC_NAME = "e2esus_point"
+_BLOCK_NAME = "e2esus_block"
+
+
+# ----------------------------------------------------------------------------
+# symbolic construction
+# ----------------------------------------------------------------------------
+def _select(names, wanted, what, source):
+    if wanted is None:
+        return list(range(len(names)))
+    out = []
+    for w in wanted:
+        if isinstance(w, (int, np.integer)):
+            if not 0 <= int(w) < len(names):
+                raise BackendError(f"{what} index {w} out of range (0..{len(names) - 1})")
+            out.append(int(w))
+        elif w in names:
+            out.append(names.index(w))
+        else:
+            from ..errors import ChannelError
+            raise ChannelError(source, what, f"unknown channel {w!r} (known: {', '.join(names)})")
+    return out
+
+
+def _entries(M, tr, rows=None, cols=None):
+    """Structurally nonzero entries of a sympy matrix, translated: ``{(i, j): CSX}``."""
+    rows = range(M.rows) if rows is None else rows
+    cols = range(M.cols) if cols is None else cols
+    out = {}
+    for a, i in enumerate(rows):
+        for b, j in enumerate(cols):
+            e = M[i, j]
+            if e != 0:
+                out[(a, b)] = tr(e)
+    return out
+
+
+def build_point_function(assembly, *, source="<model>", inputs=None, outputs=None, solver="lu",
+                         name=_FUNC_NAME, split=False):
+    """The CasADi function of one frequency point.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.
+    source : str
+        Model file name for error messages.
+    inputs, outputs : sequence of str or int, optional
+        Input columns and output rows to compute (names or indices); default all.
+    solver : {"lu", "embed-sx", "embed-qr", "embed-ldl"}
+        Complex-pair sparse elimination, or the real block embedding solved by
+        ``casadi.solve`` on ``SX`` or by the ``qr``/``ldl`` ``Linsol`` on ``MX``.
+    name : str
+        Function name.
+    split : bool
+        If True the function has two outputs ``H_re`` and ``H_im`` of shape
+        ``(n_out, n_in)``; otherwise one vector ``H`` of length
+        ``2*n_out*n_in`` with Re and Im interleaved, row-major (output, input).
+
+    Returns
+    -------
+    casadi.Function
+        ``(f [Hz], p) -> H``.
+    """
+    check_symbols([assembly.T, assembly.A, assembly.C_R, assembly.C_X], assembly.s,
+                  assembly.parameters, source)
+    in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
+    out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
+    n = assembly.T.rows
+    k, pout = len(in_idx), len(out_idx)
+    f = ca.SX.sym("f")
+    p = ca.SX.sym("p", len(assembly.parameters))
+    tr = Translator(assembly.s, assembly.parameters, f, p, source)
+
+    T = _entries(assembly.T, tr)
+    A = _entries(assembly.A, tr, cols=in_idx)
+    CR = _entries(assembly.C_R, tr, rows=out_idx)
+    CX = _entries(assembly.C_X, tr, rows=out_idx, cols=in_idx)
+
+    H = {key: v for key, v in CX.items()}
+
+    def accumulate(i, j, v):
+        H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
+
+    if n and CR and A:
+        if solver == "lu":
+            if pout < k:
+                # H_R = (T^-T C_R^T)^T A : solve with the output rows as right-hand sides
+                TT = {(j, i): v for (i, j), v in T.items()}
+                Y = lu_solve(TT, n, {(j, i): v for (i, j), v in CR.items()}, pout,
+                             order=pivot_order(set(TT), n))
+                by_row = {}
+                for (r, b), v in A.items():
+                    by_row.setdefault(r, []).append((b, v))
+                for (r, i), y in Y.items():
+                    for b, a in by_row.get(r, ()):
+                        accumulate(i, b, cc.mul(y, a))
+            else:
+                X = lu_solve(T, n, A, k)
+                by_col = {}
+                for (i, r), v in CR.items():
+                    by_col.setdefault(r, []).append((i, v))
+                for (r, b), x in X.items():
+                    for i, c in by_col.get(r, ()):
+                        accumulate(i, b, cc.mul(c, x))
+        elif solver == "embed-sx":
+            X = embedded_solve(T, n, A, k)
+            for (r, b), x in X.items():
+                for (i, rr), c in CR.items():
+                    if rr == r:
+                        accumulate(i, b, cc.mul(c, x))
+        elif solver in ("embed-qr", "embed-ldl"):
+            return _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, solver[6:], name, split)
+        else:
+            raise BackendError(f"unknown solver {solver!r} (use 'lu', 'embed-sx', 'embed-qr' or 'embed-ldl')")
+
+    zero = ca.SX(0.0)
+    re = ca.SX(pout, k)
+    im = ca.SX(pout, k)
+    flat = []
+    for i in range(pout):
+        for b in range(k):
+            v = H.get((i, b))
+            r_, i_ = (v.re, v.im) if v is not None else (zero, zero)
+            re[i, b] = r_
+            im[i, b] = i_
+            flat += [r_, i_]
+    if split:
+        re, im = ca.cse([ca.densify(re), ca.densify(im)])
+        return ca.Function(name, [f, p], [re, im], ["f", "p"], ["H_re", "H_im"])
+    out = ca.cse(ca.densify(ca.vertcat(*flat))) if flat else ca.SX(0, 1)
+    return ca.Function(name, [f, p], [out], ["f", "p"], ["H"])
+
+
+def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
+    M, rhs = embedded_solve(T, n, A, k, linsol=plugin)
+    CRr, CRi = _parts(CR, (pout, n))
+    CXr, CXi = _parts(CX, (pout, k))
+    g = ca.Function("entries", [f, p], [M, rhs, CRr, CRi, CXr, CXi])
+    fm = ca.MX.sym("f")
+    pm = ca.MX.sym("p", p.numel())
+    Mm, rm, crr, cri, cxr, cxi = g(fm, pm)
+    sol = ca.solve(Mm, rm, plugin)
+    xr, xi = sol[:n, :], sol[n:, :]
+    hr = ca.mtimes(crr, xr) - ca.mtimes(cri, xi) + cxr
+    hi = ca.mtimes(crr, xi) + ca.mtimes(cri, xr) + cxi
+    if split:
+        return ca.Function(name, [fm, pm], [ca.densify(hr), ca.densify(hi)], ["f", "p"], ["H_re", "H_im"])
+    inter = ca.reshape(ca.vertcat(ca.reshape(hr.T, 1, -1), ca.reshape(hi.T, 1, -1)), -1, 1)
+    return ca.Function(name, [fm, pm], [ca.densify(inter)], ["f", "p"], ["H"])
+
+
+def _parts(entries, shape):
+    re = ca.SX(*shape)
+    im = ca.SX(*shape)
+    for (i, j), v in entries.items():
+        re[i, j] = v.re
+        im[i, j] = v.im
+    return re, im
+
+
+# ----------------------------------------------------------------------------
+# compilation and cache
+# ----------------------------------------------------------------------------
+def cache_directory() -> Path:
+    """The directory of compiled libraries: ``$XDG_CACHE_HOME/e2esus`` or ``~/.cache/e2esus``."""
+    base = os.environ.get("XDG_CACHE_HOME")
+    root = Path(base) if base else Path.home() / ".cache"
+    return root / "e2esus"
+
+
+_COMPILER_IDS = {}
+
+
+def _compiler_id(cc_path):
+    hit = _COMPILER_IDS.get(cc_path)
+    if hit is None:
+        try:
+            res = subprocess.run([cc_path, "--version"], check=True, capture_output=True, text=True)
+            hit = res.stdout.strip().splitlines()[0] if res.stdout.strip() else cc_path
+        except (OSError, subprocess.CalledProcessError) as err:
+            raise BackendError(f"C compiler {cc_path} does not run: {err}") from err
+        _COMPILER_IDS[cc_path] = hit
+    return hit
+
+
+def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
+    """Compile ``code`` into the cache (if not there yet); return the library path."""
+    ident = _compiler_id(cc_path)
+    key = hashlib.sha256("\0".join([code, cc_path, ident, *flags, ca.__version__]).encode()).hexdigest()[:24]
+    cache_dir = Path(cache_dir)
+    lib = cache_dir / f"e2esus_{key}.so"
+    if lib.exists():
+        return lib, False
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=cache_dir, prefix=".build-") as tmp:
+        src = Path(tmp) / f"e2esus_{key}.c"
+        src.write_text(code)
+        out = Path(tmp) / f"e2esus_{key}.so"
+        try:
+            subprocess.run([cc_path, *flags, str(src), "-o", str(out), "-lm"],
+                           check=True, capture_output=True, text=True)
+        except subprocess.CalledProcessError as err:
+            raise BackendError(f"compiling the evaluator failed ({' '.join(err.cmd)}):\n{err.stderr}") from err
+        os.replace(out, lib)  # atomic within the cache directory
+    return lib, True
+
+
+def _generate_code(fn):
+    cg = ca.CodeGenerator(f"{_BLOCK_NAME}.c", {"with_header": False, "verbose": False})
+    cg.add(fn)
+    return cg.dump()
+
+
+# ----------------------------------------------------------------------------
+# the evaluator
+# ----------------------------------------------------------------------------
+class CasadiEvaluator:
+    """Evaluator of ``H(f)`` for all parameter values.
+
+    Not constructed directly; see :func:`build_evaluator`.
+
+    Attributes
+    ----------
+    backend : str
+        ``"compiled"`` or ``"casadi"``.
+    inputs, outputs : tuple of str
+        Channel names of the columns and rows of ``H``.
+    parameters : tuple of sympy.Symbol
+        Order of the parameter vector.
+    build_time : float
+        Seconds spent in translation, code generation and compilation.
+    library : pathlib.Path or None
+        The compiled library (``None`` for the VM).
+    """
+
+    def __init__(self, block_fn, block, n_params, shape, backend, inputs, outputs, parameters,
+                 build_time, library=None, point_fn=None):
+        self._block_fn = block_fn
+        self.block = int(block)
+        self.n_params = int(n_params)
+        self.shape = tuple(shape)
+        self.backend = backend
+        self.inputs = tuple(inputs)
+        self.outputs = tuple(outputs)
+        self.parameters = tuple(parameters)
+        self.build_time = build_time
+        self.library = library
+        self.point_function = point_fn
+        self._calls = {}
+        self._lock = threading.Lock()
+
+    def _caller(self, nblocks, threads):
+        key = (nblocks, threads)
+        with self._lock:
+            hit = self._calls.get(key)
+            if hit is None:
+                if nblocks == 1:
+                    fn = self._block_fn
+                elif threads > 1 and nblocks > 1:
+                    fn = self._block_fn.map(f"sweep_{nblocks}_t{threads}", "thread", nblocks, [1], [],
+                                            {"max_num_threads": threads})
+                else:
+                    fn = self._block_fn.map(f"sweep_{nblocks}", "serial", nblocks, [1], [])
+                hit = self._calls[key] = fn.buffer()
+        return hit
+
+    def __call__(self, f, param_values, *, threads=1, chunk=DEFAULT_CHUNK):
+        """Frequency response at the frequencies ``f``.
+
+        Parameters
+        ----------
+        f : array_like of float
+            Frequencies in Hz (any shape; flattened).
+        param_values : array_like of float
+            Parameter vector in the order of :attr:`parameters` (SI units).
+        threads : int
+            Number of threads evaluating blocks concurrently.
+        chunk : int
+            Points per call into CasADi; bounds the temporary memory.
+
+        Returns
+        -------
+        ndarray of complex, shape ``(len(f), n_out, n_in)``
+            ``H[k, i, j]`` from input ``j`` to output ``i`` at ``f[k]``.
+        """
+        f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
+        pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
+        if pv.size != self.n_params:
+            raise ParameterError("<model>", "parameters",
+                                 f"expected {self.n_params} parameter values "
+                                 f"({', '.join(map(str, self.parameters))}), got {pv.size}")
+        if not np.all(np.isfinite(pv)):
+            bad = [str(s) for s, v in zip(self.parameters, pv) if not np.isfinite(v)]
+            raise ParameterError("<model>", "parameters", f"non-finite value of {', '.join(bad)}")
+        threads = max(1, int(threads))
+        pout, k = self.shape
+        H = np.empty((f.size, pout, k), dtype=complex)
+        if f.size == 0 or pout * k == 0:
+            H[...] = 0.0
+            return H
+        B = self.block
+        nfull = max(1, -(-max(1, int(chunk)) // B))
+        if threads > 1:
+            nfull = -(-nfull // threads) * threads
+        width = 2 * pout * k
+        flat = H.reshape(-1).view(float)  # point-major, (Re, Im) interleaved
+        pv_view = memoryview(pv)
+        start = 0
+        while start < f.size:
+            todo = f.size - start
+            nb = min(nfull, -(-todo // B))
+            npts = nb * B
+            buf, run = self._caller(nb, threads)
+            if todo >= npts:
+                buf.set_arg(0, memoryview(f[start:start + npts]))
+                buf.set_arg(1, pv_view)
+                buf.set_res(0, memoryview(flat[start * width:(start + npts) * width]))
+                run()
+            else:
+                fin = np.full(npts, f[-1])
+                fin[:todo] = f[start:]
+                res = np.empty(npts * width)
+                buf.set_arg(0, memoryview(fin))
+                buf.set_arg(1, pv_view)
+                buf.set_res(0, memoryview(res))
+                run()
+                flat[start * width:] = res[:todo * width]
+            start += npts
+        return H
+
+
+def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, inputs=None,
+                    outputs=None, solver="lu", block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS):
+    """Build a CasADi evaluator of ``H(f) = C_R T^{-1} A + C_X``.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model (sympy ``T``, ``A``, ``C_R``, ``C_X`` in ``s`` and the parameters).
+    backend : {"compiled", "casadi"}
+        Generated C compiled and loaded (default), or CasADi's virtual machine.
+        Without a C compiler ``"compiled"`` falls back to ``"casadi"`` with a warning.
+    source : str
+        Model file name for error messages.
+    cache_dir : str or path, optional
+        Directory of compiled libraries; default :func:`cache_directory`.
+    inputs, outputs : sequence of str or int, optional
+        Columns (input channels) and rows (output channels) of ``H``; default all.
+    solver : str
+        Linear solve, see :func:`build_point_function`.
+    block : int
+        Points per compiled block.
+    compiler : str
+        C compiler command.
+    flags : sequence of str
+        Compiler flags of the shared library.
+
+    Returns
+    -------
+    CasadiEvaluator
+        Callable ``ev(f, param_values, *, threads=1, chunk=8192)`` returning a
+        complex array ``(len(f), n_out, n_in)``; ``f`` in Hz.
+
+    Raises
+    ------
+    ModelError
+        A free symbol of the matrices is neither ``s`` nor a parameter.
+    BackendError
+        An expression cannot be translated, or compilation fails.
+    """
+    if backend not in ("compiled", "casadi"):
+        raise BackendError(f"unknown backend {backend!r} (use 'compiled' or 'casadi')")
+    t0 = time.perf_counter()
+    in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
+    out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
+    point = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver)
+    blk = point.map(_BLOCK_NAME, "serial", int(block), [1], [])
+    cc_path = shutil.which(compiler) if backend == "compiled" else None
+    if backend == "compiled" and cc_path is None:
+        warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
+                      "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=2)
+        backend = "casadi"
+    lib = None
+    fn = blk
+    if backend == "compiled":
+        code = _generate_code(blk)
+        lib, _ = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
+                          tuple(flags))
+        fn = ca.external(_BLOCK_NAME, str(lib))
+    return CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
+                           [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
+                           assembly.parameters, time.perf_counter() - t0, lib, point)
+
+
+# ----------------------------------------------------------------------------
+# standalone C
+# ----------------------------------------------------------------------------
+def _c_ident(name):
+    out = "".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in str(name))
+    if not out or out[0].isdigit():
+        out = "m_" + out
+    return out
+
+
+def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None, outputs=None):
+    """Write a standalone C evaluator ``<name>.c`` and ``<name>.h``.
+
+    The files need only a C99 compiler and the math library
+    (``cc -O2 -c name.c``; link with ``-lm``): no Python, no CasADi.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.
+    out_dir : str or path
+        Output directory (created if missing).
+    name : str
+        Base name of the files and prefix of the C symbols (made a C identifier).
+    source : str
+        Model file name for error messages and the header comment.
+    inputs, outputs : sequence of str or int, optional
+        Input columns and output rows; default all.
+
+    Returns
+    -------
+    (pathlib.Path, pathlib.Path)
+        Paths of the ``.c`` and ``.h`` files.
+    """
+    name = _c_ident(name)
+    in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
+    out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
+    point = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
+                                 name=f"{name}_casadi", split=True)
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "verbose": False,
+                                         "with_export": False})
+    cg.add(point)
+    core = cg.dump()
+    sz_arg, sz_res, sz_iw, sz_w = point.sz_arg(), point.sz_res(), point.sz_iw(), point.sz_w()
+    pout, k = len(out_idx), len(in_idx)
+    up = name.upper()
+    params = [str(s) for s in assembly.parameters]
+    ins = [assembly.inputs[i] for i in in_idx]
+    outs = [assembly.outputs[i] for i in out_idx]
+
+    def c_str_list(xs):
+        return ", ".join('"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"' for x in xs) or "0"
+
+    header = f"""/* {name}.h: frequency response of the model {source}.
+ *
+ * Generated by e2esus.  Build: cc -O2 -c {name}.c   (C99, link with -lm).
+ *
+ *   H(f) = C_R T(s)^-1 A(s) + C_X(s),   s = 2 pi i f
+ *
+ * Calling convention
+ *   f_hz     frequency in Hz;
+ *   params   {len(params)} parameter values, in the order of {name}_parameter_names (SI units):
+ *            {", ".join(params) if params else "(none)"};
+ *   h_re, h_im  arrays of {up}_N_OUTPUTS * {up}_N_INPUTS doubles receiving Re and Im of H,
+ *            row-major (output, input): H[i][j] = h_re[i*{up}_N_INPUTS + j] + i h_im[...],
+ *            the response of output i to input j.
+ *   Outputs (rows): {", ".join(outs)}
+ *   Inputs (columns): {", ".join(ins)}
+ * Return value: 0 on success, nonzero on failure.
+ * The functions are reentrant (all work memory is on the stack).
+ */
+#ifndef {up}_H
+#define {up}_H
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
+#define {up}_N_PARAMS {len(params)}
+#define {up}_N_OUTPUTS {pout}
+#define {up}_N_INPUTS {k}
+
+extern const char *const {name}_parameter_names[];
+extern const char *const {name}_output_names[];
+extern const char *const {name}_input_names[];
+
+/* H at one frequency f_hz (Hz). */
+int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im);
+
+/* H at n frequencies f_hz[0..n-1]; point k is written to
+   h_re[k*N_OUTPUTS*N_INPUTS ...] and h_im[k*N_OUTPUTS*N_INPUTS ...]. */
+int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re, double *h_im);
+
+#ifdef __cplusplus
+}}
+#endif
+#endif
+"""
+    wrapper = f"""
+/* ---- e2esus wrapper ---------------------------------------------------- */
+#include "{name}.h"
+
+const char *const {name}_parameter_names[] = {{{c_str_list(params)}}};
+const char *const {name}_output_names[] = {{{c_str_list(outs)}}};
+const char *const {name}_input_names[] = {{{c_str_list(ins)}}};
+
+int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im) {{
+  const casadi_real *arg[{max(sz_arg, 2)}];
+  casadi_real *res[{max(sz_res, 2)}];
+  casadi_int iw[{max(sz_iw, 1)}];
+  casadi_real w[{max(sz_w, 1)}];
+  arg[0] = &f_hz;
+  arg[1] = params;
+  res[0] = h_re;
+  res[1] = h_im;
+  return {name}_casadi(arg, res, iw, w, 0);
+}}
+
+int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re, double *h_im) {{
+  long i;
+  const long stride = (long){up}_N_OUTPUTS * (long){up}_N_INPUTS;
+  for (i = 0; i < n; ++i) {{
+    int flag = {name}_eval(f_hz[i], params, h_re + i * stride, h_im + i * stride);
+    if (flag) return flag;
+  }}
+  return 0;
+}}
+"""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    c_path, h_path = out_dir / f"{name}.c", out_dir / f"{name}.h"
+    for path, text in ((h_path, header), (c_path, core + wrapper)):
+        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{path.name}.")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    return c_path, h_path

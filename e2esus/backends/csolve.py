@@ -1,0 +1,189 @@
+r"""Sparse complex linear solves in CasADi expressions.
+
+Two ways of computing ``X = T^{-1} B`` from complex pair entries:
+
+:func:`lu_solve`
+    Gaussian elimination written out entry by entry in complex pairs on the
+    sparsity pattern of ``T``, with a static (build-time) pivot order chosen
+    by minimum degree among the rows with a structurally nonzero diagonal.
+    ``T`` is complex symmetric for reciprocal models, and diagonal pivoting
+    in a fill-reducing order is what LDL^T does for such matrices; for the
+    banded chains the order is the natural one and there is no fill-in.  Only
+    the structurally nonzero products appear in the generated code.
+
+:func:`embedded_solve`
+    The real block embedding ``[[Tr, -Ti], [Ti, Tr]] [Xr; Xi] = [Br; Bi]``
+    solved with CasADi's ``solve`` (symbolic QR for ``SX``, or a ``Linsol``
+    plugin for ``MX``).
+
+A pivot that vanishes numerically (not structurally) is not detected by the
+static order; it yields ``inf``/``nan`` in the result rather than a silently
+wrong number.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..errors import BackendError
+from . import casadi_complex as cc
+
+__all__ = ["pivot_order", "lu_solve", "embedded_solve"]
+
+
+def pivot_order(pattern, n):
+    """Minimum-degree diagonal pivot order of an ``n x n`` sparsity pattern.
+
+    Parameters
+    ----------
+    pattern : set of (int, int)
+        Structurally nonzero entries ``(row, col)``.
+    n : int
+        Matrix size.
+
+    Returns
+    -------
+    list of int
+        The rows (and columns) in elimination order.
+
+    Raises
+    ------
+    BackendError
+        If at some step no remaining row has a structurally nonzero diagonal.
+    """
+    rows = {i: set() for i in range(n)}
+    cols = {j: set() for j in range(n)}
+    for i, j in pattern:
+        rows[i].add(j)
+        cols[j].add(i)
+    left = set(range(n))
+    order = []
+    while left:
+        cands = [k for k in left if k in rows[k]]
+        if not cands:
+            raise BackendError(
+                "the linear system has no structurally nonzero diagonal pivot left "
+                f"(rows {sorted(left)[:10]}); a static diagonal pivot order does not exist")
+        # degree: fill-in produced by eliminating k
+        k = min(cands, key=lambda c: ((len(rows[c]) - 1) * (len(cols[c]) - 1), c))
+        order.append(k)
+        left.discard(k)
+        r_k = rows[k] & left
+        c_k = cols[k] & left
+        for i in c_k:
+            rows[i].discard(k)
+            rows[i] |= r_k
+            for j in r_k:
+                cols[j].add(i)
+        for j in r_k:
+            cols[j].discard(k)
+        rows[k] = set()
+        cols[k] = set()
+    return order
+
+
+def lu_solve(T, n, B, ncols, order=None):
+    """Solve ``T X = B`` in complex pairs by sparse Gaussian elimination.
+
+    Parameters
+    ----------
+    T : dict {(i, j): CSX}
+        Structurally nonzero entries of the ``n x n`` matrix.
+    n : int
+        Size of ``T``.
+    B : dict {(i, c): CSX}
+        Structurally nonzero entries of the ``n x ncols`` right-hand side.
+    ncols : int
+        Number of right-hand sides.
+    order : list of int, optional
+        Pivot order; default :func:`pivot_order` of ``T``'s pattern.
+
+    Returns
+    -------
+    dict {(i, c): CSX}
+        Structurally nonzero entries of ``X``.
+    """
+    if order is None:
+        order = pivot_order(set(T), n)
+    rows = {i: {} for i in range(n)}
+    for (i, j), v in T.items():
+        rows[i][j] = v
+    rhs = {i: {} for i in range(n)}
+    for (i, c), v in B.items():
+        rhs[i][c] = v
+    done = set()
+    inv = {}
+    for k in order:
+        piv = rows[k].get(k)
+        if piv is None:
+            raise BackendError(f"structurally zero pivot at row {k}")
+        inv[k] = cc.recip(piv)
+        done.add(k)
+        upper = {j: v for j, v in rows[k].items() if j not in done}
+        for i in list(rows):
+            if i in done or k not in rows[i]:
+                continue
+            lik = cc.mul(rows[i].pop(k), inv[k])
+            ri = rows[i]
+            for j, ukj in upper.items():
+                prod = cc.mul(lik, ukj)
+                ri[j] = cc.sub(ri[j], prod) if j in ri else cc.neg(prod)
+            for c, bkc in rhs[k].items():
+                prod = cc.mul(lik, bkc)
+                rhs[i][c] = cc.sub(rhs[i][c], prod) if c in rhs[i] else cc.neg(prod)
+        # keep only the strictly-later part of row k for back substitution
+        rows[k] = upper
+    X = {}
+    for k in reversed(order):
+        for c in range(ncols):
+            acc = rhs[k].get(c)
+            for j, ukj in rows[k].items():
+                xj = X.get((j, c))
+                if xj is None:
+                    continue
+                prod = cc.mul(ukj, xj)
+                acc = cc.neg(prod) if acc is None else cc.sub(acc, prod)
+            if acc is not None:
+                X[(k, c)] = cc.mul(acc, inv[k])
+    return X
+
+
+def _dense_parts(entries, shape, sym_type=ca.SX):
+    re = sym_type(*shape)
+    im = sym_type(*shape)
+    for (i, j), v in entries.items():
+        re[i, j] = v.re
+        im[i, j] = v.im
+    return re, im
+
+
+def embedded_solve(T, n, B, ncols, linsol=None):
+    """Solve ``T X = B`` through the real block embedding.
+
+    Parameters
+    ----------
+    T, n, B, ncols
+        As for :func:`lu_solve`.
+    linsol : str, optional
+        ``None`` for ``casadi.solve`` on ``SX`` (symbolic QR); otherwise the
+        name of a ``Linsol`` plugin (``"qr"``, ``"ldl"``) used on an ``MX``
+        graph built around the ``SX`` entries.
+
+    Returns
+    -------
+    dict {(i, c): CSX} or (Xr, Xi)
+        For ``linsol=None`` the entries of ``X``; otherwise a function of the
+        entries returning ``MX`` parts ``(Xr, Xi)`` (see the caller).
+    """
+    Tr, Ti = _dense_parts(T, (n, n))
+    Br, Bi = _dense_parts(B, (n, ncols))
+    M = ca.vertcat(ca.horzcat(Tr, -Ti), ca.horzcat(Ti, Tr))
+    rhs = ca.vertcat(Br, Bi)
+    if linsol is None:
+        sol = ca.solve(M, rhs)
+        X = {}
+        for i in range(n):
+            for c in range(ncols):
+                X[(i, c)] = cc.CSX(sol[i, c], sol[n + i, c])
+        return X
+    return M, rhs

@@ -1,0 +1,252 @@
+"""Translation of sympy expressions into complex CasADi expressions.
+
+:class:`Translator` walks a sympy expression tree and builds the equivalent
+:class:`~e2esus.backends.casadi_complex.CSX` (a pair of ``casadi.SX``).  The
+Laplace variable ``s`` becomes ``2j*pi*f`` with ``f`` (Hz) a real ``SX``
+symbol; every parameter Symbol becomes a real ``SX`` symbol.  Translations
+are memoised on the sympy sub-expression, so a sub-expression shared between
+matrix entries (a wire's ``s'``, its ``coth`` and ``csch``, which in turn
+share one exponential) is computed once in the generated code.
+
+Supported nodes: ``Add``, ``Mul``, ``Pow`` (integer, half-integer and other
+real exponents), ``Symbol``, ``Integer``, ``Rational``, ``Float``, ``pi``,
+``E``, ``I``, ``exp``, ``log``, ``sinh``, ``cosh``, ``tanh``, ``coth``,
+``csch``, ``sech``, ``sin``, ``cos``, ``tan``.  Anything else raises
+:class:`~e2esus.errors.BackendError` naming the node.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import sympy as sp
+
+from ..errors import BackendError, ModelError
+from . import casadi_complex as cc
+
+__all__ = ["Translator", "check_symbols"]
+
+
+def check_symbols(exprs, s, parameters, source="<model>"):
+    """Raise :class:`ModelError` naming every free symbol that is neither ``s`` nor a parameter.
+
+    Parameters
+    ----------
+    exprs : iterable of sympy expressions or matrices
+    s : sympy.Symbol
+        The Laplace variable (rad/s).
+    parameters : sequence of sympy.Symbol
+        Declared parameters.
+    source : str
+        Model file name for the error message.
+    """
+    allowed = set(parameters) | {s}
+    free = set()
+    for e in exprs:
+        free |= sp.sympify(e).free_symbols
+    extra = sorted(str(x) for x in free - allowed)
+    if extra:
+        raise ModelError(source, "parameters",
+                         f"undeclared symbol(s) {', '.join(extra)} in the assembled matrices")
+
+
+def _known_nonnegative_real(e) -> bool:
+    """True when sympy's assumptions prove ``e`` real and ``>= 0``."""
+    return bool(e.is_extended_nonnegative) and bool(e.is_real)
+
+
+class Translator:
+    """Memoising sympy -> :class:`CSX` translator.
+
+    Parameters
+    ----------
+    s : sympy.Symbol
+        Laplace variable (rad/s); it is replaced by ``2j*pi*f``.
+    parameters : sequence of sympy.Symbol
+        Parameter Symbols, in the order of the parameter vector ``p``.
+    f : casadi.SX
+        Real 1x1 symbol of the frequency in Hz.
+    p : casadi.SX
+        Real ``len(parameters) x 1`` symbol of the parameter values.
+    source : str
+        Model name for error messages.
+    """
+
+    def __init__(self, s, parameters, f, p, source="<model>"):
+        self.s = s
+        self.parameters = tuple(parameters)
+        self.source = source
+        omega = (2.0 * math.pi) * f
+        self._memo = {s: cc.CSX(0.0, omega)}
+        for k, sym in enumerate(self.parameters):
+            self._memo[sym] = cc.CSX(p[k], 0.0)
+        self._kernels = {}
+
+    # -- public -------------------------------------------------------
+    def __call__(self, expr) -> cc.CSX:
+        """Translate one sympy expression."""
+        expr = sp.sympify(expr)
+        hit = self._memo.get(expr)
+        if hit is not None:
+            return hit
+        out = self._translate(expr)
+        self._memo[expr] = out
+        return out
+
+    # -- dispatch -----------------------------------------------------
+    def _translate(self, e) -> cc.CSX:
+        if e.is_Symbol:
+            raise ModelError(self.source, "parameters",
+                             f"undeclared symbol {e} (neither s nor a parameter)")
+        if e.is_Number:
+            return self._number(e)
+        if e is sp.pi:
+            return cc.CSX(math.pi)
+        if e is sp.E:
+            return cc.CSX(math.e)
+        if e is sp.I:
+            return cc.CSX(0.0, 1.0)
+        if e.is_Add:
+            return self._add(e)
+        if e.is_Mul:
+            return self._mul(e)
+        if e.is_Pow:
+            return self._pow(e.base, e.exp)
+        handler = _FUNCTIONS.get(type(e))
+        if handler is not None:
+            if len(e.args) != 1:
+                raise BackendError(f"cannot translate {type(e).__name__} with {len(e.args)} arguments: {e}")
+            return handler(self, e.args[0])
+        raise BackendError(
+            f"cannot translate sympy node {type(e).__name__} ({e}) to CasADi; supported: Add, Mul, Pow, "
+            "numbers, pi, E, I, exp, log, sinh, cosh, tanh, coth, csch, sech, sin, cos, tan")
+
+    def _number(self, e) -> cc.CSX:
+        if e.is_real and e.is_finite:
+            return cc.CSX(float(e))
+        if e.is_finite and e.is_number:
+            z = complex(e)
+            return cc.CSX(z.real, z.imag)
+        raise BackendError(f"cannot translate the non-finite number {e}")
+
+    def _add(self, e) -> cc.CSX:
+        terms = [self(t) for t in e.args]
+        re = [t.re for t in terms if not cc._is_zero(t.re)]
+        im = [t.im for t in terms if not t.is_real]
+        return cc.CSX(_sum(re), _sum(im))
+
+    def _mul(self, e) -> cc.CSX:
+        # Numerator and denominator factors: one division per product.
+        num, den = [], []
+        for fct in e.args:
+            if fct.is_Pow and fct.exp.is_Number and fct.exp.is_negative:
+                den.append(fct.base if fct.exp == -1 else sp.Pow(fct.base, -fct.exp, evaluate=False))
+            else:
+                num.append(fct)
+        top = _product([self(x) for x in num])
+        if not den:
+            return top
+        bottom = _product([self(x) for x in den])
+        return cc.div(top, bottom)
+
+    def _pow(self, base, ex) -> cc.CSX:
+        if not ex.is_Number:
+            if ex.free_symbols:
+                # b**x = exp(x log b)
+                lb = _FUNCTIONS[sp.log](self, base)
+                return cc.exp(cc.mul(self(ex), lb))
+            ex = sp.nsimplify(ex)
+        if not ex.is_real:
+            z = complex(ex)
+            return cc.exp(cc.mul(cc.CSX(z.real, z.imag), _FUNCTIONS[sp.log](self, base)))
+        if ex.is_Integer:
+            return cc.pow_int(self(base), int(ex))
+        if ex.is_Rational and ex.q == 2:
+            root = self._sqrt(base)
+            return cc.pow_int(root, int(ex.p))
+        b = self(base)
+        if b.is_real and _known_nonnegative_real(base):
+            return cc.CSX(ca.power(b.re, float(ex)), 0.0)
+        return cc.pow_real(b, float(ex))
+
+    def _sqrt(self, base) -> cc.CSX:
+        key = ("sqrt", base)
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        b = self(base)
+        if b.is_real and _known_nonnegative_real(base):
+            out = cc.CSX(ca.sqrt(b.re), 0.0)
+        else:
+            out = cc.sqrt(b)
+        self._memo[key] = out
+        return out
+
+    def kernel(self, arg):
+        """Shared :func:`~e2esus.backends.casadi_complex.hyperbolic_kernel` of a sympy argument."""
+        k = self._kernels.get(arg)
+        if k is None:
+            k = cc.hyperbolic_kernel(self(arg))
+            self._kernels[arg] = k
+        return k
+
+
+def _sum(xs):
+    if not xs:
+        return ca.SX(0.0)
+    out = xs[0]
+    for x in xs[1:]:
+        out = out + x
+    return out
+
+
+def _product(factors):
+    """Product with the real factors multiplied first (real arithmetic)."""
+    if not factors:
+        return cc.CSX(1.0)
+    real = [x.re for x in factors if x.is_real]
+    cplx = [x for x in factors if not x.is_real]
+    acc = None
+    if real:
+        r = real[0]
+        for x in real[1:]:
+            r = r * x
+        acc = cc.CSX(r, 0.0)
+    for z in cplx:
+        acc = z if acc is None else cc.mul(acc, z)
+    return acc
+
+
+def _hyp(fn):
+    def handler(tr, arg):
+        return fn(tr(arg), kernel=tr.kernel(arg))
+    return handler
+
+
+def _plain(fn):
+    def handler(tr, arg):
+        return fn(tr(arg))
+    return handler
+
+
+def _log(tr, arg):
+    a = tr(arg)
+    if a.is_real and _known_nonnegative_real(arg):
+        return cc.CSX(ca.log(a.re), 0.0)
+    return cc.log(a)
+
+
+_FUNCTIONS = {
+    sp.exp: _plain(cc.exp),
+    sp.log: _log,
+    sp.sinh: _hyp(cc.sinh),
+    sp.cosh: _hyp(cc.cosh),
+    sp.tanh: _hyp(cc.tanh),
+    sp.coth: _hyp(cc.coth),
+    sp.csch: _hyp(cc.csch),
+    sp.sech: _hyp(cc.sech),
+    sp.sin: _plain(cc.sin),
+    sp.cos: _plain(cc.cos),
+    sp.tan: _plain(cc.tan),
+}
