@@ -109,6 +109,32 @@ def _parameters(path, data):
     return values
 
 
+def _assumptions(data, path, values):
+    """Sign assumptions for the parameter Symbols, from how the elements use them.
+
+    A parameter used directly as a mass, length, radius, density or tension is
+    declared positive, one used directly as a damping rate non-negative; the
+    value checks enforce the same, so the assumptions are never false and they
+    let sympy keep closed forms tidy (``sqrt(m g)`` rather than ``Abs``).
+    """
+    out = {}
+    for raw in data.get("elements", []) if isinstance(data.get("elements"), list) else []:
+        if not isinstance(raw, dict):
+            continue
+        for k, v in raw.items():
+            if isinstance(v, str) and v.strip() in values:
+                if k in ("mass", "length", "radius", "diameter", "density", "linear_density", "tension"):
+                    out.setdefault(v.strip(), {"positive": True})
+                elif k == "gamma_over_rho":
+                    out.setdefault(v.strip(), {"nonnegative": True})
+    model = data.get("model", {})
+    g = model.get("gravity", "g") if isinstance(model, dict) else "g"
+    if isinstance(g, str) and g in values:
+        out[g] = {"positive": True}
+    # a parameter used both as positive and non-negative is positive
+    return out
+
+
 def build_from_dict(data, source="<model>", params=None):
     """Build a :class:`~e2esus.model.Model` from a parsed model-file dictionary.
 
@@ -140,7 +166,8 @@ def build_from_dict(data, source="<model>", params=None):
         if k not in _MODEL_KEYS:
             raise ModelError(path, f"model.{k}", f"unknown key (known: {', '.join(sorted(_MODEL_KEYS))})")
     values = _parameters(path, data)
-    symbols = {k: sp.Symbol(k, real=True) for k in values}
+    assumptions = _assumptions(data, path, values)
+    symbols = {k: sp.Symbol(k, **assumptions.get(k, {"real": True})) for k in values}
     ctx = _Ctx(path, symbols)
 
     elements_raw = data.get("elements", [])

@@ -49,6 +49,21 @@ def sech(z):
 _MODULES = [{"coth": coth, "csch": csch, "sech": sech}, "numpy"]
 
 
+def _solve_chunk(M):
+    """``C_R T^{-1} A + C_X`` for a batch; an exactly singular ``T`` (an
+    undamped system evaluated on a pole) gives an infinite response there."""
+    try:
+        return M["C_R"] @ np.linalg.solve(M["T"], M["A"]) + M["C_X"]
+    except np.linalg.LinAlgError:
+        out = np.empty(M["C_X"].shape, dtype=complex)
+        for k in range(out.shape[0]):
+            try:
+                out[k] = M["C_R"][k] @ np.linalg.solve(M["T"][k], M["A"][k]) + M["C_X"][k]
+            except np.linalg.LinAlgError:
+                out[k] = np.inf
+        return out
+
+
 class NumpyEvaluator:
     """Batched numpy evaluator of an :class:`~e2esus.assembly.Assembly`.
 
@@ -105,6 +120,5 @@ class NumpyEvaluator:
             if M["T"].shape[1] == 0:
                 H[sl] = M["C_X"]
                 continue
-            RX = np.linalg.solve(M["T"], M["A"])
-            H[sl] = M["C_R"] @ RX + M["C_X"]
+            H[sl] = _solve_chunk(M)
         return H
