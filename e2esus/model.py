@@ -76,6 +76,7 @@ class Model:
         self.drives = dict(drives or {})
         self.joints = [self._joint(j) for j in joints]
         self._requested_outputs = None if outputs is None else list(outputs)
+        self._check_ports()
         self._resolve_tensions()
         self._check_symbols()
         self.check_parameters(self.parameter_values)
@@ -107,6 +108,13 @@ class Model:
             raise ModelError(self.source, "model.connect",
                              f"element {el!r} has no port {port!r} (ports: {', '.join(ports)})")
         return (el, port)
+
+    def _check_ports(self):
+        used = {j.a for j in self.joints} | {j.b for j in self.joints}
+        for el in self.elements:
+            for p in el.ports:
+                if (el.name, p) not in used:
+                    raise ModelError(self.source, f"elements.{el.name}.{p}", "port is not connected to anything")
 
     def _resolve_tensions(self):
         from .elements.wire import Wire
