@@ -31,6 +31,22 @@ __all__ = ["Model"]
 BACKENDS = ("compiled", "casadi", "numpy")
 
 
+def tidy(expr):
+    """Cheap exact simplification of a transfer function built from wires.
+
+    ``coth`` and ``csch`` are rewritten as ``cosh/sinh`` and ``1/sinh``, the
+    result is put over a common denominator, even powers of ``cosh`` are
+    replaced with the identity ``cosh^2 = 1 + sinh^2`` and common factors
+    are cancelled.  Every step is an identity, so the result equals the input.
+    """
+    e = expr.replace(sp.coth, lambda x: sp.cosh(x) / sp.sinh(x))
+    e = e.replace(sp.csch, lambda x: 1 / sp.sinh(x)).replace(sp.sech, lambda x: 1 / sp.cosh(x))
+    e = sp.cancel(sp.together(e))
+    e = e.replace(lambda x: x.is_Pow and isinstance(x.base, sp.cosh) and x.exp.is_Integer and x.exp >= 2,
+                  lambda x: sp.cosh(x.base.args[0]) ** (x.exp % 2) * (1 + sp.sinh(x.base.args[0]) ** 2) ** (x.exp // 2))
+    return sp.factor_terms(sp.cancel(sp.together(e)))
+
+
 class Model:
     """A suspension model.
 
@@ -252,8 +268,11 @@ class Model:
         symbolic : bool
             Keep the parameters as Symbols named as in the model file;
             otherwise substitute their numeric values.
-        simplify : bool
-            Simplify the result (can be slow for large models).
+        simplify : bool or "full"
+            ``True`` (default): rewrite the hyperbolic functions in ``sinh`` and
+            ``cosh``, use ``cosh^2 = 1 + sinh^2`` and cancel common factors
+            (fast at any size); ``"full"``: :func:`sympy.simplify` as well
+            (slow beyond a few reactions); ``False``: the raw solution.
         params : dict, optional
             Parameter overrides (only with ``symbolic=False``).
 
@@ -277,7 +296,9 @@ class Model:
         else:
             expr = CX
         if simplify:
-            expr = sp.simplify(expr) if T.rows <= 4 else sp.together(expr)
+            expr = tidy(expr)
+            if simplify == "full":
+                expr = sp.simplify(expr)
         return expr
 
     # -- numeric responses ------------------------------------------------------

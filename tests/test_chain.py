@@ -130,3 +130,19 @@ def test_condensed_T_matches_seed_eqs_36_to_40():
             a = np.array(M1.evalf(20, subs=sub), dtype=complex)
             b = np.array(M2.evalf(20, subs=sub), dtype=complex)
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
+def test_tensions_are_weight_below():
+    model = e2esus.load_model("models/cella_chain.toml")
+    v = model.parameter_values
+    wire_mass = [v["wire_density"] * np.pi * (v[f"d{k}"] / 2) ** 2 * v[f"l{k}"] for k in range(1, 10)]
+    for k in range(1, 10):
+        below = sum(CELLA[k - 1:]) + sum(wire_mass[k:])
+        got = _wire_tension(model, f"wire{k}")
+        assert got == pytest.approx(v["g"] * below, rel=1e-14)
+
+
+def _wire_tension(model, name):
+    el = next(e for e in model.elements if e.name == name)
+    sub = {model.symbols[k]: val for k, val in model.parameter_values.items()}
+    return float(el.tension.xreplace(sub)) * el.count
