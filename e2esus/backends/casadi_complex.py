@@ -41,7 +41,7 @@ __all__ = [
     "CSX", "as_csx", "add", "sub", "mul", "div", "recip", "neg", "conj", "absval",
     "sqrt", "exp", "expm1", "log", "pow_int", "pow_real",
     "sinh", "cosh", "tanh", "coth", "csch", "sech", "sin", "cos", "tan",
-    "hyperbolic_kernel",
+    "hyperbolic_kernel", "HyperbolicKernel",
 ]
 
 
@@ -63,13 +63,19 @@ class CSX:
     ----------
     re, im : casadi.SX or float
         Real and imaginary parts (1x1).
+    re_nonneg : bool
+        Whether ``re >= 0`` is known (lets the hyperbolic functions skip
+        their sign reduction).
     """
 
-    __slots__ = ("re", "im")
+    __slots__ = ("re", "im", "re_nonneg")
 
-    def __init__(self, re, im=0.0):
+    def __init__(self, re, im=0.0, re_nonneg=False):
         self.re = _sx(re)
         self.im = _sx(im)
+        #: True when ``Re >= 0`` is known at build time (principal square roots,
+        #: their products with nonnegative reals)
+        self.re_nonneg = bool(re_nonneg)
 
     @property
     def is_real(self) -> bool:
@@ -145,9 +151,9 @@ def mul(a: CSX, b: CSX) -> CSX:
     return CSX(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re)
 
 
-def scale(a: CSX, r) -> CSX:
-    """``a * r`` for a real ``r``."""
-    return CSX(a.re * r, a.im * r)
+def scale(a: CSX, r, r_nonneg=False) -> CSX:
+    """``a * r`` for a real ``r`` (``r_nonneg``: ``r >= 0`` is known)."""
+    return CSX(a.re * r, a.im * r, re_nonneg=a.re_nonneg and r_nonneg)
 
 
 def div(a: CSX, b: CSX) -> CSX:
@@ -184,8 +190,24 @@ def div(a: CSX, b: CSX) -> CSX:
 
 
 def recip(b: CSX) -> CSX:
-    """``1 / b`` (Smith's algorithm)."""
-    return div(CSX(1.0, 0.0), b)
+    """``1 / b`` by Smith's algorithm.
+
+    With ``big = |c| >= |d|`` (``b = c + i d``), ``r = d/c`` or ``c/d`` and
+    ``inv = 1/(c + d r)`` or ``1/(c r + d)``, the result is ``(inv, -r inv)``
+    or ``(r inv, -inv)``.
+    """
+    if b.is_real:
+        return CSX(1.0 / b.re, 0.0)
+    if _is_zero(b.re):
+        return CSX(0.0, -1.0 / b.im)
+    c, d = b.re, b.im
+    big = ca.fabs(c) >= ca.fabs(d)
+    p = ca.if_else(big, c, d)
+    q = ca.if_else(big, d, c)
+    r = q / p
+    inv = 1.0 / (p + q * r)
+    t = r * inv
+    return CSX(ca.if_else(big, inv, t), -ca.if_else(big, t, inv))
 
 
 def absval(a: CSX):
@@ -208,7 +230,7 @@ def sqrt(a: CSX) -> CSX:
         x = a.re
         t = ca.sqrt(ca.fabs(x))
         nonneg = x >= 0
-        return CSX(ca.if_else(nonneg, t, 0.0), ca.if_else(nonneg, 0.0, t))
+        return CSX(ca.if_else(nonneg, t, 0.0), ca.if_else(nonneg, 0.0, t), re_nonneg=True)
     x, y = a.re, a.im
     t = ca.sqrt((ca.fabs(x) + absval(a)) * 0.5)
     # t == 0 only for a == 0, where the other component is 0 as well
@@ -216,7 +238,7 @@ def sqrt(a: CSX) -> CSX:
     nonneg = x >= 0
     re = ca.if_else(nonneg, t, other)
     im = ca.if_else(nonneg, other, t)
-    return CSX(re, ca.copysign(im, y))
+    return CSX(re, ca.copysign(im, y), re_nonneg=True)
 
 
 def exp(a: CSX) -> CSX:
@@ -282,28 +304,33 @@ def hyperbolic_kernel(z: CSX):
 
     Returns
     -------
-    sgn : casadi.SX
-        ``+1`` if ``Re z >= 0`` else ``-1``; ``w = sgn z`` has ``Re w >= 0``.
-    q : CSX
-        ``1 - exp(-2w)``, relatively accurate for small ``|w|``.
-    e1 : CSX
-        ``exp(-w)``.
+    HyperbolicKernel
+        ``(sgn, q, e1)`` with ``sgn = +1`` if ``Re z >= 0`` else ``-1``
+        (``w = sgn z`` has ``Re w >= 0``), ``q = 1 - exp(-2w)`` (relatively
+        accurate for small ``|w|``) and ``e1 = exp(-w)``; the reciprocals of
+        ``q`` and ``2 - q`` are computed on first use and shared.
     """
     if z.is_real:
         x = z.re
-        sgn = ca.if_else(x >= 0, 1.0, -1.0)
-        a = ca.fabs(x)
+        if z.re_nonneg:
+            sgn, a = ca.SX(1.0), x
+        else:
+            sgn = ca.if_else(x >= 0, 1.0, -1.0)
+            a = ca.fabs(x)
         em1 = ca.expm1(-a)                # exp(-a) - 1
         q = -(em1 * (em1 + 2.0))          # 1 - exp(-2a)
-        return sgn, CSX(q, 0.0), CSX(1.0 + em1, 0.0)
+        return HyperbolicKernel(sgn, CSX(q, 0.0), CSX(1.0 + em1, 0.0))
     if _is_zero(z.re):
         # w = i y (sign of Re is +0): q = 1 - exp(-2iy) = 2 sin y (sin y + i cos y)
         y = z.im
         sy, cy = ca.sin(y), ca.cos(y)
-        return ca.SX(1.0), CSX(2.0 * sy * sy, 2.0 * sy * cy), CSX(cy, -sy)
-    sgn = ca.if_else(z.re >= 0, 1.0, -1.0)
-    a = ca.fabs(z.re)
-    b = sgn * z.im
+        return HyperbolicKernel(ca.SX(1.0), CSX(2.0 * sy * sy, 2.0 * sy * cy), CSX(cy, -sy))
+    if z.re_nonneg:
+        sgn, a, b = ca.SX(1.0), z.re, z.im
+    else:
+        sgn = ca.if_else(z.re >= 0, 1.0, -1.0)
+        a = ca.fabs(z.re)
+        b = sgn * z.im
     # exp(-w) = exp(-a) (cos b - i sin b); 1 - exp(-2w) = -expm1(-2a - 2ib)
     em1 = ca.expm1(-a)
     em2 = em1 * (em1 + 2.0)               # expm1(-2a)
@@ -313,7 +340,7 @@ def hyperbolic_kernel(z: CSX):
     q_re = two_s2 - em2 * (1.0 - two_s2)
     q_im = (1.0 + em2) * (2.0 * sb * cb)
     e = 1.0 + em1
-    return sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb)
+    return HyperbolicKernel(sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb))
 
 
 def _odd(sgn, v: CSX) -> CSX:
@@ -322,40 +349,79 @@ def _odd(sgn, v: CSX) -> CSX:
     return CSX(sgn * v.re, sgn * v.im)
 
 
+class HyperbolicKernel:
+    """``(sgn, q, e1)`` of :func:`hyperbolic_kernel`, with shared reciprocals."""
+
+    __slots__ = ("sgn", "q", "e1", "_inv_q", "_inv_p", "_inv_e1")
+
+    def __init__(self, sgn, q, e1):
+        self.sgn, self.q, self.e1 = sgn, q, e1
+        self._inv_q = self._inv_p = self._inv_e1 = None
+
+    def __iter__(self):
+        return iter((self.sgn, self.q, self.e1))
+
+    @property
+    def p(self) -> CSX:
+        """``2 - q = 1 + exp(-2w)``."""
+        return sub(CSX(2.0), self.q)
+
+    @property
+    def inv_q(self) -> CSX:
+        """``1/q``."""
+        if self._inv_q is None:
+            self._inv_q = recip(self.q)
+        return self._inv_q
+
+    @property
+    def inv_p(self) -> CSX:
+        """``1/(2 - q)``."""
+        if self._inv_p is None:
+            self._inv_p = recip(self.p)
+        return self._inv_p
+
+    @property
+    def inv_2e1(self) -> CSX:
+        """``1/(2 exp(-w))``."""
+        if self._inv_e1 is None:
+            self._inv_e1 = recip(scale(self.e1, 2.0))
+        return self._inv_e1
+
+
 def tanh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic tangent, ``q/(2-q)``."""
-    sgn, q, _ = kernel or hyperbolic_kernel(z)
-    return _odd(sgn, div(q, sub(CSX(2.0), q)))
+    k = kernel or hyperbolic_kernel(z)
+    return _odd(k.sgn, mul(k.q, k.inv_p))
 
 
 def coth(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cotangent, ``(2-q)/q``."""
-    sgn, q, _ = kernel or hyperbolic_kernel(z)
-    return _odd(sgn, div(sub(CSX(2.0), q), q))
+    k = kernel or hyperbolic_kernel(z)
+    return _odd(k.sgn, mul(k.p, k.inv_q))
 
 
 def csch(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cosecant, ``2 exp(-w)/q``."""
-    sgn, q, e1 = kernel or hyperbolic_kernel(z)
-    return _odd(sgn, div(scale(e1, 2.0), q))
+    k = kernel or hyperbolic_kernel(z)
+    return _odd(k.sgn, mul(scale(k.e1, 2.0), k.inv_q))
 
 
 def sech(z: CSX, kernel=None) -> CSX:
     """Hyperbolic secant, ``2 exp(-w)/(2-q)``."""
-    _, q, e1 = kernel or hyperbolic_kernel(z)
-    return div(scale(e1, 2.0), sub(CSX(2.0), q))
+    k = kernel or hyperbolic_kernel(z)
+    return mul(scale(k.e1, 2.0), k.inv_p)
 
 
 def sinh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic sine, ``q/(2 exp(-w))`` (overflows only where ``sinh`` does)."""
-    sgn, q, e1 = kernel or hyperbolic_kernel(z)
-    return _odd(sgn, div(q, scale(e1, 2.0)))
+    k = kernel or hyperbolic_kernel(z)
+    return _odd(k.sgn, mul(k.q, k.inv_2e1))
 
 
 def cosh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cosine, ``(2-q)/(2 exp(-w))``."""
-    _, q, e1 = kernel or hyperbolic_kernel(z)
-    return div(sub(CSX(2.0), q), scale(e1, 2.0))
+    k = kernel or hyperbolic_kernel(z)
+    return mul(k.p, k.inv_2e1)
 
 
 def _times_i(z: CSX) -> CSX:

@@ -52,7 +52,7 @@ __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "cache_
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
-COMPILE_FLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC")
+COMPILE_FLAGS = ("-O3", "-fno-math-errno", "-fno-semantic-interposition", "-shared", "-fPIC")
 
 #: Points per compiled block (the generated code loops over a block).
 DEFAULT_BLOCK = 64
@@ -96,8 +96,45 @@ def _entries(M, tr, rows=None, cols=None):
     return out
 
 
+class PointFunctions:
+    """The two CasADi functions of one frequency point.
+
+    Attributes
+    ----------
+    prep : casadi.Function
+        ``prep(p) -> c``: the parameter-only sub-expressions (computed once per
+        parameter vector).
+    point : casadi.Function
+        ``point(f, c) -> H`` at one frequency ``f`` (Hz).
+    shape : (int, int)
+        ``(n_out, n_in)``.
+    """
+
+    def __init__(self, prep, point, shape):
+        self.prep = prep
+        self.point = point
+        self.shape = tuple(shape)
+
+    def composed(self, name=_FUNC_NAME):
+        """``(f, p) -> H`` as one ``MX`` function."""
+        f = ca.MX.sym("f")
+        p = ca.MX.sym("p", self.prep.size1_in(0))
+        outs = self.point(f, self.prep(p))
+        outs = outs if isinstance(outs, (list, tuple)) else [outs]
+        return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
+
+    def block(self, size, name=_BLOCK_NAME):
+        """``(f[1 x size], p) -> H[:, size]``: ``size`` points sharing one ``prep``."""
+        f = ca.MX.sym("f", 1, size)
+        p = ca.MX.sym("p", self.prep.size1_in(0))
+        mapped = self.point.map(f"{name}_map", "serial", int(size), [1], [])
+        outs = mapped(f, self.prep(p))
+        outs = outs if isinstance(outs, (list, tuple)) else [outs]
+        return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
+
+
 def build_point_function(assembly, *, source="<model>", inputs=None, outputs=None, solver="lu",
-                         name=_FUNC_NAME, split=False):
+                         name=_FUNC_NAME, split=False, parts=False):
     """The CasADi function of one frequency point.
 
     Parameters
@@ -117,10 +154,13 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
         If True the function has two outputs ``H_re`` and ``H_im`` of shape
         ``(n_out, n_in)``; otherwise one vector ``H`` of length
         ``2*n_out*n_in`` with Re and Im interleaved, row-major (output, input).
+    parts : bool
+        Return the :class:`PointFunctions` (parameter-only part separated)
+        instead of one function.
 
     Returns
     -------
-    casadi.Function
+    casadi.Function or PointFunctions
         ``(f [Hz], p) -> H``.
     """
     check_symbols([assembly.T, assembly.A, assembly.C_R, assembly.C_X], assembly.s,
@@ -131,18 +171,22 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     k, pout = len(in_idx), len(out_idx)
     f = ca.SX.sym("f")
     p = ca.SX.sym("p", len(assembly.parameters))
-    tr = Translator(assembly.s, assembly.parameters, f, p, source)
+    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True)
 
     T = _entries(assembly.T, tr)
     A = _entries(assembly.A, tr, cols=in_idx)
     CR = _entries(assembly.C_R, tr, rows=out_idx)
     CX = _entries(assembly.C_X, tr, rows=out_idx, cols=in_idx)
+    c = ca.vertcat(*tr.hoisted_symbols) if tr.hoisted_symbols else ca.SX(0, 1)
+    prep_out = ca.vertcat(*tr.hoisted_values) if tr.hoisted_values else ca.SX(0, 1)
+    prep = ca.Function(f"{name}_prep", [p], [ca.cse(ca.densify(prep_out))], ["p"], ["c"])
 
     H = {key: v for key, v in CX.items()}
 
     def accumulate(i, j, v):
         H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
 
+    point = None
     if n and CR and A:
         if solver == "lu":
             if pout < k:
@@ -162,35 +206,39 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
                 for (i, r), v in CR.items():
                     by_col.setdefault(r, []).append((i, v))
                 for (r, b), x in X.items():
-                    for i, c in by_col.get(r, ()):
-                        accumulate(i, b, cc.mul(c, x))
+                    for i, cval in by_col.get(r, ()):
+                        accumulate(i, b, cc.mul(cval, x))
         elif solver == "embed-sx":
             X = embedded_solve(T, n, A, k)
             for (r, b), x in X.items():
-                for (i, rr), c in CR.items():
+                for (i, rr), cval in CR.items():
                     if rr == r:
-                        accumulate(i, b, cc.mul(c, x))
+                        accumulate(i, b, cc.mul(cval, x))
         elif solver in ("embed-qr", "embed-ldl"):
-            return _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, solver[6:], name, split)
+            point = _embedded_mx_function(T, n, A, k, CR, CX, pout, f, c, solver[6:], name, split)
         else:
             raise BackendError(f"unknown solver {solver!r} (use 'lu', 'embed-sx', 'embed-qr' or 'embed-ldl')")
 
-    zero = ca.SX(0.0)
-    re = ca.SX(pout, k)
-    im = ca.SX(pout, k)
-    flat = []
-    for i in range(pout):
-        for b in range(k):
-            v = H.get((i, b))
-            r_, i_ = (v.re, v.im) if v is not None else (zero, zero)
-            re[i, b] = r_
-            im[i, b] = i_
-            flat += [r_, i_]
-    if split:
-        re, im = ca.cse([ca.densify(re), ca.densify(im)])
-        return ca.Function(name, [f, p], [re, im], ["f", "p"], ["H_re", "H_im"])
-    out = ca.cse(ca.densify(ca.vertcat(*flat))) if flat else ca.SX(0, 1)
-    return ca.Function(name, [f, p], [out], ["f", "p"], ["H"])
+    if point is None:
+        zero = ca.SX(0.0)
+        re = ca.SX(pout, k)
+        im = ca.SX(pout, k)
+        flat = []
+        for i in range(pout):
+            for b in range(k):
+                v = H.get((i, b))
+                r_, i_ = (v.re, v.im) if v is not None else (zero, zero)
+                re[i, b] = r_
+                im[i, b] = i_
+                flat += [r_, i_]
+        if split:
+            re, im = ca.cse([ca.densify(re), ca.densify(im)])
+            point = ca.Function(name, [f, c], [re, im], ["f", "c"], ["H_re", "H_im"])
+        else:
+            out = ca.cse(ca.densify(ca.vertcat(*flat))) if flat else ca.SX(0, 1)
+            point = ca.Function(name, [f, c], [out], ["f", "c"], ["H"])
+    pf = PointFunctions(prep, point, (pout, k))
+    return pf if parts else pf.composed(name)
 
 
 def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
@@ -199,16 +247,16 @@ def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
     CXr, CXi = _parts(CX, (pout, k))
     g = ca.Function("entries", [f, p], [M, rhs, CRr, CRi, CXr, CXi])
     fm = ca.MX.sym("f")
-    pm = ca.MX.sym("p", p.numel())
+    pm = ca.MX.sym("c", p.numel())
     Mm, rm, crr, cri, cxr, cxi = g(fm, pm)
     sol = ca.solve(Mm, rm, plugin)
     xr, xi = sol[:n, :], sol[n:, :]
     hr = ca.mtimes(crr, xr) - ca.mtimes(cri, xi) + cxr
     hi = ca.mtimes(crr, xi) + ca.mtimes(cri, xr) + cxi
     if split:
-        return ca.Function(name, [fm, pm], [ca.densify(hr), ca.densify(hi)], ["f", "p"], ["H_re", "H_im"])
+        return ca.Function(name, [fm, pm], [ca.densify(hr), ca.densify(hi)], ["f", "c"], ["H_re", "H_im"])
     inter = ca.reshape(ca.vertcat(ca.reshape(hr.T, 1, -1), ca.reshape(hi.T, 1, -1)), -1, 1)
-    return ca.Function(name, [fm, pm], [ca.densify(inter)], ["f", "p"], ["H"])
+    return ca.Function(name, [fm, pm], [ca.densify(inter)], ["f", "c"], ["H"])
 
 
 def _parts(entries, shape):
@@ -435,8 +483,10 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     t0 = time.perf_counter()
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
-    point = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver)
-    blk = point.map(_BLOCK_NAME, "serial", int(block), [1], [])
+    parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver,
+                                 parts=True)
+    blk = parts.block(int(block))
+    point = parts.composed()
     cc_path = shutil.which(compiler) if backend == "compiled" else None
     if backend == "compiled" and cc_path is None:
         warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "

@@ -64,7 +64,8 @@ def pivot_order(pattern, n):
             raise BackendError(
                 "the linear system has no structurally nonzero diagonal pivot left "
                 f"(rows {sorted(left)[:10]}); a static diagonal pivot order does not exist")
-        # degree: fill-in produced by eliminating k
+        # least fill-in first, ties by index (a band is eliminated top to bottom;
+        # eliminating it from both ends at once measured slower)
         k = min(cands, key=lambda c: ((len(rows[c]) - 1) * (len(cols[c]) - 1), c))
         order.append(k)
         left.discard(k)

@@ -65,23 +65,38 @@ class Translator:
         Laplace variable (rad/s); it is replaced by ``2j*pi*f``.
     parameters : sequence of sympy.Symbol
         Parameter Symbols, in the order of the parameter vector ``p``.
-    f : casadi.SX
-        Real 1x1 symbol of the frequency in Hz.
+    f : casadi.SX or None
+        Real 1x1 symbol of the frequency in Hz (``None``: ``s`` may not occur).
     p : casadi.SX
         Real ``len(parameters) x 1`` symbol of the parameter values.
     source : str
         Model name for error messages.
+    hoist : bool
+        If True, every maximal sub-expression free of ``s`` (the parameter-only
+        part of the model: wave impedances, tensions, ``1/m``) is translated
+        in ``p`` into :attr:`hoisted_values` and replaced by a fresh symbol of
+        :attr:`hoisted_symbols`, so that a sweep computes it once per
+        parameter vector rather than once per frequency.
     """
 
-    def __init__(self, s, parameters, f, p, source="<model>"):
+    def __init__(self, s, parameters, f, p, source="<model>", hoist=False):
         self.s = s
         self.parameters = tuple(parameters)
         self.source = source
-        omega = (2.0 * math.pi) * f
-        self._memo = {s: cc.CSX(0.0, omega)}
-        for k, sym in enumerate(self.parameters):
-            self._memo[sym] = cc.CSX(p[k], 0.0)
+        self.hoist = bool(hoist)
+        self._memo = {}
+        if f is not None:
+            self._memo[s] = cc.CSX(0.0, (2.0 * math.pi) * f)
         self._kernels = {}
+        #: parameter-only expressions (SX in ``p``) replaced by the symbols ``hoisted_symbols``
+        self.hoisted_values = []
+        #: real SX symbols standing for :attr:`hoisted_values` in the translated expressions
+        self.hoisted_symbols = []
+        if self.hoist:
+            self._inner = Translator(s, parameters, None, p, source, hoist=False)
+        else:
+            for k, sym in enumerate(self.parameters):
+                self._memo[sym] = cc.CSX(p[k], 0.0)
 
     # -- public -------------------------------------------------------
     def __call__(self, expr) -> cc.CSX:
@@ -90,9 +105,39 @@ class Translator:
         hit = self._memo.get(expr)
         if hit is not None:
             return hit
-        out = self._translate(expr)
+        if self.hoist and not expr.is_Number and not expr.has(self.s):
+            out = self._hoisted(expr)
+        else:
+            out = self._translate(expr)
         self._memo[expr] = out
         return out
+
+    def _hoisted(self, expr) -> cc.CSX:
+        """A symbol standing for the parameter-only expression ``expr``."""
+        v = self._inner(expr)
+        nonneg = v.is_real and _known_nonnegative_real(expr)
+        if isinstance(v.re, ca.SX) and v.re.is_constant() and v.is_real:
+            return cc.CSX(v.re, 0.0, re_nonneg=nonneg)
+        parts = []
+        for part in (v.re, v.im):
+            if cc._is_zero(part):
+                parts.append(ca.SX(0.0))
+                continue
+            sym = ca.SX.sym(f"c{len(self.hoisted_symbols)}")
+            self.hoisted_symbols.append(sym)
+            self.hoisted_values.append(part)
+            parts.append(sym)
+        return cc.CSX(parts[0], parts[1], re_nonneg=nonneg)
+
+    def _group(self, args):
+        """Combine the parameter-only arguments of an Add/Mul into one hoisted node."""
+        if not self.hoist:
+            return list(args)
+        free = [a for a in args if not a.is_Number and not a.has(self.s)]
+        if len(free) < 2:
+            return list(args)
+        rest = [a for a in args if a.is_Number or a.has(self.s)]
+        return rest, free
 
     # -- dispatch -----------------------------------------------------
     def _translate(self, e) -> cc.CSX:
@@ -102,9 +147,9 @@ class Translator:
         if e.is_Number:
             return self._number(e)
         if e is sp.pi:
-            return cc.CSX(math.pi)
+            return cc.CSX(math.pi, 0.0, re_nonneg=True)
         if e is sp.E:
-            return cc.CSX(math.e)
+            return cc.CSX(math.e, 0.0, re_nonneg=True)
         if e is sp.I:
             return cc.CSX(0.0, 1.0)
         if e.is_Add:
@@ -124,31 +169,72 @@ class Translator:
 
     def _number(self, e) -> cc.CSX:
         if e.is_real and e.is_finite:
-            return cc.CSX(float(e))
+            return cc.CSX(float(e), 0.0, re_nonneg=bool(e >= 0))
         if e.is_finite and e.is_number:
             z = complex(e)
             return cc.CSX(z.real, z.imag)
         raise BackendError(f"cannot translate the non-finite number {e}")
 
     def _add(self, e) -> cc.CSX:
-        terms = [self(t) for t in e.args]
+        args = self._group(e.args)
+        if isinstance(args, tuple):
+            rest, free = args
+            args = rest + [sp.Add(*free)]
+        terms = [self(t) for t in args]
         re = [t.re for t in terms if not cc._is_zero(t.re)]
         im = [t.im for t in terms if not t.is_real]
         return cc.CSX(_sum(re), _sum(im))
 
     def _mul(self, e) -> cc.CSX:
-        # Numerator and denominator factors: one division per product.
-        num, den = [], []
-        for fct in e.args:
+        # Real factors are multiplied (and divided) in real arithmetic; every
+        # complex denominator factor becomes a memoised reciprocal, so that a
+        # factor shared by many entries (a wire's s') is inverted once.
+        real_num, real_den, cplx = [], [], []
+        nonneg = True  # the real factor is known to be >= 0
+        args = self._group(e.args)
+        if isinstance(args, tuple):
+            rest, free = args
+            args = rest + [sp.Mul(*free)]
+        for fct in args:
             if fct.is_Pow and fct.exp.is_Number and fct.exp.is_negative:
-                den.append(fct.base if fct.exp == -1 else sp.Pow(fct.base, -fct.exp, evaluate=False))
+                base = fct.base if fct.exp == -1 else sp.Pow(fct.base, -fct.exp, evaluate=False)
+                v = self(base)
+                if v.is_real:
+                    real_den.append(v.re)
+                    nonneg = nonneg and v.re_nonneg
+                else:
+                    cplx.append(self._recip(base, v))
             else:
-                num.append(fct)
-        top = _product([self(x) for x in num])
-        if not den:
-            return top
-        bottom = _product([self(x) for x in den])
-        return cc.div(top, bottom)
+                v = self(fct)
+                if v.is_real:
+                    real_num.append(v.re)
+                    nonneg = nonneg and v.re_nonneg
+                else:
+                    cplx.append(v)
+        acc = None
+        if real_num:
+            acc = _rprod(real_num)
+        if real_den:
+            d = _rprod(real_den)
+            acc = 1.0 / d if acc is None else acc / d
+        if acc is None:
+            out = cplx[0] if cplx else cc.CSX(1.0, 0.0, re_nonneg=True)
+            rest_c = cplx[1:]
+        elif len(cplx) == 1:
+            return cc.scale(cplx[0], acc, nonneg)
+        else:
+            out = cc.CSX(acc, 0.0, re_nonneg=nonneg)
+            rest_c = cplx
+        for z in rest_c:
+            out = cc.mul(out, z)
+        return out
+
+    def _recip(self, base, value) -> cc.CSX:
+        key = ("recip", base)
+        hit = self._memo.get(key)
+        if hit is None:
+            hit = self._memo[key] = cc.recip(value)
+        return hit
 
     def _pow(self, base, ex) -> cc.CSX:
         if not ex.is_Number:
@@ -164,7 +250,7 @@ class Translator:
             return cc.pow_int(self(base), int(ex))
         if ex.is_Rational and ex.q == 2:
             root = self._sqrt(base)
-            return cc.pow_int(root, int(ex.p))
+            return root if ex.p == 1 else cc.pow_int(root, int(ex.p))
         b = self(base)
         if b.is_real and _known_nonnegative_real(base):
             return cc.CSX(ca.power(b.re, float(ex)), 0.0)
@@ -198,6 +284,13 @@ def _sum(xs):
     out = xs[0]
     for x in xs[1:]:
         out = out + x
+    return out
+
+
+def _rprod(xs):
+    out = xs[0]
+    for x in xs[1:]:
+        out = out * x
     return out
 
 
