@@ -317,9 +317,7 @@ def hyperbolic_kernel(z: CSX):
         else:
             sgn = ca.if_else(x >= 0, 1.0, -1.0)
             a = ca.fabs(x)
-        em1 = ca.expm1(-a)                # exp(-a) - 1
-        q = -(em1 * (em1 + 2.0))          # 1 - exp(-2a)
-        return HyperbolicKernel(sgn, CSX(q, 0.0), CSX(1.0 + em1, 0.0))
+        return HyperbolicKernel(sgn, CSX(-ca.expm1(-2.0 * a), 0.0), CSX(ca.exp(-a), 0.0))
     if _is_zero(z.re):
         # w = i y (sign of Re is +0): q = 1 - exp(-2iy) = 2 sin y (sin y + i cos y)
         y = z.im
@@ -331,15 +329,15 @@ def hyperbolic_kernel(z: CSX):
         sgn = ca.if_else(z.re >= 0, 1.0, -1.0)
         a = ca.fabs(z.re)
         b = sgn * z.im
-    # exp(-w) = exp(-a) (cos b - i sin b); 1 - exp(-2w) = -expm1(-2a - 2ib)
-    em1 = ca.expm1(-a)
-    em2 = em1 * (em1 + 2.0)               # expm1(-2a)
+    # exp(-w) = e (cos b - i sin b) with e = exp(-a) (relatively accurate for any a);
+    # 1 - exp(-2w) = -expm1(-2a - 2ib) with expm1(-2a) for small a
+    e = ca.exp(-a)
+    em2 = ca.expm1(-2.0 * a)
     sb, cb = ca.sin(b), ca.cos(b)
     two_s2 = 2.0 * sb * sb                # 1 - cos 2b
     # expm1(-2a - 2ib) = em2 cos 2b - 2 sin^2 b  - i exp(-2a) sin 2b
     q_re = two_s2 - em2 * (1.0 - two_s2)
-    q_im = (1.0 + em2) * (2.0 * sb * cb)
-    e = 1.0 + em1
+    q_im = (e * e) * (2.0 * sb * cb)
     return HyperbolicKernel(sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb))
 
 
