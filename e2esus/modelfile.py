@@ -28,7 +28,7 @@ _FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.
 #: element type -> (required keys, optional keys)
 ELEMENT_TYPES = {
     "mass": ({"mass"}, {"force"}),
-    "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count"}),
+    "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count", "modes"}),
     "displacement": (set(), set()),
 }
 
@@ -227,7 +227,10 @@ def build_from_dict(data, source="<model>", params=None):
             count = raw.get("count", 1)
             if isinstance(count, bool) or not isinstance(count, int) or count < 1:
                 raise ModelError(path, f"{key}.count", f"count must be a positive integer, got {count!r}")
-            elements.append(Wire(name, length, rho, gr, tension=tension, count=count))
+            modes = raw.get("modes")
+            if modes is not None and (isinstance(modes, bool) or not isinstance(modes, int) or modes < 1):
+                raise ModelError(path, f"{key}.modes", f"modes must be a positive integer, got {modes!r}")
+            elements.append(Wire(name, length, rho, gr, tension=tension, count=count, modes=modes))
 
     connect = model.get("connect")
     if not isinstance(connect, list) or not connect:

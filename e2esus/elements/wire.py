@@ -47,6 +47,25 @@ The port accelerations are ``s^2`` times the displacements, so the stamp is
 ``count`` identical wires in parallel share the load equally; they are the
 same element with ``T`` and ``rho`` multiplied by ``count`` (the wave speed
 is unchanged).
+
+Chosen modes
+------------
+With ``x = s'l`` the Mittag-Leffler expansions
+
+.. math::
+
+    \frac{\coth x}{x} = \frac{1}{x^2} + \sum_{n\ge1}\frac{2}{x^2 + n^2\pi^2},\qquad
+    \frac{\operatorname{csch} x}{x} = \frac{1}{x^2} + \sum_{n\ge1}\frac{2(-1)^n}{x^2 + n^2\pi^2}
+
+write the compliances ``(l/T) coth(x)/x`` and ``(l/T) csch(x)/x`` as a sum
+over the free-free modes of the wire: the rigid mode ``1/x^2`` and the
+violin modes ``x^2 + n^2 pi^2 = 0``, i.e. ``s^2 + (gamma/rho) s + (n pi a/l)^2 = 0``.
+``modes = K`` keeps the first ``K`` and replaces the rest by their value at
+``x = 0`` (the static, residual-flexibility term), using
+``sum_{n>K} 2/(n pi)^2 = 1/3 - (2/pi^2) sum_{n<=K} 1/n^2`` and
+``sum_{n>K} 2(-1)^n/(n pi)^2 = -1/6 - (2/pi^2) sum_{n<=K} (-1)^n/n^2``.
+The truncated compliance is then rational in ``s``, exact at ``s = 0`` and
+in error by ``O(x^2/K^3)`` below the ``(K+1)``-th mode.
 """
 
 from __future__ import annotations
@@ -76,6 +95,9 @@ class Wire(Element):
         weight hanging below the wire (see :mod:`e2esus.model`).
     count : int
         Number of identical wires in parallel.
+    modes : int, optional
+        Keep only the first ``modes`` violin modes (plus the rigid mode and
+        the static residual): a rational Green's function.  ``None``: exact.
 
     Notes
     -----
@@ -85,8 +107,9 @@ class Wire(Element):
     kind = "wire"
     port_names = ("top", "bottom")
 
-    def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1):
+    def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1, modes=None):
         super().__init__(name)
+        self.modes = None if modes is None else int(modes)
         self.length = sp.sympify(length)
         self.rho = sp.sympify(linear_density)
         self.gamma_over_rho = sp.sympify(gamma_over_rho)
@@ -128,10 +151,23 @@ class Wire(Element):
         displacement of the same end, ``C_cross = csch(s'l)/(T s')`` to the
         other end (seed eqs. 12-13 times ``a^2/T``).
         """
-        sprime = self.s_prime(s)
         Ttot = self.count * self.tension
+        if self.modes is not None:
+            return self._modal_compliances(s, Ttot)
+        sprime = self.s_prime(s)
         x = sprime * self.length
         return sp.coth(x) / (Ttot * sprime), sp.csch(x) / (Ttot * sprime)
+
+    def _modal_compliances(self, s, Ttot):
+        """Truncated modal expansion of the compliances (see the module notes)."""
+        K = self.modes
+        x2 = self.length**2 * (s**2 + self.gamma_over_rho * s) * self.rho / self.tension
+        res_same = sp.Rational(1, 3) - 2 / sp.pi**2 * sum(sp.Rational(1, n**2) for n in range(1, K + 1))
+        res_cross = -sp.Rational(1, 6) - 2 / sp.pi**2 * sum(sp.Rational((-1) ** n, n**2) for n in range(1, K + 1))
+        same = 1 / x2 + res_same + sum(2 / (x2 + n**2 * sp.pi**2) for n in range(1, K + 1))
+        cross = 1 / x2 + res_cross + sum(2 * (-1) ** n / (x2 + n**2 * sp.pi**2) for n in range(1, K + 1))
+        scale = self.length / Ttot
+        return scale * same, scale * cross
 
     def stamp(self, s):
         same, cross = self.compliances(s)
