@@ -363,6 +363,17 @@ class Model:
             parameters=self._merged(params), model=self.name,
         )
 
+    def modes(self, fmin=0.1, fmax=1000.0, params=None, damping=None, shapes=True):
+        """Resonances between ``fmin`` and ``fmax`` (Hz): zeros of ``det T(s)``.
+
+        See :func:`e2esus.analysis.modes.find_modes`; returns a
+        :class:`~e2esus.analysis.modes.ModeTable` (frequency in Hz, Q, label
+        of the dominant degree of freedom, mode shape on the outputs).
+        """
+        from .analysis.modes import find_modes
+
+        return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes)
+
     # -- derived quantities ------------------------------------------------------
     def derived(self, params=None):
         """Derived quantities of every element (SI units) as a nested dict."""

@@ -1,0 +1,576 @@
+r"""Resonances of a model: the zeros of :math:`\det T(s)`.
+
+A free vibration is a non-zero set of reactions with no input, ``T(s) R = 0``;
+the resonances are therefore the zeros of ``det T(s)`` (the poles of every
+response ``C_R T^{-1} A + C_X`` that sees the mode).  Two regimes:
+
+**Undamped models** (``T(i omega)`` real).  ``T = P^T Y P`` and every element
+accelerance is ``Y = s^2 G`` with ``G`` a lossless dynamic flexibility, so
+the matrix ``K(omega) = -T(i omega)/omega^2 = P^T G P`` is real symmetric and,
+by Foster's reactance theorem, non-decreasing in ``omega`` between the poles
+of its entries.  Its eigenvalues cross zero upwards exactly at the
+resonances and jump from ``+inf`` to ``-inf`` at the entries' poles (for a
+wire, its fixed-fixed frequencies ``s' l = i n pi``).  Hence, in any interval
+free of such poles, the number of resonances equals the drop of the number
+of negative eigenvalues of ``K`` (the Wittrick-Williams count in flexibility
+form).  The band is cut at the poles (located from the arguments of the
+hyperbolic functions in the element stamps) with a guard of 1e-11 relative,
+resonances are isolated by bisection on that count and refined with Brent's
+method on the crossing eigenvalue.  A violin mode a few millihertz from its
+wire's fixed-fixed frequency is thus found however coarse the initial grid,
+and exactly degenerate modes are reported with their multiplicity.
+
+**Damped models.**  The resonances are complex ``s = -sigma + i omega_d``.
+Every pole of ``T``'s entries is removed by multiplying ``det T`` with
+``(sinh z / z)^r`` (or ``cosh z``) for every hyperbolic argument ``z(s)`` of
+the stamps, ``r`` being the pole order measured in the undamped problem; the
+product ``D(s)`` is analytic near the imaginary axis.  The modes of the
+model with its damping parameters set to zero are followed by a complex
+secant iteration on ``D`` while the damping is switched on in steps.
+``Q = |s| / (2 sigma)``.
+
+Every resonance is labelled from its mode shape (the null vector of ``T``):
+the reactions give each element's port forces, hence the displacements of
+the masses and the transverse profile ``U(z)`` of every wire; the element
+with the largest kinetic energy dominates: a wire gives ``"violin n of
+wireK"`` (``n`` from ``|s' l| / pi``), a body gives its dominant degree of
+freedom (``pendulum/x``, ``side/y``, ``vertical/z``, ``roll``, ``pitch``,
+``yaw``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from ..errors import ModelError
+
+__all__ = ["Mode", "ModeTable", "find_modes"]
+
+_GUARD = 1e-11          # relative half-width of the cut around a pole of T's entries
+_DOF_WORDS = {"x": "pendulum/x", "y": "side/y", "z": "vertical/z",
+              "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+
+
+@dataclass
+class Mode:
+    """One resonance.
+
+    Attributes
+    ----------
+    frequency : float
+        Natural frequency ``|s| / (2 pi)`` in Hz.
+    q : float
+        Quality factor ``|s| / (2 sigma)``; ``inf`` when undamped.
+    s : complex
+        Root of ``det T`` in rad/s.
+    label : str
+        Dominant degree of freedom, e.g. ``"pendulum/x (mass1)"`` or ``"violin 2 of wire1"``.
+    element : str
+        Name of the element with the largest kinetic energy in the mode.
+    dof : str
+        Dominant component (``"x"``, ``"roll"`` ...) or ``"violin"``.
+    order : int or None
+        Violin order ``n`` (half-wavelengths on the wire), ``None`` for body modes.
+    multiplicity : int
+        Number of independent mode shapes at this frequency.
+    shape : dict
+        Output channel -> complex amplitude, scaled so that the largest is 1.
+    energy : dict
+        Element -> fraction of the kinetic energy of the mode.
+    """
+
+    frequency: float
+    q: float
+    s: complex
+    label: str
+    element: str
+    dof: str
+    order: int | None = None
+    multiplicity: int = 1
+    shape: dict = field(default_factory=dict)
+    energy: dict = field(default_factory=dict)
+
+    @property
+    def damped(self) -> bool:
+        """True when the mode has a finite Q."""
+        return math.isfinite(self.q)
+
+    def as_dict(self):
+        """JSON-ready dictionary (complex numbers as ``[re, im]``)."""
+        return {
+            "frequency_hz": self.frequency,
+            "q": None if not math.isfinite(self.q) else self.q,
+            "s": [self.s.real, self.s.imag],
+            "label": self.label,
+            "element": self.element,
+            "dof": self.dof,
+            "order": self.order,
+            "multiplicity": self.multiplicity,
+            "shape": {k: [v.real, v.imag] for k, v in self.shape.items()},
+            "energy": self.energy,
+        }
+
+
+class ModeTable(list):
+    """A list of :class:`Mode`, sorted by frequency, with the search band.
+
+    Attributes
+    ----------
+    fmin, fmax : float
+        Search band in Hz.
+    model : str
+        Model name.
+    """
+
+    def __init__(self, modes=(), fmin=None, fmax=None, model=""):
+        super().__init__(sorted(modes, key=lambda m: m.frequency))
+        self.fmin, self.fmax, self.model = fmin, fmax, model
+
+    @property
+    def frequencies(self):
+        """Frequencies in Hz (with multiplicity), ndarray."""
+        return np.array([m.frequency for m in self for _ in range(m.multiplicity)])
+
+    def labelled(self, text):
+        """Modes whose label contains ``text``."""
+        return [m for m in self if text in m.label]
+
+    def to_json(self, indent=2):
+        """JSON text: ``{"model", "fmin_hz", "fmax_hz", "modes": [...]}``."""
+        return json.dumps({"model": self.model, "fmin_hz": self.fmin, "fmax_hz": self.fmax,
+                           "modes": [m.as_dict() for m in self]}, indent=indent)
+
+    def format(self):
+        """Plain-text table, one mode per line."""
+        damped = any(m.damped for m in self)
+        head = f"{'#':>3}  {'f [Hz]':>16}" + (f"  {'Q':>10}" if damped else "") + "  mode"
+        lines = [head]
+        for k, m in enumerate(self, 1):
+            row = f"{k:>3}  {m.frequency:16.10g}"
+            if damped:
+                row += f"  {m.q:10.4g}" if m.damped else f"  {'inf':>10}"
+            lab = m.label + (f"  (x{m.multiplicity})" if m.multiplicity > 1 else "")
+            lines.append(row + "  " + lab)
+        if len(self) == 0:
+            lines.append("  (no resonance in the band)")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+def _hyperbolic_arguments(model):
+    """Arguments ``z(s)`` of the hyperbolic functions that make T's entries blow up.
+
+    Returns a list of ``(element name, kind, expression)`` with kind
+    ``"sinh"`` (poles at ``z = i n pi``: coth, csch, 1/sinh, 1/tanh) or
+    ``"cosh"`` (poles at ``z = i (n + 1/2) pi``: tanh, sech, 1/cosh).
+    """
+    from ..assembly import S
+
+    out, seen = [], set()
+    for el in model.elements:
+        if getattr(el, "modes", None) is not None and hasattr(el, "s_prime"):
+            # truncated modal wire: rational poles where (s' l)^2 = -(n pi)^2
+            out.append((el.name, "sinh", el.s_prime(S) * el.length))
+            continue
+        st = el.stamp(S)
+        for entry in list(st.Y):
+            for node in sp.preorder_traversal(entry):
+                kind = arg = None
+                if isinstance(node, (sp.coth, sp.csch)):
+                    kind, arg = "sinh", node.args[0]
+                elif isinstance(node, (sp.tanh, sp.sech)):
+                    kind, arg = "cosh", node.args[0]
+                elif isinstance(node, sp.Pow) and node.exp.is_negative:
+                    if isinstance(node.base, (sp.sinh, sp.tanh)):
+                        kind, arg = "sinh", node.base.args[0]
+                    elif isinstance(node.base, sp.cosh):
+                        kind, arg = "cosh", node.base.args[0]
+                if kind is None:
+                    continue
+                key = (kind, sp.srepr(arg))
+                if key not in seen:
+                    seen.add(key)
+                    out.append((el.name, kind, arg))
+    return out
+
+
+class _Problem:
+    """Numeric access to ``T(s)`` and the pole factors for one parameter vector."""
+
+    def __init__(self, model, pvec):
+        from ..assembly import S
+
+        self.model = model
+        self.asm = model.assembly
+        self.ev = model._evaluator("numpy")
+        self.pvec = np.asarray(pvec, dtype=float)
+        self.args = _hyperbolic_arguments(model)
+        syms = [S, *self.asm.parameters]
+        self._zfun = sp.lambdify(syms, [a for _, _, a in self.args], modules="numpy") if self.args else None
+        self.ranks = [1] * len(self.args)
+        self.n = len(self.asm.unknowns)
+
+    def with_pvec(self, pvec):
+        new = object.__new__(_Problem)
+        new.__dict__.update(self.__dict__)
+        new.pvec = np.asarray(pvec, dtype=float)
+        return new
+
+    def matrices(self, s):
+        return self.ev.matrices(np.atleast_1d(np.asarray(s, dtype=complex)), self.pvec)
+
+    def T(self, s):
+        return self.matrices(s)["T"]
+
+    def z(self, s):
+        """Hyperbolic arguments at ``s``: array ``(n_args, len(s))``."""
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        if self._zfun is None:
+            return np.zeros((0, s.size), dtype=complex)
+        with np.errstate(all="ignore"):
+            vals = self._zfun(s, *self.pvec)
+        return np.array([np.broadcast_to(np.asarray(v, dtype=complex), s.shape) for v in vals])
+
+    # -- undamped ------------------------------------------------------------
+    def K(self, w):
+        """``-Re T(i w) / w^2``, symmetrised: shape ``(len(w), n, n)``."""
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        T = self.T(1j * w).real
+        K = -T / (w**2)[:, None, None]
+        return 0.5 * (K + np.swapaxes(K, 1, 2))
+
+    def neg(self, w):
+        """Number of negative eigenvalues of ``K(w)`` at every ``w``."""
+        with np.errstate(all="ignore"):
+            lam = np.linalg.eigvalsh(self.K(w))
+        return np.sum(lam < 0, axis=1)
+
+    def eig(self, w, k):
+        return np.linalg.eigvalsh(self.K([w])[0])[k]
+
+    def poles_on_axis(self, w_lo, w_hi, n_grid=400):
+        """Pole frequencies (rad/s) of T's entries on the imaginary axis in ``(w_lo, w_hi)``."""
+        from scipy.optimize import brentq
+
+        poles = []
+        if not self.args:
+            return poles
+        w = np.geomspace(w_lo, w_hi, n_grid)
+        Z = self.z(1j * w)
+        for k, (_, kind, _) in enumerate(self.args):
+            y = np.abs(Z[k].imag) / math.pi - (0.5 if kind == "cosh" else 0.0)
+
+            def phi(x, k=k, kind=kind):
+                return abs(self.z(1j * x)[k, 0].imag) / math.pi - (0.5 if kind == "cosh" else 0.0)
+
+            lo_n = math.floor(y.min()) + 1
+            hi_n = math.floor(y.max())
+            for n in range(max(lo_n, 1 if kind == "sinh" else 0), hi_n + 1):
+                idx = np.nonzero((y[:-1] - n) * (y[1:] - n) <= 0)[0]
+                for i in idx:
+                    a, b = w[i], w[i + 1]
+                    if phi(a) == n:
+                        poles.append((a, k))
+                        continue
+                    poles.append((brentq(lambda x: phi(x) - n, a, b, xtol=1e-15 * b, rtol=1e-15), k))
+        poles.sort()
+        return poles
+
+
+def _undamped(prob, w_lo, w_hi, n_grid):
+    """Resonances of an undamped problem: list of ``(omega, multiplicity)``, pole ranks set on ``prob``."""
+    from scipy.optimize import brentq
+
+    poles = [(p, k) for p, k in prob.poles_on_axis(w_lo, w_hi) if w_lo < p < w_hi]
+    edges = [(w_lo, None)]
+    for p, k in poles:
+        edges += [(p * (1 - _GUARD), k), (p * (1 + _GUARD), k)]
+    edges.append((w_hi, None))
+    segments = [(edges[i][0], edges[i + 1][0]) for i in range(0, len(edges), 2)]
+    # pole ranks (the jump of the negative count across each cut)
+    rank_of = {}
+    if poles:
+        cut = np.array([e[0] for e in edges[1:-1]])
+        nc = prob.neg(cut)
+        for j, (p, k) in enumerate(poles):
+            rank_of.setdefault(k, []).append(int(nc[2 * j + 1] - nc[2 * j]))
+    prob.ranks = [max(rank_of.get(k, [1])) if rank_of.get(k) else 1 for k in range(len(prob.args))]
+
+    span = math.log(w_hi / w_lo)
+    found = []
+
+    def isolate(a, b, na, nb, depth=0):
+        c = na - nb
+        if c <= 0:
+            return
+        if c == 1:
+            k = na - 1
+            fa, fb = prob.eig(a, k), prob.eig(b, k)
+            if fa >= 0:
+                found.append((a, 1))
+                return
+            if fb <= 0:
+                found.append((b, 1))
+                return
+            found.append((brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-15 * b, rtol=1e-15), 1))
+            return
+        if b - a <= 1e-13 * b or depth > 200:
+            found.append((0.5 * (a + b), c))
+            return
+        m = math.sqrt(a * b)
+        nm = int(prob.neg([m])[0])
+        isolate(a, m, na, nm, depth + 1)
+        isolate(m, b, nm, nb, depth + 1)
+
+    for a, b in segments:
+        if b <= a:
+            continue
+        npts = max(3, int(round(n_grid * math.log(b / a) / span)))
+        w = np.geomspace(a, b, npts)
+        nw = prob.neg(w)
+        if np.any(np.diff(nw) > 0):
+            raise ModelError(prob.model.source, "modes",
+                             "the flexibility matrix is not monotone in frequency (is the model lossless and reciprocal?)")
+        for i in np.nonzero(nw[:-1] > nw[1:])[0]:
+            isolate(w[i], w[i + 1], int(nw[i]), int(nw[i + 1]))
+    found.sort()
+    return found
+
+
+def _logD(prob, s):
+    """``log D(s)`` with ``D = det T * prod (sinh z / z)^r`` (or ``cosh z``), complex."""
+    T = prob.T([s])[0]
+    sign, logabs = np.linalg.slogdet(T)
+    val = complex(logabs) + 1j * np.angle(sign)
+    if prob.args:
+        z = prob.z([s])[:, 0]
+        for (name, kind, _), zk, r in zip(prob.args, z, prob.ranks):
+            if r == 0:
+                continue
+            f = np.sinh(zk) / zk if kind == "sinh" else np.cosh(zk)
+            val += r * np.log(f)
+    return val
+
+
+def _secant(prob, s0, tol=1e-13, maxit=80):
+    """Complex secant iteration on ``D``; returns ``(s, converged)``."""
+    s_prev, s = s0, s0 * (1 + 1e-7) + 1e-9 * abs(s0)
+    l_prev, l_cur = _logD(prob, s_prev), _logD(prob, s)
+    for _ in range(maxit):
+        ratio = np.exp(l_prev - l_cur)          # D(s_prev) / D(s)
+        den = 1.0 - ratio
+        if den == 0 or not np.isfinite(den):
+            return s, False
+        step = (s - s_prev) / den
+        s_prev, l_prev = s, l_cur
+        s = s - step
+        if not np.isfinite(s):
+            return s_prev, False
+        l_cur = _logD(prob, s)
+        if abs(step) <= tol * abs(s):
+            return s, True
+    return s, False
+
+
+def _damping_parameters(model, damping):
+    if damping is not None:
+        names = [damping] if isinstance(damping, str) else list(damping)
+        for n in names:
+            if n not in model.symbols:
+                raise ModelError(model.source, "modes.damping", f"unknown parameter {n!r}")
+        return names
+    return [n for n in model.symbols if "gamma" in n.lower()]
+
+
+def _is_real(prob, w_lo, w_hi):
+    w = np.geomspace(w_lo, w_hi, 7)
+    T = prob.T(1j * w)
+    return float(np.max(np.abs(T.imag))) <= 1e-10 * float(np.max(np.abs(T.real)) or 1.0)
+
+
+# -- mode shapes ------------------------------------------------------------------
+def _port_forces(asm, R):
+    """Forces acting on every ``(element, port)``: dict -> complex vector over the port's components."""
+    out = {}
+    for label, first, count in asm.blocks:
+        a, b = label.split("|")
+        ea, pa = a.rsplit(".", 1)
+        eb, pb = b.rsplit(".", 1)
+        r = R[first:first + count]
+        out[(ea, pa)] = out.get((ea, pa), 0) + r
+        out[(eb, pb)] = out.get((eb, pb), 0) - r
+    return out
+
+
+class _Shapes:
+    """Per-element kinetic-energy evaluation of a mode shape."""
+
+    def __init__(self, model):
+        from ..assembly import S
+        from ..elements.wire import Wire
+
+        self.model = model
+        syms = [S, *model.assembly.parameters]
+        self._Y, self._mass, self._wire = {}, {}, {}
+        for el in model.elements:
+            st = el.stamp(S)
+            self._Y[el.name] = sp.lambdify(syms, st.Y, modules=[{"coth": lambda z: 1 / np.tanh(z),
+                                                                  "csch": lambda z: 1 / np.sinh(z),
+                                                                  "sech": lambda z: 1 / np.cosh(z)}, "numpy"])
+            self._mass[el.name] = sp.lambdify(syms[1:], el.mass(), modules="numpy")
+            if isinstance(el, Wire):
+                self._wire[el.name] = sp.lambdify(
+                    syms, [el.s_prime(S), el.count * el.tension, el.count * el.rho, el.length], modules="numpy")
+
+    def energies(self, s, R, pvec):
+        """Element -> kinetic energy (arbitrary common scale) and element -> port displacements."""
+        forces = _port_forces(self.model.assembly, R)
+        energy, disp = {}, {}
+        w2 = abs(s) ** 2
+        for el in self.model.elements:
+            F = np.concatenate([np.atleast_1d(forces.get((el.name, p), np.zeros(len(el.dofs))))
+                                for p in el.ports]).astype(complex)
+            if el.name in self._wire:
+                sp_, Ttot, rho, length = (complex(v) for v in self._wire[el.name](s, *pvec))
+                G, Rb = F[0], F[1]
+                z = np.linspace(0.0, length.real, 401)
+                c2 = -G / (Ttot * sp_)
+                c1 = (Rb / (Ttot * sp_) + G * np.cosh(sp_ * length) / (Ttot * sp_)) / np.sinh(sp_ * length)
+                U = c1 * np.cosh(sp_ * z) + c2 * np.sinh(sp_ * z)
+                energy[el.name] = w2 * rho.real * float(np.trapezoid(np.abs(U) ** 2, z))
+                disp[el.name] = {"z": sp_ * length, "U": U}
+                continue
+            Y = np.asarray(self._Y[el.name](s, *pvec), dtype=complex)
+            x = (Y @ F) / s**2 if Y.size else np.zeros(0)
+            m = float(self._mass[el.name](*pvec)) if callable(self._mass[el.name]) else float(self._mass[el.name])
+            energy[el.name] = w2 * m * float(np.sum(np.abs(x) ** 2)) / max(len(el.ports), 1)
+            disp[el.name] = {"x": x}
+        return energy, disp
+
+
+def _label(model, mode_s, R, shapes, pvec, asm, CR):
+    energy, disp = shapes.energies(mode_s, R, pvec)
+    total = sum(energy.values()) or 1.0
+    frac = {k: v / total for k, v in energy.items() if v > 0}
+    dom = max(frac, key=frac.get) if frac else model.elements[0].name
+    el = next(e for e in model.elements if e.name == dom)
+    y = CR @ R
+    ymax = np.max(np.abs(y)) if y.size else 0.0
+    shape = {}
+    if ymax > 0:
+        k = int(np.argmax(np.abs(y)))
+        y = y / y[k]
+        shape = {o: complex(v) for o, v in zip(asm.outputs, y)}
+    if el.kind.startswith("wire") and "z" in disp[dom]:
+        n = max(1, int(round(abs(disp[dom]["z"]) / math.pi)))
+        return f"violin {n} of {dom}", dom, "violin", n, shape, frac
+    # body: the dominant component among the element's own outputs
+    own = [(o, abs(shape.get(o, 0))) for o in asm.outputs if o.startswith(dom + ".")]
+    if own:
+        o = max(own, key=lambda t: t[1])[0]
+        dof = o[len(dom) + 1:]
+    else:
+        x = disp[dom].get("x", np.zeros(0))
+        dof = el.dofs[int(np.argmax(np.abs(x)))] if len(x) else el.dofs[0]
+    word = _DOF_WORDS.get(dof, dof)
+    return f"{word} ({dom})", dom, dof, None, shape, frac
+
+
+def _null_vectors(T, mult):
+    _, sv, vh = np.linalg.svd(T)
+    return [vh[-1 - j].conj() for j in range(mult)]
+
+
+def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes=True):
+    """Resonances of ``model`` between ``fmin`` and ``fmax``.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    fmin, fmax : float
+        Search band in Hz, ``0 < fmin < fmax``.
+    params : dict, optional
+        Parameter overrides (SI units).
+    damping : str or list of str, optional
+        Parameters to set to zero for the undamped problem the damped search
+        starts from; default every parameter whose name contains ``gamma``.
+    n_grid : int
+        Points of the initial log-spaced scan (the count-based bisection
+        does not depend on it for correctness, only for speed).
+    shapes : bool
+        Compute mode shapes and labels.
+
+    Returns
+    -------
+    ModeTable
+        Resonances sorted by frequency; frequencies refined to better than
+        1e-9 relative.
+    """
+    try:
+        fmin, fmax = float(fmin), float(fmax)
+    except (TypeError, ValueError):
+        raise ModelError(model.source, "modes", f"fmin and fmax must be numbers, got {fmin!r}, {fmax!r}") from None
+    if not (0 < fmin < fmax) or not math.isfinite(fmax):
+        raise ModelError(model.source, "modes", f"need 0 < fmin < fmax, got {fmin:g}, {fmax:g}")
+    if len(model.assembly.unknowns) == 0:
+        return ModeTable([], fmin, fmax, model.name)
+    pvec = model.parameter_vector(params)
+    w_lo, w_hi = 2 * math.pi * fmin, 2 * math.pi * fmax
+    prob = _Problem(model, pvec)
+    asm = model.assembly
+    if _is_real(prob, w_lo, w_hi):
+        roots = [(1j * w, m) for w, m in _undamped(prob, w_lo, w_hi, n_grid)]
+    else:
+        names = _damping_parameters(model, damping)
+        vals = dict(model.parameter_values)
+        vals.update(params or {})
+        p0 = model.parameter_vector({**(params or {}), **{n: 0.0 for n in names}})
+        prob0 = prob.with_pvec(p0)
+        if not names or not _is_real(prob0, w_lo, w_hi):
+            raise ModelError(model.source, "modes.damping",
+                             "T(i omega) stays complex with the damping parameters set to zero; "
+                             "name them with damping=[...]")
+        # search a slightly wider band so that modes pushed in by damping are seen
+        seeds = _undamped(prob0, w_lo * 0.98, w_hi * 1.02, n_grid)
+        prob.ranks = prob0.ranks
+        roots = []
+        for w0, mult in seeds:
+            s = 1j * w0
+            ok = False
+            for steps in (1, 4, 16):
+                s = 1j * w0
+                for alpha in np.linspace(0, 1, steps + 1)[1:]:
+                    pa = prob.with_pvec(p0 + alpha * (pvec - p0))
+                    s, ok = _secant(pa, s)
+                    if not ok:
+                        break
+                if ok and abs(s.imag - w0) < 0.5 * w0 and all(abs(s - r) > 1e-9 * abs(s) for r, _ in roots):
+                    break
+                ok = False
+            if not ok:
+                raise ModelError(model.source, "modes",
+                                 f"damped search from the undamped mode at {w0 / (2 * math.pi):.6g} Hz did not converge")
+            if w_lo <= abs(s) <= w_hi:
+                roots.append((s, mult))
+    table = []
+    sh = _Shapes(model) if shapes else None
+    for s, mult in roots:
+        M = prob.matrices([s])
+        T, CR = M["T"][0], M["C_R"][0]
+        if np.isrealobj(s) or s.real == 0:
+            s = complex(0.0, abs(s.imag)) if isinstance(s, complex) else complex(s)
+        q = abs(s) / (-2 * s.real) if s.real < 0 else math.inf
+        if sh is not None:
+            R = _null_vectors(T, mult)[0]
+            label, el, dof, order, shape, frac = _label(model, s, R, sh, pvec, asm, CR)
+        else:
+            label, el, dof, order, shape, frac = "", "", "", None, {}, {}
+        table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
+                          order=order, multiplicity=mult, shape=shape, energy=frac))
+    return ModeTable(table, fmin, fmax, model.name)
