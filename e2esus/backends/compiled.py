@@ -341,10 +341,12 @@ class CasadiEvaluator:
         Seconds spent in translation, code generation and compilation.
     library : pathlib.Path or None
         The compiled library (``None`` for the VM).
+    freshly_compiled : bool
+        False when the library was found in the cache.
     """
 
     def __init__(self, block_fn, block, n_params, shape, backend, inputs, outputs, parameters,
-                 build_time, library=None, point_fn=None):
+                 build_time, library=None, point_fn=None, source="<model>"):
         self._block_fn = block_fn
         self.block = int(block)
         self.n_params = int(n_params)
@@ -355,7 +357,9 @@ class CasadiEvaluator:
         self.parameters = tuple(parameters)
         self.build_time = build_time
         self.library = library
+        self.freshly_compiled = False
         self.point_function = point_fn
+        self.source = source
         self._calls = {}
         self._lock = threading.Lock()
 
@@ -396,12 +400,12 @@ class CasadiEvaluator:
         f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
         pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
         if pv.size != self.n_params:
-            raise ParameterError("<model>", "parameters",
+            raise ParameterError(self.source, "parameters",
                                  f"expected {self.n_params} parameter values "
                                  f"({', '.join(map(str, self.parameters))}), got {pv.size}")
         if not np.all(np.isfinite(pv)):
             bad = [str(s) for s, v in zip(self.parameters, pv) if not np.isfinite(v)]
-            raise ParameterError("<model>", "parameters", f"non-finite value of {', '.join(bad)}")
+            raise ParameterError(self.source, "parameters", f"non-finite value of {', '.join(bad)}")
         threads = max(1, int(threads))
         pout, k = self.shape
         H = np.empty((f.size, pout, k), dtype=complex)
@@ -493,15 +497,18 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
                       "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=2)
         backend = "casadi"
     lib = None
+    fresh = False
     fn = blk
     if backend == "compiled":
         code = _generate_code(blk)
-        lib, _ = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
+        lib, fresh = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
                           tuple(flags))
         fn = ca.external(_BLOCK_NAME, str(lib))
-    return CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
-                           [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
-                           assembly.parameters, time.perf_counter() - t0, lib, point)
+    ev = CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
+                         [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
+                         assembly.parameters, time.perf_counter() - t0, lib, point, source)
+    ev.freshly_compiled = fresh
+    return ev
 
 
 # ----------------------------------------------------------------------------
