@@ -47,8 +47,8 @@ from . import casadi_complex as cc
 from .csolve import embedded_solve, lu_solve, pivot_order
 from .translate import Translator, check_symbols
 
-__all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "cache_directory",
-           "write_standalone_c", "COMPILE_FLAGS"]
+__all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
+           "cache_directory", "write_standalone_c", "register_cli", "COMPILE_FLAGS"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -151,8 +151,8 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     name : str
         Function name.
     split : bool
-        If True the function has two outputs ``H_re`` and ``H_im`` of shape
-        ``(n_out, n_in)``; otherwise one vector ``H`` of length
+        If True the function has two outputs ``H_re`` and ``H_im``, vectors of
+        length ``n_out*n_in`` in row-major (output, input) order; otherwise one vector ``H`` of length
         ``2*n_out*n_in`` with Re and Im interleaved, row-major (output, input).
     parts : bool
         Return the :class:`PointFunctions` (parameter-only part separated)
@@ -221,18 +221,18 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
 
     if point is None:
         zero = ca.SX(0.0)
-        re = ca.SX(pout, k)
-        im = ca.SX(pout, k)
-        flat = []
+        re, im, flat = [], [], []
         for i in range(pout):
             for b in range(k):
                 v = H.get((i, b))
                 r_, i_ = (v.re, v.im) if v is not None else (zero, zero)
-                re[i, b] = r_
-                im[i, b] = i_
+                re.append(r_)
+                im.append(i_)
                 flat += [r_, i_]
         if split:
-            re, im = ca.cse([ca.densify(re), ca.densify(im)])
+            # row-major (output, input) vectors
+            re, im = ca.cse([ca.densify(ca.vertcat(*re)) if re else ca.SX(0, 1),
+                             ca.densify(ca.vertcat(*im)) if im else ca.SX(0, 1)])
             point = ca.Function(name, [f, c], [re, im], ["f", "c"], ["H_re", "H_im"])
         else:
             out = ca.cse(ca.densify(ca.vertcat(*flat))) if flat else ca.SX(0, 1)
@@ -254,7 +254,8 @@ def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
     hr = ca.mtimes(crr, xr) - ca.mtimes(cri, xi) + cxr
     hi = ca.mtimes(crr, xi) + ca.mtimes(cri, xr) + cxi
     if split:
-        return ca.Function(name, [fm, pm], [ca.densify(hr), ca.densify(hi)], ["f", "c"], ["H_re", "H_im"])
+        return ca.Function(name, [fm, pm], [ca.densify(ca.reshape(hr.T, -1, 1)), ca.densify(ca.reshape(hi.T, -1, 1))],
+                           ["f", "c"], ["H_re", "H_im"])
     inter = ca.reshape(ca.vertcat(ca.reshape(hr.T, 1, -1), ca.reshape(hi.T, 1, -1)), -1, 1)
     return ca.Function(name, [fm, pm], [ca.densify(inter)], ["f", "c"], ["H"])
 
@@ -521,7 +522,8 @@ def _c_ident(name):
     return out
 
 
-def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None, outputs=None):
+def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None, outputs=None,
+                       defaults=None):
     """Write a standalone C evaluator ``<name>.c`` and ``<name>.h``.
 
     The files need only a C99 compiler and the math library
@@ -539,6 +541,9 @@ def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None
         Model file name for error messages and the header comment.
     inputs, outputs : sequence of str or int, optional
         Input columns and output rows; default all.
+    defaults : sequence of float, optional
+        Parameter values (SI units, order of ``assembly.parameters``) written
+        as ``<name>_default_params``.
 
     Returns
     -------
@@ -548,13 +553,19 @@ def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None
     name = _c_ident(name)
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
-    point = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
-                                 name=f"{name}_casadi", split=True)
+    parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
+                                 name=f"{name}_point", split=True, parts=True)
+    prep, point = parts.prep, parts.point
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "verbose": False,
                                          "with_export": False})
+    cg.add(prep)
     cg.add(point)
     core = cg.dump()
-    sz_arg, sz_res, sz_iw, sz_w = point.sz_arg(), point.sz_res(), point.sz_iw(), point.sz_w()
+    n_c = prep.numel_out(0)
+    sz_arg = max(prep.sz_arg(), point.sz_arg(), 2)
+    sz_res = max(prep.sz_res(), point.sz_res(), 2)
+    sz_iw = max(prep.sz_iw(), point.sz_iw(), 1)
+    sz_w = max(prep.sz_w(), point.sz_w(), 1)
     pout, k = len(out_idx), len(in_idx)
     up = name.upper()
     params = [str(s) for s in assembly.parameters]
@@ -596,6 +607,8 @@ extern "C" {{
 extern const char *const {name}_parameter_names[];
 extern const char *const {name}_output_names[];
 extern const char *const {name}_input_names[];
+{"/* the model file's parameter values (SI units) */" if defaults is not None else ""}
+{f"extern const double {name}_default_params[{up}_N_PARAMS > 0 ? {up}_N_PARAMS : 1];" if defaults is not None else ""}
 
 /* H at one frequency f_hz (Hz). */
 int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im);
@@ -609,6 +622,13 @@ int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re,
 #endif
 #endif
 """
+    default_block = ""
+    if defaults is not None:
+        dv = [float(v) for v in defaults]
+        if len(dv) != len(params):
+            raise ParameterError(source, "parameters", f"expected {len(params)} default values, got {len(dv)}")
+        body = ", ".join(repr(v) for v in dv) or "0.0"
+        default_block = f"const double {name}_default_params[{up}_N_PARAMS > 0 ? {up}_N_PARAMS : 1] = {{{body}}};\n"
     wrapper = f"""
 /* ---- e2esus wrapper ---------------------------------------------------- */
 #include "{name}.h"
@@ -616,24 +636,45 @@ int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re,
 const char *const {name}_parameter_names[] = {{{c_str_list(params)}}};
 const char *const {name}_output_names[] = {{{c_str_list(outs)}}};
 const char *const {name}_input_names[] = {{{c_str_list(ins)}}};
+{default_block}
+/* the parameter-only part: c[] from params[] */
+static int {name}_prepare(const double *params, double *c) {{
+  const casadi_real *arg[{sz_arg}];
+  casadi_real *res[{sz_res}];
+  casadi_int iw[{sz_iw}];
+  casadi_real w[{sz_w}];
+  arg[0] = params;
+  res[0] = c;
+  return {name}_point_prep(arg, res, iw, w, 0);
+}}
 
-int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im) {{
-  const casadi_real *arg[{max(sz_arg, 2)}];
-  casadi_real *res[{max(sz_res, 2)}];
-  casadi_int iw[{max(sz_iw, 1)}];
-  casadi_real w[{max(sz_w, 1)}];
+static int {name}_at(double f_hz, const double *c, double *h_re, double *h_im) {{
+  const casadi_real *arg[{sz_arg}];
+  casadi_real *res[{sz_res}];
+  casadi_int iw[{sz_iw}];
+  casadi_real w[{sz_w}];
   arg[0] = &f_hz;
-  arg[1] = params;
+  arg[1] = c;
   res[0] = h_re;
   res[1] = h_im;
-  return {name}_casadi(arg, res, iw, w, 0);
+  return {name}_point(arg, res, iw, w, 0);
+}}
+
+int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im) {{
+  double c[{max(n_c, 1)}];
+  int flag = {name}_prepare(params, c);
+  if (flag) return flag;
+  return {name}_at(f_hz, c, h_re, h_im);
 }}
 
 int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re, double *h_im) {{
   long i;
   const long stride = (long){up}_N_OUTPUTS * (long){up}_N_INPUTS;
+  double c[{max(n_c, 1)}];
+  int flag = {name}_prepare(params, c);
+  if (flag) return flag;
   for (i = 0; i < n; ++i) {{
-    int flag = {name}_eval(f_hz[i], params, h_re + i * stride, h_im + i * stride);
+    flag = {name}_at(f_hz[i], c, h_re + i * stride, h_im + i * stride);
     if (flag) return flag;
   }}
   return 0;
@@ -648,3 +689,41 @@ int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re,
             fh.write(text)
         os.replace(tmp, path)
     return c_path, h_path
+
+
+# ----------------------------------------------------------------------------
+# command line: e2esus codegen MODEL --out DIR
+# ----------------------------------------------------------------------------
+def _cmd_codegen(args):
+    from ..cli import _load, _outdir
+
+    model = _load(args)
+    out = _outdir(args.out)
+    name = args.name or getattr(model, "name", None) or Path(args.model).stem
+    c_path, h_path = write_standalone_c(
+        model.assembly, out, name, source=args.model, inputs=args.input, outputs=args.output,
+        defaults=model.parameter_vector())
+    if not args.quiet:
+        print(c_path)
+        print(h_path)
+    return 0
+
+
+def register_cli(sub):
+    """Add the ``codegen`` subcommand to the ``e2esus`` argument parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command registry of :func:`e2esus.cli.build_parser`.
+    """
+    from ..cli import _add_model_args
+
+    cg = sub.add_parser("codegen", help="write a standalone C evaluator (.c and .h) of the frequency response")
+    _add_model_args(cg)
+    cg.add_argument("--out", required=True, help="output directory")
+    cg.add_argument("--name", help="base name of the files and prefix of the C symbols (default: model name)")
+    cg.add_argument("--output", action="append", help="output channel (repeatable; default all)")
+    cg.add_argument("--input", action="append", help="input channel (repeatable; default all)")
+    cg.add_argument("--quiet", action="store_true", help="print nothing on success")
+    cg.set_defaults(func=_cmd_codegen)
