@@ -67,12 +67,35 @@ def mpmath_reference(asm, fk, values, cols, dps=30, round_entries=False):
                 m = m.apply(lambda z: mpmath.mpc(complex(z)))
             mats.append(m)
         T, A, CR, CX = mats
-        H = CR * mpmath.lu_solve(T, A) + CX
-        return H
+        X = mpmath.matrix(T.rows, A.cols)
+        for j in range(A.cols):  # lu_solve takes one right-hand side at a time
+            x = mpmath.lu_solve(T, A.column(j))
+            for i in range(T.rows):
+                X[i, j] = x[i]
+        return CR * X + CX
 
 
 def _to_np(H):
     return np.array([[complex(H[i, j]) for j in range(H.cols)] for i in range(H.rows)])
+
+
+def check_against_numpy(H, R, asm, f, values, cols=None, tol=1e-9, max_bad=5):
+    """``normwise(H, R) <= tol`` at every frequency, except where the numpy result is the inaccurate one.
+
+    Next to a lightly damped pole the conditioning of ``T`` limits any
+    double-precision solve to about ``tol``; at the (few) frequencies where
+    the two differ by more, a 30-digit evaluation must show ``H`` within
+    ``tol`` of the exact value and closer to it than ``R``.
+    """
+    cols = list(range(asm.A.cols)) if cols is None else cols
+    err = normwise(H, R)
+    bad = np.flatnonzero(err > tol)
+    assert bad.size <= max_bad, (f[bad], err[bad])
+    for k in bad:
+        exact = _to_np(mpmath_reference(asm, f[k], values, cols))
+        assert normwise(H[k], exact) <= tol, (f[k], normwise(H[k], exact))
+        assert normwise(R[k], exact) > normwise(H[k], exact), f[k]
+    return err
 
 
 def normwise(H, R):
@@ -149,13 +172,7 @@ def test_cella_chain_against_numpy_grid(cella, cella_compiled):
     col = [asm.inputs.index("top.x")]
     H = cella_compiled(GRID, values)
     R = numpy_reference(asm, GRID, values, cols=col)
-    err = normwise(H, R)
-    bad = np.flatnonzero(err > 1e-9)
-    assert bad.size <= 5, GRID[bad]
-    for k in bad:
-        exact = _to_np(mpmath_reference(asm, GRID[k], values, col))
-        assert normwise(H[k], exact) <= 1e-9, GRID[k]
-        assert normwise(R[k], exact) > normwise(H[k], exact)  # the reference was the worse one
+    check_against_numpy(H, R, asm, GRID, values, col)
 
 
 @pytest.mark.compiler

@@ -13,7 +13,7 @@ from e2esus.cli import main as cli_main
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from chainmodels import chain_assembly, chain_values  # noqa: E402
-from test_compiled import normwise, numpy_reference  # noqa: E402
+from test_compiled import check_against_numpy, normwise, numpy_reference  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = [pytest.mark.compiler,
@@ -76,8 +76,10 @@ def test_standalone_c_matches_python(tmp_path):
     assert names == ["m1", "mass3.x", "top.x"]
     py = build_evaluator(asm, "compiled", outputs=["mass3.x", "mass1.x"])(f, values)
     assert normwise(got, py).max() <= 1e-13
-    ref = numpy_reference(asm, f, values)[:, [2, 0]]
-    assert normwise(got, ref).max() <= 1e-9
+    ref = numpy_reference(asm, f, values)
+    full = build_evaluator(asm, "compiled")(f, values)
+    check_against_numpy(full, ref, asm, f, values)       # the evaluator the C program was checked against
+    assert normwise(full[:, [2, 0]], got).max() <= 1e-13
 
 
 def test_codegen_command_line(tmp_path, capsys):
@@ -94,7 +96,7 @@ def test_codegen_command_line(tmp_path, capsys):
     f = np.array([0.1, 0.45, 3.0, 120.0, 1999.0])
     got, _ = _build_and_run(out / "cella.c", "cella", values, f, tmp_path)
     ref = model.frequency_response(f, inputs=["top.x"], backend="numpy")
-    assert normwise(got.reshape(ref.shape), ref).max() <= 1e-9
+    assert normwise(got.reshape(ref.shape), ref).max() <= 1e-9  # no point close to a pole here
     assert "cella_default_params" in (out / "cella.h").read_text()
 
 
