@@ -60,6 +60,8 @@ def cmd_sweep(args):
         raise ModelError(args.model, "--points", f"need at least 2 points, got {args.points}")
     model = _load(args)
     f = np.logspace(np.log10(args.fmin), np.log10(args.fmax), args.points)
+    if getattr(args, "drive", None):
+        return _sweep_drives(model, f, args)
     resp = model.sweep(f, outputs=args.output, inputs=args.input, backend=args.backend, threads=args.threads)
     out = _outdir(args.out)
     stem = os.path.join(out, model.name)
@@ -78,6 +80,30 @@ def cmd_sweep(args):
     return 0
 
 
+def _sweep_drives(model, f, args):
+    """``sweep --drive NAME``: responses to named input combinations of the model file."""
+    from .plot import bode_plot, save_figure
+
+    if args.input:
+        raise ModelError(args.model, "--drive", "give either --drive or --input, not both")
+    resp = model.drive_sweep(f, args.drive, outputs=args.output, backend=args.backend, threads=args.threads)
+    out = _outdir(args.out)
+    stem = os.path.join(out, model.name)
+    resp.to_csv(stem + "_drives.csv")
+    resp.to_npz(stem + "_drives.npz")
+    files = [stem + "_drives.csv", stem + "_drives.npz"]
+    for drv in resp.inputs:
+        plot = bode_plot(resp, pairs=[(o, drv) for o in resp.outputs], title=f"{model.name}: drive {drv}")
+        png = f"{stem}_bode_{drv}.png"
+        save_figure(plot.figure, png)
+        plot.figure.clf()
+        files.append(png)
+    if not args.quiet:
+        for p in files:
+            print(p)
+    return 0
+
+
 def cmd_tf(args):
     import sympy as sp
 
@@ -85,6 +111,12 @@ def cmd_tf(args):
     expr = model.transfer_function(args.output, args.input, symbolic=args.symbolic, simplify=not args.no_simplify)
     print(sp.latex(expr) if args.latex else sp.sstr(expr))
     return 0
+
+
+def _fmt_list(v):
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt_list(x) for x in v) + "]"
+    return f"{v:.4g}"
 
 
 def cmd_info(args):
@@ -98,6 +130,8 @@ def cmd_info(args):
         "outputs": model.outputs,
         "reactions": list(model.assembly.unknowns),
         "derived": model.derived(),
+        "elements": model.element_data(),
+        "drives": model.drives,
     }
     if args.json:
         print(json.dumps(info, indent=2))
@@ -110,12 +144,16 @@ def cmd_info(args):
     print("inputs:  " + ", ".join(model.inputs))
     print("outputs: " + ", ".join(model.outputs))
     print(f"T is {len(model.assembly.unknowns)} x {len(model.assembly.unknowns)}")
-    print("derived:")
-    for el, d in info["derived"].items():
+    if info["derived"]:
+        print("derived: " + ", ".join(f"{k}={v:.6g}" for k, v in info["derived"].items()))
+    if model.drives:
+        print("drives:  " + ", ".join(model.drives))
+    print("elements:")
+    for el, d in info["elements"].items():
         items = []
         for k, v in d.items():
             if isinstance(v, list):
-                items.append(f"{k}=[" + ", ".join(f"{x:.4g}" for x in v) + "]")
+                items.append(f"{k}={_fmt_list(v)}")
             elif isinstance(v, float):
                 items.append(f"{k}={v:.6g}")
             else:
@@ -136,6 +174,8 @@ def build_parser():
     sw.add_argument("--points", type=int, default=2000, help="number of log-spaced points (default 2000)")
     sw.add_argument("--output", action="append", help="output channel (repeatable; default all)")
     sw.add_argument("--input", action="append", help="input channel (repeatable; default all)")
+    sw.add_argument("--drive", action="append",
+                    help="named input combination of the model's [drives] table (repeatable; instead of --input)")
     sw.add_argument("--backend", default="compiled", choices=["compiled", "casadi", "numpy"])
     sw.add_argument("--threads", type=int, default=1, help="worker threads of the compiled backends")
     sw.add_argument("--out", required=True, help="output directory")

@@ -76,10 +76,14 @@ class Model:
         relation is ``">0"`` or ``">=0"``.
     drives : dict, optional
         Named input combinations ``{name: {input: weight}}``.
+    derived : dict, optional
+        Named derived quantities ``{name: sympy expression}`` of the
+        parameters (and of earlier names); they may appear in the element
+        expressions (see :mod:`e2esus.statics`).
     """
 
     def __init__(self, elements, joints, parameters, symbols=None, outputs=None, name="model",
-                 description="", source="<model>", gravity="g", constraints=(), drives=None):
+                 description="", source="<model>", gravity="g", constraints=(), drives=None, derived=None):
         self.name = name
         self.description = description
         self.source = str(source)
@@ -94,6 +98,8 @@ class Model:
         self._requested_outputs = None if outputs is None else list(outputs)
         self._check_ports()
         self._resolve_tensions()
+        from .statics import AuxParameters
+        self._aux = AuxParameters(self, derived)
         self._check_symbols()
         self.check_parameters(self.parameter_values)
         self._assembly = None
@@ -169,7 +175,7 @@ class Model:
             w.tension = self.symbols[self.gravity] * load / w.count
 
     def _check_symbols(self):
-        known = set(self.symbols.values())
+        known = set(self.symbols.values()) | set(self._aux.symbols)
         for el in self.elements:
             extra = sorted(str(x) for x in el.symbols() - known)
             if extra:
@@ -184,7 +190,7 @@ class Model:
     def parameter_vector(self, params=None):
         """Numeric parameter vector (SI units), with optional overrides ``{name: value}``."""
         vals = self._merged(params)
-        return np.array([vals[k] for k in self.symbols], dtype=float)
+        return np.array([vals[k] for k in self.symbols] + self._aux.values(vals), dtype=float)
 
     def _merged(self, params):
         vals = dict(self.parameter_values)
@@ -207,6 +213,8 @@ class Model:
             if not math.isfinite(v):
                 raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not finite")
         sub = {self.symbols[k]: v for k, v in values.items()}
+        if getattr(self, "_aux", None) is not None:
+            sub = self._aux.all_values(values)
         for key, what, expr, rel in self.constraints:
             try:
                 val = float(sp.sympify(expr).xreplace(sub))
@@ -229,7 +237,7 @@ class Model:
     def assembly(self):
         """The symbolic :class:`~e2esus.assembly.Assembly` (built on first use)."""
         if self._assembly is None:
-            self._assembly = assemble(self.elements, self.joints, list(self.symbols.values()),
+            self._assembly = assemble(self.elements, self.joints, list(self.symbols.values()) + self._aux.symbols,
                                       outputs=self._requested_outputs, source=self.source, s=S)
             self._assembly.check_symbols(self.source)
         return self._assembly
@@ -288,7 +296,7 @@ class Model:
         T, A, CR, CX = asm.T, asm.A[:, ii], asm.C_R[oi, :], asm.C_X[oi, ii]
         if not symbolic:
             vals = self._merged(params)
-            sub = {self.symbols[k]: sp.Float(v) for k, v in vals.items()}
+            sub = {k: sp.Float(v) for k, v in self._aux.all_values(vals).items()}
             T, A, CR, CX = (M.xreplace(sub) for M in (T, A, CR, CX))
         if T.rows:
             r = T.LUsolve(A)
@@ -376,27 +384,123 @@ class Model:
 
     # -- derived quantities ------------------------------------------------------
     def derived(self, params=None):
-        """Derived quantities of every element (SI units) as a nested dict."""
-        from .elements.wire import Wire
+        """The model's named derived quantities (``[derived]`` table), SI units.
 
-        vals = self._merged(params)
-        sub = {self.symbols[k]: v for k, v in vals.items()}
+        Returns
+        -------
+        dict
+            ``{name: value}``, empty for models without derived quantities.
+        """
+        return self._aux.table(self._merged(params))
+
+    def element_data(self, params=None):
+        """Derived quantities of every element (SI units) as a nested dict.
+
+        Wires: length, tension, density, wave speeds, violin estimates
+        ``n a/(2 l)``; 3-D wires also their unit vector (top to bottom);
+        masses their mass; rigid bodies their moments of inertia and the
+        restoring-torque matrix ``D`` (N m/rad).
+        """
+        from .elements.rigid_body import RigidBody
+        from .elements.wire import Wire
+        from .elements.wire3d import Wire3D
+
+        sub = self._aux.all_values(self._merged(params))
+
+        def num(e):
+            return float(sp.sympify(e).xreplace(sub))
+
         out = {}
         for el in self.elements:
             if isinstance(el, Wire):
-                a = float(el.wave_speed().xreplace(sub))
+                a = num(el.wave_speed())
                 out[el.name] = {
-                    "length": float(el.length.xreplace(sub)),
+                    "length": num(el.length),
                     "count": el.count,
-                    "tension": float(el.tension.xreplace(sub)),
-                    "linear_density": float(el.rho.xreplace(sub)),
+                    "tension": num(el.tension),
+                    "linear_density": num(el.rho),
                     "wave_speed": a,
-                    "gamma_over_rho": float(el.gamma_over_rho.xreplace(sub)),
-                    "violin_estimate_hz": [n * a / (2 * float(el.length.xreplace(sub))) for n in (1, 2, 3)],
+                    "gamma_over_rho": num(el.gamma_over_rho),
+                    "violin_estimate_hz": [n * a / (2 * num(el.length)) for n in (1, 2, 3)],
+                }
+            elif isinstance(el, Wire3D):
+                at, al = (num(v) for v in el.wave_speeds())
+                length = num(el.length)
+                out[el.name] = {
+                    "length": length,
+                    "direction": [num(c) for c in el.direction],
+                    "tension": num(el.tension),
+                    "linear_density": num(el.rho),
+                    "axial_stiffness": num(el.axial_stiffness),
+                    "wave_speed_transverse": at,
+                    "wave_speed_longitudinal": al,
+                    "gamma_over_rho": [num(g) for g in el.gammas],
+                    "violin_estimate_hz": [n * at / (2 * length) for n in (1, 2, 3)],
+                }
+            elif isinstance(el, RigidBody):
+                D = el.restoring_matrix()
+                out[el.name] = {
+                    "mass": num(el.mass()),
+                    "inertia": [num(v) for v in el.inertia],
+                    "position": [num(v) for v in el.position],
+                    "restoring_matrix": [[num(D[i, k]) for k in range(3)] for i in range(3)],
                 }
             elif el.kind == "mass":
-                out[el.name] = {"mass": float(el.mass().xreplace(sub))}
+                out[el.name] = {"mass": num(el.mass())}
         return out
+
+    # -- named drives ---------------------------------------------------------------
+    def drive_response(self, f, drives, outputs=None, backend="compiled", params=None, threads=1):
+        """Response to named input combinations (the ``[drives]`` table).
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies in Hz.
+        drives : str or list of str
+            Drive names; a drive ``{input: weight}`` moves every listed input
+            with its weight at once (e.g. both suspension points in phase).
+        outputs : list of str, optional
+            Output channels (default all).
+        backend, params, threads
+            As for :meth:`frequency_response`.
+
+        Returns
+        -------
+        ndarray
+            Complex, ``(len(f), n_outputs)`` for one drive name,
+            ``(len(f), n_outputs, n_drives)`` for a list; output units per
+            unit drive amplitude.
+        """
+        single = isinstance(drives, str)
+        names = [drives] if single else list(drives)
+        for d in names:
+            if d not in self.drives:
+                raise ChannelError(self.source, "drives", f"unknown drive {d!r} (known: {', '.join(self.drives) or 'none'})")
+        used = sorted({ch for d in names for ch in self.drives[d]}, key=self.inputs.index)
+        H = self.frequency_response(f, outputs, used, backend=backend, params=params, threads=threads)
+        Wm = np.zeros((len(used), len(names)))
+        for k, d in enumerate(names):
+            for ch, w in self.drives[d].items():
+                Wm[used.index(ch), k] = float(w)
+        out = H @ Wm
+        return out[:, :, 0] if single else out
+
+    def drive_sweep(self, f, drives, outputs=None, backend="compiled", params=None, threads=1):
+        """Like :meth:`drive_response` but returns a :class:`FrequencyResponse` whose inputs are the drives."""
+        names = [drives] if isinstance(drives, str) else list(drives)
+        H = self.drive_response(f, names, outputs, backend=backend, params=params, threads=threads)
+        outs = [self.outputs[i] for i in self._index(outputs, "output")]
+        asm = self.assembly
+        units = []
+        for d in names:
+            u = {asm.input_units[asm.inputs.index(ch)] for ch in self.drives[d]}
+            units.append(u.pop() if len(u) == 1 else "mixed")
+        return FrequencyResponse(
+            f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=names,
+            output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],
+            input_units=units, parameters=self._merged(params), model=self.name,
+        )
 
     def __repr__(self):
         return f"Model({self.name!r}, {len(self.elements)} elements, {len(self.joints)} joints)"

@@ -15,6 +15,9 @@ import tomllib
 import sympy as sp
 
 from .elements.mass import PointMass
+from .elements.rigid_body import RigidBody, cylinder_inertia
+from .elements.wire3d import Wire3D
+from .frames import kardan
 from .elements.sources import DisplacementSource
 from .elements.wire import Wire
 from .errors import ModelError, ParameterError
@@ -27,12 +30,15 @@ _FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.
 
 #: element type -> (required keys, optional keys)
 ELEMENT_TYPES = {
-    "mass": ({"mass"}, {"force"}),
+    "mass": ({"mass"}, {"force", "position"}),
     "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count", "modes"}),
-    "displacement": (set(), set()),
+    "displacement": (set(), {"position"}),
+    "wire3d": (set(), {"radius", "diameter", "density", "linear_density", "youngs_modulus", "axial_stiffness",
+                       "gamma_over_rho", "gamma_over_rho_x", "gamma_over_rho_y", "gamma_over_rho_z", "tension"}),
+    "rigid_body": ({"mass", "position", "points"}, {"inertia", "radius", "length", "forces", "orientation"}),
 }
 
-_TOP_KEYS = {"model", "parameters", "elements", "drives"}
+_TOP_KEYS = {"model", "parameters", "derived", "elements", "drives"}
 _MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity"}
 
 
@@ -135,6 +141,108 @@ def _assumptions(data, path, values):
     return out
 
 
+_XYZ = ("x", "y", "z")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _derived(path, data, ctx):
+    """The ``[derived]`` table: named expressions of the parameters, in order."""
+    raw = data.get("derived", {})
+    if not isinstance(raw, dict):
+        raise ModelError(path, "derived", "must be a table of name = expression")
+    out = {}
+    for k, v in raw.items():
+        if not _IDENT.match(k):
+            raise ModelError(path, f"derived.{k}", "derived names must be identifiers")
+        if k in ctx.symbols:
+            raise ModelError(path, f"derived.{k}", "already a parameter (or an earlier derived name)")
+        out[k] = ctx.expr(f"derived.{k}", v, f"derived quantity {k!r}", rel=None)
+        ctx.symbols[k] = sp.Symbol(k, real=True)
+    return out
+
+
+def _vector(ctx, key, value, what):
+    if not (isinstance(value, list) and len(value) == 3):
+        raise ctx.err(key, f"{what} must be a list of three numbers or expressions [x, y, z] (m), got {value!r}")
+    return [ctx.expr(f"{key}[{i}]", v, f"{what} ({'xyz'[i]})", rel=None) for i, v in enumerate(value)]
+
+
+def _points(ctx, key, value, what):
+    if not isinstance(value, dict) or not value:
+        raise ctx.err(key, f"{what} must be a table of name = [x, y, z] (m, body frame), got {value!r}")
+    out = {}
+    for k, v in value.items():
+        if not _IDENT.match(k):
+            raise ctx.err(f"{key}.{k}", f"point names must be identifiers, got {k!r}")
+        out[k] = _vector(ctx, f"{key}.{k}", v, f"{what} {k!r}")
+    return out
+
+
+def _wire3d(ctx, name, raw):
+    key = f"elements.{name}"
+    if "linear_density" in raw:
+        if "density" in raw:
+            raise ctx.err(f"{key}.linear_density", "give either linear_density or density (with radius or diameter)")
+        rho = ctx.expr(f"{key}.linear_density", raw["linear_density"], f"linear density of {name!r}")
+    elif "density" not in raw:
+        raise ctx.err(f"{key}.density", "missing: give density (kg/m^3) with radius or diameter, or linear_density (kg/m)")
+    if ("radius" in raw) and ("diameter" in raw):
+        raise ctx.err(f"{key}.radius", "give radius or diameter, not both")
+    area = None
+    if "radius" in raw:
+        area = sp.pi * ctx.expr(f"{key}.radius", raw["radius"], f"radius of {name!r}") ** 2
+    elif "diameter" in raw:
+        area = sp.pi * (ctx.expr(f"{key}.diameter", raw["diameter"], f"diameter of {name!r}") / 2) ** 2
+    if "linear_density" not in raw:
+        if area is None:
+            raise ctx.err(f"{key}.radius", "give radius or diameter with density")
+        rho = area * ctx.expr(f"{key}.density", raw["density"], f"density of {name!r}")
+    if ("youngs_modulus" in raw) == ("axial_stiffness" in raw):
+        raise ctx.err(f"{key}.axial_stiffness", "give exactly one of axial_stiffness (E*A, N) or youngs_modulus (Pa)")
+    if "axial_stiffness" in raw:
+        Y = ctx.expr(f"{key}.axial_stiffness", raw["axial_stiffness"], f"axial stiffness of {name!r}")
+    else:
+        if area is None:
+            raise ctx.err(f"{key}.youngs_modulus", "youngs_modulus needs the wire's radius or diameter")
+        Y = area * ctx.expr(f"{key}.youngs_modulus", raw["youngs_modulus"], f"Young's modulus of {name!r}")
+    g0 = raw.get("gamma_over_rho", 0)
+    gammas = [ctx.expr(f"{key}.gamma_over_rho_{c}", raw.get(f"gamma_over_rho_{c}", g0),
+                       f"gamma_over_rho_{c} of {name!r}", rel=">=0") for c in "xyz"]
+    tension = None
+    if "tension" in raw:
+        tension = ctx.expr(f"{key}.tension", raw["tension"], f"tension of {name!r}")
+    return Wire3D(name, rho, Y, gammas, tension=tension)
+
+
+def _rigid_body(ctx, name, raw):
+    key = f"elements.{name}"
+    mass = ctx.expr(f"{key}.mass", raw["mass"], f"mass of {name!r}")
+    if "inertia" in raw:
+        if "radius" in raw or "length" in raw:
+            raise ctx.err(f"{key}.inertia", "give either inertia or a cylinder's radius and length")
+        val = raw["inertia"]
+        if not (isinstance(val, list) and len(val) == 3):
+            raise ctx.err(f"{key}.inertia", f"must be the three principal moments [I1, I2, I3] (kg m^2), got {val!r}")
+        inertia = [ctx.expr(f"{key}.inertia[{i}]", v, f"principal moment {i + 1} of {name!r}") for i, v in enumerate(val)]
+    else:
+        if "radius" not in raw or "length" not in raw:
+            raise ctx.err(f"{key}.inertia", "give inertia = [I1, I2, I3] or a cylinder's radius and length")
+        r = ctx.expr(f"{key}.radius", raw["radius"], f"radius of {name!r}")
+        L = ctx.expr(f"{key}.length", raw["length"], f"length of {name!r}")
+        inertia = list(cylinder_inertia(mass, r, L))
+    pos = _vector(ctx, f"{key}.position", raw["position"], f"position of {name!r}")
+    points = _points(ctx, f"{key}.points", raw["points"], "attachment point")
+    forces = _points(ctx, f"{key}.forces", raw["forces"], "force point") if "forces" in raw else {}
+    for f in forces:
+        if f in points:
+            raise ctx.err(f"{key}.forces.{f}", "a force point cannot have an attachment point's name")
+    rotation = None
+    if "orientation" in raw:
+        ang = _vector(ctx, f"{key}.orientation", raw["orientation"], f"orientation [roll, pitch, yaw] (rad) of {name!r}")
+        rotation = kardan(*ang)
+    return RigidBody(name, mass, inertia, pos, points, forces=forces, rotation=rotation)
+
+
 def build_from_dict(data, source="<model>", params=None):
     """Build a :class:`~e2esus.model.Model` from a parsed model-file dictionary.
 
@@ -168,7 +276,8 @@ def build_from_dict(data, source="<model>", params=None):
     values = _parameters(path, data)
     assumptions = _assumptions(data, path, values)
     symbols = {k: sp.Symbol(k, **assumptions.get(k, {"real": True})) for k in values}
-    ctx = _Ctx(path, symbols)
+    ctx = _Ctx(path, dict(symbols))
+    derived = _derived(path, data, ctx)
 
     elements_raw = data.get("elements", [])
     if not isinstance(elements_raw, list) or not elements_raw:
@@ -200,9 +309,22 @@ def build_from_dict(data, source="<model>", params=None):
             force = raw.get("force")
             if force is not None and (not isinstance(force, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", force)):
                 raise ModelError(path, f"{key}.force", f"force name must be an identifier, got {force!r}")
-            elements.append(PointMass(name, ctx.expr(f"{key}.mass", raw["mass"], f"mass of {name!r}"), force=force))
+            mass = ctx.expr(f"{key}.mass", raw["mass"], f"mass of {name!r}")
+            if "position" in raw:
+                pos = _vector(ctx, f"{key}.position", raw["position"], f"position of {name!r}")
+                elements.append(PointMass(name, mass, force=force, dofs=_XYZ, position=pos))
+            else:
+                elements.append(PointMass(name, mass, force=force))
         elif etype == "displacement":
-            elements.append(DisplacementSource(name))
+            if "position" in raw:
+                pos = _vector(ctx, f"{key}.position", raw["position"], f"position of {name!r}")
+                elements.append(DisplacementSource(name, dofs=_XYZ, position=pos))
+            else:
+                elements.append(DisplacementSource(name))
+        elif etype == "wire3d":
+            elements.append(_wire3d(ctx, name, raw))
+        elif etype == "rigid_body":
+            elements.append(_rigid_body(ctx, name, raw))
         elif etype == "wire":
             length = ctx.expr(f"{key}.length", raw["length"], f"length of {name!r}")
             if "linear_density" in raw:
@@ -263,7 +385,7 @@ def build_from_dict(data, source="<model>", params=None):
     name = model.get("name", os.path.splitext(os.path.basename(str(path)))[0])
     m = Model(elements, joints, values, symbols=symbols, outputs=outputs, name=str(name),
               description=str(model.get("description", "")), source=path, gravity=gravity,
-              constraints=ctx.constraints, drives=drives)
+              constraints=ctx.constraints, drives=drives, derived=derived)
     for dn, combo in drives.items():
         for ch in combo:
             if ch not in m.inputs:

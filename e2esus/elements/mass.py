@@ -33,13 +33,17 @@ class PointMass(Element):
         channels ``force.<dof>`` (N).
     dofs : tuple of str
         Displacement components, ``("x",)`` for 1-D models.
+    position : sequence of 3 sympy expressions, optional
+        Equilibrium position in the GRF (m), needed when the mass hangs on
+        3-D wires (see :mod:`e2esus.statics`).
     """
 
     kind = "mass"
     port_names = ("p",)
 
-    def __init__(self, name, mass, force=None, dofs=("x",)):
+    def __init__(self, name, mass, force=None, dofs=("x",), position=None):
         super().__init__(name)
+        self.position = None if position is None else sp.Matrix([sp.sympify(v) for v in position])
         self.m = sp.sympify(mass)
         self.force = force
         self.dofs = tuple(dofs)
@@ -53,7 +57,10 @@ class PointMass(Element):
         return {f"{self.name}.{d}": ("p", d) for d in self.dofs}
 
     def symbols(self):
-        return set(self.m.free_symbols)
+        syms = set(self.m.free_symbols)
+        if self.position is not None:
+            syms |= self.position.free_symbols
+        return syms
 
     def mass(self):
         return self.m

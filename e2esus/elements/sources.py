@@ -30,17 +30,24 @@ class DisplacementSource(Element):
         Element name; input channels are ``name.<dof>`` (m).
     dofs : tuple of str
         Displacement components.
+    position : sequence of 3 sympy expressions, optional
+        Equilibrium position in the GRF (m), needed when a 3-D wire hangs
+        from the point (see :mod:`e2esus.statics`).
     """
 
     kind = "displacement"
     port_names = ("p",)
 
-    def __init__(self, name, dofs=("x",)):
+    def __init__(self, name, dofs=("x",), position=None):
         super().__init__(name)
+        self.position = None if position is None else sp.Matrix([sp.sympify(v) for v in position])
         self.dofs = tuple(dofs)
 
     def inputs(self):
         return [f"{self.name}.{d}" for d in self.dofs]
+
+    def symbols(self):
+        return set() if self.position is None else set(self.position.free_symbols)
 
     def stamp(self, s):
         n = len(self.dofs)

@@ -1,0 +1,217 @@
+r"""Rigid body with small rotations (note section III B, appendix B).
+
+Frames: the space frame ``S`` is attached to the centre of mass (CM) with a
+fixed orientation, the body frame ``B`` turns with the body along its
+principal axes, and the two coincide at equilibrium.  ``R`` is the constant
+rotation from the GRF to ``S`` (identity unless ``rotation`` is given).  The
+small rotation angles ``omega = (theta, eta, phi)`` (roll about ``x``, pitch
+about ``y``, yaw about ``z`` of ``S``; Kardan angles to first order) give
+``R_b2s = 1 + epsilon`` with ``epsilon v = omega x v`` (eqs. 55-56, 59-60).
+
+Equations of motion (derived here; see ``docs/rigid_body.md``)
+-----------------------------------------------------------------
+The forces at the attachment points ``p_i`` (body-frame components, m from
+the CM) are ``T_i + r_i``: the constant equilibrium forces ``T_i`` plus the
+small reactions ``r_i``; control forces ``f_k`` act at ``P_k``.  Gravity acts
+at the CM and exerts no torque.  The centre of mass obeys
+``M s^2 X_cm = sum r_i + sum f_k`` (eq. 54; the ``T_i`` balance the weight).
+The torque in the body frame is (eq. 61)
+
+.. math::
+
+    N_B = \sum_i p_i \times R_{b2s}^T (T_i + r_i) + \sum_k P_k \times R_{b2s}^T f_k .
+
+With ``R_b2s^T v = v - omega x v`` and the equilibrium condition
+``sum p_i x T_i = 0`` the first-order torque is
+
+.. math::
+
+    N_B = D\,\omega + \sum_i p_i\times r_i + \sum_k P_k\times f_k,\qquad
+    D = \sum_i A(p_i)\,A(T_i) = \sum_i \big(T_i p_i^T - (p_i\cdot T_i)\,1\big),
+
+because ``-p x (omega x T) = p x (T x omega) = A(p) A(T) omega``.  ``A(v)``
+is the cross-product matrix of eq. (104) and ``T_i`` are in ``S``
+components.  (Eq. 62 prints this product garbled.)  ``D`` is symmetric at
+equilibrium: its antisymmetric part is ``A(sum p_i x T_i) / 2 = 0``.  It is
+minus the Hessian of the dead-load potential ``-sum T_i . R(omega) p_i``:
+restoring where negative.
+
+Linearised Euler equations (B16-B18, with ``I_3`` in B10): ``I omega'' = N``,
+so in the Laplace domain
+
+.. math::
+
+    J(s)\,\tilde\omega = \sum_i A(p_i) R_i + \sum_k A(P_k) F_k,\qquad
+    J(s) = s^2\,\mathrm{diag}(I_1, I_2, I_3) - D .
+
+Eq. (66) prints ``s^2 diag(1/I_k)``, which is not dimensionally consistent
+(``D`` is a torque per radian); ``s^2 I_k`` is what the Euler equations give.
+
+A point ``q`` of the body moves by ``X_cm + omega x q = X_cm - A(q) omega``,
+so the acceleration of attachment point ``j`` is
+
+.. math::
+
+    a_j = \sum_i \Big(\frac{1}{M} - s^2 A(p_j) J^{-1} A(p_i)\Big) R_i
+        + \sum_k \Big(\frac{1}{M} - s^2 A(p_j) J^{-1} A(P_k)\Big) F_k ,
+
+the note's eqs. (69)-(71) (``H_1``, ``H_2``).  In GRF components every
+``3 x 3`` block is ``R^T (...) R``.  The accelerance is symmetric
+(``A^T = -A``, ``J`` symmetric): reciprocity.
+
+Outputs: ``NAME.x|y|z`` the CM displacement about equilibrium (eq. 103
+without its constant term), ``NAME.roll|pitch|yaw`` the angles (eq. 106),
+``NAME.PORT.x|y|z`` an attachment point and ``NAME.FORCE.x|y|z`` a force
+point's displacement.  Inputs ``FORCE.x|y|z`` (N, GRF components).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..frames import skew, vector
+from .base import Element, ExtraOutput, Stamp
+
+__all__ = ["RigidBody", "cylinder_inertia"]
+
+_XYZ = ("x", "y", "z")
+ANGLES = ("roll", "pitch", "yaw")
+
+
+def cylinder_inertia(mass, radius, length):
+    """Principal moments (kg m^2) of a solid cylinder with its axis along body ``x``.
+
+    Parameters
+    ----------
+    mass : kg
+    radius, length : m
+
+    Returns
+    -------
+    tuple of 3 sympy expressions
+        ``(M R^2/2, M (3 R^2 + L^2)/12, M (3 R^2 + L^2)/12)``.
+    """
+    m, r, L = (sp.sympify(v) for v in (mass, radius, length))
+    side = m * (3 * r**2 + L**2) / 12
+    return (m * r**2 / 2, side, side)
+
+
+class RigidBody(Element):
+    """A rigid body hung on wires, with attachment points and control-force points.
+
+    Parameters
+    ----------
+    name : str
+        Element name (prefix of its output channels).
+    mass : sympy expression
+        Mass ``M`` in kg.
+    inertia : sequence of 3 sympy expressions
+        Principal moments ``I_1, I_2, I_3`` about the body ``x, y, z`` axes, kg m^2.
+    position : sequence of 3 sympy expressions
+        Equilibrium position of the CM in the GRF, m.
+    points : dict
+        Attachment points (the ports): ``{port name: (x, y, z)}`` in body-frame
+        components, m from the CM.
+    forces : dict, optional
+        Control-force points ``{force name: (x, y, z)}`` (body frame, m); each
+        gives input channels ``force name.x|y|z`` (N, GRF components).
+    rotation : sympy.Matrix, optional
+        3x3 rotation from the GRF to the body's space frame ``S`` (default 1).
+    """
+
+    kind = "rigid_body"
+    dofs = _XYZ
+
+    def __init__(self, name, mass, inertia, position, points, forces=None, rotation=None):
+        super().__init__(name)
+        if not points:
+            raise ValueError(f"rigid body {name!r} needs at least one attachment point")
+        self.m = sp.sympify(mass)
+        self.inertia = tuple(sp.sympify(v) for v in inertia)
+        if len(self.inertia) != 3:
+            raise ValueError("inertia needs three principal moments")
+        self.position = vector(position)
+        self.points = {str(k): vector(v) for k, v in points.items()}
+        self.forces = {str(k): vector(v) for k, v in (forces or {}).items()}
+        self.port_names = tuple(self.points)
+        self.rotation = sp.eye(3) if rotation is None else sp.Matrix(rotation)
+        #: equilibrium force (GRF, N) acting on the body at each port; set by the statics
+        self.equilibrium_forces = {p: sp.zeros(3, 1) for p in self.port_names}
+
+    # -- declarations -----------------------------------------------------
+    def inputs(self):
+        return [f"{f}.{d}" for f in self.forces for d in _XYZ]
+
+    def port_outputs(self):
+        return {f"{self.name}.{p}.{d}": (p, d) for p in self.port_names for d in _XYZ}
+
+    def symbols(self):
+        syms = set(self.m.free_symbols)
+        exprs = list(self.inertia) + list(self.position) + list(self.rotation)
+        for v in list(self.points.values()) + list(self.forces.values()) + list(self.equilibrium_forces.values()):
+            exprs.extend(list(v))
+        for e in exprs:
+            syms |= sp.sympify(e).free_symbols
+        return syms
+
+    def mass(self):
+        return self.m
+
+    def port_position(self, port):
+        """Equilibrium GRF position (m) of an attachment point."""
+        return self.position + self.rotation.T * self.points[port]
+
+    # -- physics ------------------------------------------------------------
+    def restoring_matrix(self):
+        """The restoring-torque matrix ``D`` (N m/rad) in space-frame components.
+
+        ``N = D omega`` is the first-order torque of the constant equilibrium
+        forces on the turned body: ``D = sum_i A(p_i) A(T_i)``.
+        """
+        D = sp.zeros(3, 3)
+        for p in self.port_names:
+            D += skew(self.points[p]) * skew(self.rotation * self.equilibrium_forces[p])
+        return D
+
+    def _jinv(self, s):
+        J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
+        adj = J.adjugate()
+        det = J.det(method="berkowitz")
+        return adj / det
+
+    def stamp(self, s):
+        R = self.rotation
+        M = self.m
+        Jinv = self._jinv(s)
+        ports = [self.points[p] for p in self.port_names]
+        fpts = [self.forces[f] for f in self.forces]
+        Ap = [skew(p) for p in ports]
+        AP = [skew(q) for q in fpts]
+        eye = sp.eye(3)
+        n, m = len(ports), len(fpts)
+        Y = sp.zeros(3 * n, 3 * n)
+        B = sp.zeros(3 * n, 3 * m)
+        for j in range(n):
+            left = s**2 * Ap[j] * Jinv
+            for i in range(n):
+                blk = eye / M - left * Ap[i]
+                Y[3 * j:3 * j + 3, 3 * i:3 * i + 3] = R.T * blk * R
+            for k in range(m):
+                blk = eye / M - left * AP[k]
+                B[3 * j:3 * j + 3, 3 * k:3 * k + 3] = R.T * blk * R
+        extras = []
+        cm_f = sp.Matrix.hstack(*([eye / (M * s**2)] * n))
+        cm_u = sp.Matrix.hstack(*([eye / (M * s**2)] * m)) if m else sp.zeros(3, 0)
+        ang_f = sp.Matrix.hstack(*[Jinv * A * R for A in Ap])
+        ang_u = sp.Matrix.hstack(*[Jinv * A * R for A in AP]) if m else sp.zeros(3, 0)
+        for d in range(3):
+            extras.append(ExtraOutput(_XYZ[d], cm_f[d, :], cm_u[d, :], "m"))
+        for d in range(3):
+            extras.append(ExtraOutput(ANGLES[d], ang_f[d, :], ang_u[d, :], "rad"))
+        for k, fname in enumerate(self.forces):
+            rot = R.T * AP[k]
+            pf = cm_f - rot * ang_f
+            pu = cm_u - rot * ang_u
+            for d in range(3):
+                extras.append(ExtraOutput(f"{fname}.{_XYZ[d]}", pf[d, :], pu[d, :], "m"))
+        return Stamp(Y=Y, B=B, extra_outputs=extras)
