@@ -31,7 +31,8 @@ _FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.
 #: element type -> (required keys, optional keys)
 ELEMENT_TYPES = {
     "mass": ({"mass"}, {"force", "position"}),
-    "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count", "modes"}),
+    "wire": ({"length"}, {"radius", "diameter", "density", "linear_density", "gamma_over_rho", "tension", "count", "modes",
+              "transverse", "ends", "youngs_modulus", "second_moment", "loss_angle"}),
     "displacement": (set(), {"position"}),
     "wire3d": (set(), {"radius", "diameter", "density", "linear_density", "youngs_modulus", "axial_stiffness",
                        "gamma_over_rho", "gamma_over_rho_x", "gamma_over_rho_y", "gamma_over_rho_z", "tension"}),
@@ -129,9 +130,10 @@ def _assumptions(data, path, values):
             continue
         for k, v in raw.items():
             if isinstance(v, str) and v.strip() in values:
-                if k in ("mass", "length", "radius", "diameter", "density", "linear_density", "tension"):
+                if k in ("mass", "length", "radius", "diameter", "density", "linear_density", "tension",
+                         "youngs_modulus", "second_moment"):
                     out.setdefault(v.strip(), {"positive": True})
-                elif k == "gamma_over_rho":
+                elif k in ("gamma_over_rho", "loss_angle"):
                     out.setdefault(v.strip(), {"nonnegative": True})
     model = data.get("model", {})
     g = model.get("gravity", "g") if isinstance(model, dict) else "g"
@@ -139,6 +141,43 @@ def _assumptions(data, path, values):
         out[g] = {"positive": True}
     # a parameter used both as positive and non-negative is positive
     return out
+
+
+_STIFF_KEYS = ("ends", "youngs_modulus", "second_moment", "loss_angle")
+
+
+def _string_only(ctx, key, raw):
+    """Check that an ideal-string wire carries none of the stiff-wire keys."""
+    for k in _STIFF_KEYS:
+        if k in raw:
+            raise ctx.err(f"{key}.{k}", f'{k} needs transverse = "stiff" (the ideal string has no bending stiffness)')
+
+
+def _stiff_wire(ctx, key, name, raw, length, rho, gr, tension, count, radius):
+    """A :class:`~e2esus.elements.stiff_wire.StiffWire` from a ``transverse = "stiff"`` wire table."""
+    from .elements.stiff_wire import END_CONDITIONS, StiffWire
+
+    model = raw.get("transverse")
+    if model != "stiff":
+        raise ctx.err(f"{key}.transverse", f'transverse must be "string" or "stiff", got {model!r}')
+    if "modes" in raw:
+        raise ctx.err(f"{key}.modes", 'modes (truncated modal wire) is available for transverse = "string" only')
+    ends = raw.get("ends", "clamped")
+    if ends not in END_CONDITIONS:
+        raise ctx.err(f"{key}.ends", f"ends must be one of {', '.join(repr(e) for e in END_CONDITIONS)}, got {ends!r}")
+    if "youngs_modulus" not in raw:
+        raise ctx.err(f"{key}.youngs_modulus", 'missing required key for transverse = "stiff" (Pa)')
+    E = ctx.expr(f"{key}.youngs_modulus", raw["youngs_modulus"], f"Young's modulus of {name!r}")
+    if "second_moment" in raw:
+        inertia = ctx.expr(f"{key}.second_moment", raw["second_moment"], f"second moment of area of {name!r}")
+    elif radius is not None:
+        inertia = sp.pi * radius**4 / 4
+    else:
+        raise ctx.err(f"{key}.second_moment",
+                      "give second_moment (m^4) or radius/diameter for the bending stiffness of a stiff wire")
+    phi = ctx.expr(f"{key}.loss_angle", raw.get("loss_angle", 0), f"loss angle of {name!r}", rel=">=0")
+    return StiffWire(name, length, rho, E, inertia, loss_angle=phi, gamma_over_rho=gr, tension=tension,
+                     count=count, ends=ends)
 
 
 _XYZ = ("x", "y", "z")
@@ -331,6 +370,7 @@ def build_from_dict(data, source="<model>", params=None):
                 if any(k in raw for k in ("radius", "diameter", "density")):
                     raise ModelError(path, f"{key}.linear_density", "give either linear_density or radius/diameter and density")
                 rho = ctx.expr(f"{key}.linear_density", raw["linear_density"], f"linear density of {name!r}")
+                r = None
             else:
                 if ("radius" in raw) == ("diameter" in raw):
                     raise ModelError(path, f"{key}.radius", "give exactly one of radius or diameter (or linear_density)")
@@ -352,7 +392,11 @@ def build_from_dict(data, source="<model>", params=None):
             modes = raw.get("modes")
             if modes is not None and (isinstance(modes, bool) or not isinstance(modes, int) or modes < 1):
                 raise ModelError(path, f"{key}.modes", f"modes must be a positive integer, got {modes!r}")
-            elements.append(Wire(name, length, rho, gr, tension=tension, count=count, modes=modes))
+            if raw.get("transverse", "string") == "string":
+                _string_only(ctx, key, raw)
+                elements.append(Wire(name, length, rho, gr, tension=tension, count=count, modes=modes))
+            else:
+                elements.append(_stiff_wire(ctx, key, name, raw, length, rho, gr, tension, count, r))
 
     connect = model.get("connect")
     if not isinstance(connect, list) or not connect:
