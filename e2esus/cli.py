@@ -1,7 +1,7 @@
 """The ``e2esus`` command.
 
-Subcommands: ``sweep``, ``tf``, ``info`` (and the ones registered by other
-modules).  A problem with the input prints one line to stderr and exits
+Subcommands: ``sweep``, ``tf``, ``info``, ``modes``, ``figures`` (and the
+ones registered by other modules).  A problem with the input prints one line to stderr and exits
 with status 2.
 """
 
@@ -62,7 +62,10 @@ def cmd_sweep(args):
     f = np.logspace(np.log10(args.fmin), np.log10(args.fmax), args.points)
     if getattr(args, "drive", None):
         return _sweep_drives(model, f, args)
-    resp = model.sweep(f, outputs=args.output, inputs=args.input, backend=args.backend, threads=args.threads)
+    from .progress import Reporter, sweep_with_progress
+
+    resp = sweep_with_progress(model, f, Reporter(quiet=args.quiet), outputs=args.output, inputs=args.input,
+                               backend=args.backend, threads=args.threads)
     out = _outdir(args.out)
     stem = os.path.join(out, model.name)
     resp.to_csv(stem + "_response.csv")
@@ -209,6 +212,9 @@ def _extra_commands():
         pass
     else:
         regs.append(register_cli)
+    from .commands import register_cli as modes_and_figures
+
+    regs.append(modes_and_figures)
     return regs
 
 

@@ -177,7 +177,7 @@ def _hyperbolic_arguments(model):
             # truncated modal wire: rational poles where (s' l)^2 = -(n pi)^2
             out.append((el.name, "sinh", el.s_prime(S) * el.length))
             continue
-        st = el.stamp(S)
+        st = _stamp(el)
         for entry in list(st.Y):
             for node in sp.preorder_traversal(entry):
                 kind = arg = None
@@ -199,6 +199,90 @@ def _hyperbolic_arguments(model):
     return out
 
 
+_STAMPS = {}
+_HYP = (sp.coth, sp.csch, sp.tanh, sp.sech, sp.sinh, sp.cosh)
+
+
+def _stamp(el):
+    """The element's stamp in ``s`` (cached: building a rigid body's is slow)."""
+    from ..assembly import S
+
+    hit = _STAMPS.get(id(el))
+    if hit is None or hit[0] is not el:
+        hit = (el, el.stamp(S))
+        _STAMPS[id(el)] = hit
+    return hit[1]
+
+
+_NUMERIC = {}
+
+
+def _numeric_stamps(model, pvec):
+    """Element name -> ``Y(s)`` as a numpy function of ``s`` alone, parameters substituted."""
+    from ..assembly import S
+
+    key = (id(model.assembly), tuple(float(v) for v in pvec))
+    hit = _NUMERIC.get(key)
+    if hit is not None and hit[0] is model.assembly:
+        return hit[1]
+    sub = {k: sp.Float(float(v)) for k, v in zip(model.assembly.parameters, pvec)}
+    mods = [{"coth": lambda z: 1 / np.tanh(z), "csch": lambda z: 1 / np.sinh(z), "sech": lambda z: 1 / np.cosh(z)},
+            "numpy"]
+    out = {}
+    for el in model.elements:
+        Y = _stamp(el).Y.xreplace(sub)
+        rational = not any(Y.has(f) for f in _HYP)
+        out[el.name] = (sp.lambdify(S, Y, modules=mods, cse=True), rational and Y.has(S))
+    if len(_NUMERIC) > 32:
+        _NUMERIC.clear()
+    _NUMERIC[key] = (model.assembly, out)
+    return out
+
+
+def _rational_poles(model, pvec, w_lo, w_hi, n_grid=4000):
+    """Poles (rad/s) on the imaginary axis of the stamps that are rational in ``s`` (rigid bodies...).
+
+    The diagonal of a lossless element's flexibility ``-Y(i w)/w^2`` increases
+    with ``w`` between poles and jumps from ``+inf`` to ``-inf`` at each, so a
+    decrease between neighbouring samples brackets a pole; it is refined as
+    the zero of the reciprocal.  Returns a list of ``(omega, element name)``.
+    """
+    from scipy.optimize import brentq
+
+    out = []
+    for name, (fun, rational) in _numeric_stamps(model, pvec).items():
+        if not rational:
+            continue
+        w = np.geomspace(w_lo, w_hi, n_grid)
+
+        def diag(x):
+            x = np.atleast_1d(x)
+            vals = [np.asarray(fun(1j * xi), dtype=complex) for xi in x]
+            return np.array([-np.diag(v).real / xi**2 for v, xi in zip(vals, x)])
+
+        G = diag(w)
+        for j in range(G.shape[1]):
+            g = G[:, j]
+            for i in np.nonzero(g[1:] < g[:-1])[0]:
+                stack = [(w[i], w[i + 1], g[i], g[i + 1], 0)]
+                while stack:
+                    a, b, ga, gb, depth = stack.pop()
+                    if ga > 0 > gb:
+                        p = brentq(lambda x: 1.0 / diag(x)[0, j], a, b, xtol=1e-15 * b, rtol=1e-15)
+                        if not any(abs(p - q) <= 1e-9 * p for q, _ in out):
+                            out.append((p, name))
+                        continue
+                    if depth > 40:
+                        continue
+                    m = math.sqrt(a * b)
+                    gm = diag(m)[0, j]
+                    if gm < ga:
+                        stack.append((a, m, ga, gm, depth + 1))
+                    if gb < gm:
+                        stack.append((m, b, gm, gb, depth + 1))
+    return sorted(out)
+
+
 class _Problem:
     """Numeric access to ``T(s)`` and the pole factors for one parameter vector."""
 
@@ -214,6 +298,7 @@ class _Problem:
         self._zfun = sp.lambdify(syms, [a for _, _, a in self.args], modules="numpy") if self.args else None
         self.ranks = [1] * len(self.args)
         self.n = len(self.asm.unknowns)
+        self.rational_ranks = {}
 
     def with_pvec(self, pvec):
         new = object.__new__(_Problem)
@@ -286,7 +371,16 @@ def _undamped(prob, w_lo, w_hi, n_grid):
     """Resonances of an undamped problem: list of ``(omega, multiplicity)``, pole ranks set on ``prob``."""
     from scipy.optimize import brentq
 
+    na = len(prob.args)
     poles = [(p, k) for p, k in prob.poles_on_axis(w_lo, w_hi) if w_lo < p < w_hi]
+    poles += [(p, na) for p, _ in _rational_poles(prob.model, prob.pvec, w_lo, w_hi)]
+    poles.sort()
+    merged = []
+    for p, k in poles:   # coincident poles (e.g. two identical wires) are cut once
+        if merged and p <= merged[-1][0] * (1 + 4 * _GUARD):
+            continue
+        merged.append((p, k))
+    poles = merged
     edges = [(w_lo, None)]
     for p, k in poles:
         edges += [(p * (1 - _GUARD), k), (p * (1 + _GUARD), k)]
@@ -299,7 +393,8 @@ def _undamped(prob, w_lo, w_hi, n_grid):
         nc = prob.neg(cut)
         for j, (p, k) in enumerate(poles):
             rank_of.setdefault(k, []).append(int(nc[2 * j + 1] - nc[2 * j]))
-    prob.ranks = [max(rank_of.get(k, [1])) if rank_of.get(k) else 1 for k in range(len(prob.args))]
+    prob.ranks = [max(rank_of[k]) if rank_of.get(k) else 1 for k in range(na)]
+
 
     span = math.log(w_hi / w_lo)
     found = []
@@ -372,7 +467,7 @@ def _secant(prob, s0, tol=1e-13, maxit=80):
         if not np.isfinite(s):
             return s_prev, False
         l_cur = _logD(prob, s)
-        if abs(step) <= tol * abs(s):
+        if abs(step) <= tol * abs(s) or l_cur.real == -np.inf:   # converged, or landed on an exact zero
             return s, True
     return s, False
 
@@ -407,58 +502,100 @@ def _port_forces(asm, R):
     return out
 
 
-class _Shapes:
-    """Per-element kinetic-energy evaluation of a mode shape."""
+def _profile(G, Rb, sprime, stiffness, length, n=401):
+    """Transverse (or longitudinal) profile ``U(z)`` of a uniform string from its end forces.
 
-    def __init__(self, model):
+    ``G``, ``Rb``: forces on the wire at ``z = 0`` and ``z = l`` (N); solves
+    ``U'' = s'^2 U``, ``-T U'(0) = G``, ``T U'(l) = Rb``.
+    """
+    z = np.linspace(0.0, length, n)
+    c2 = -G / (stiffness * sprime)
+    c1 = (Rb / (stiffness * sprime) + G * np.cosh(sprime * length) / (stiffness * sprime)) / np.sinh(sprime * length)
+    return z, c1 * np.cosh(sprime * z) + c2 * np.sinh(sprime * z)
+
+
+_ROT = ("roll", "pitch", "yaw")
+
+
+class _Shapes:
+    """Per-element kinetic energy of a mode shape (parameters fixed)."""
+
+    def __init__(self, model, pvec):
         from ..assembly import S
         from ..elements.wire import Wire
 
         self.model = model
-        syms = [S, *model.assembly.parameters]
-        self._Y, self._mass, self._wire = {}, {}, {}
+        sub = {k: sp.Float(float(v)) for k, v in zip(model.assembly.parameters, pvec)}
+        self._Y = _numeric_stamps(model, pvec)
+        self._mass, self._wire, self._wire3, self._inertia = {}, {}, {}, {}
         for el in model.elements:
-            st = el.stamp(S)
-            self._Y[el.name] = sp.lambdify(syms, st.Y, modules=[{"coth": lambda z: 1 / np.tanh(z),
-                                                                  "csch": lambda z: 1 / np.sinh(z),
-                                                                  "sech": lambda z: 1 / np.cosh(z)}, "numpy"])
-            self._mass[el.name] = sp.lambdify(syms[1:], el.mass(), modules="numpy")
+            try:
+                self._mass[el.name] = float(sp.sympify(el.mass()).xreplace(sub))
+            except (TypeError, ValueError):
+                self._mass[el.name] = 0.0
             if isinstance(el, Wire):
-                self._wire[el.name] = sp.lambdify(
-                    syms, [el.s_prime(S), el.count * el.tension, el.count * el.rho, el.length], modules="numpy")
+                vals = [el.s_prime(S), el.count * el.tension, el.count * el.rho, el.length]
+                self._wire[el.name] = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+            elif hasattr(el, "compliances") and getattr(el, "rotation", None) is not None and hasattr(el, "gammas"):
+                stiff = (el.tension, el.tension, el.axial_stiffness)
+                sps = [sp.sqrt((S**2 + g * S) * el.rho / k) for g, k in zip(el.gammas, stiff)]
+                vals = sps + list(stiff) + [el.rho, el.length] + list(el.rotation)
+                self._wire3[el.name] = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+            elif getattr(el, "inertia", None) is not None:
+                self._inertia[el.name] = [float(sp.sympify(v).xreplace(sub)) for v in el.inertia]
 
-    def energies(self, s, R, pvec):
-        """Element -> kinetic energy (arbitrary common scale) and element -> port displacements."""
+    def energies(self, s, R, y):
+        """Kinetic energies (common arbitrary scale) per element, and per-element details.
+
+        ``y``: output channel -> complex amplitude of the mode.
+        """
         forces = _port_forces(self.model.assembly, R)
-        energy, disp = {}, {}
+        energy, info = {}, {}
         w2 = abs(s) ** 2
         for el in self.model.elements:
             F = np.concatenate([np.atleast_1d(forces.get((el.name, p), np.zeros(len(el.dofs))))
                                 for p in el.ports]).astype(complex)
             if el.name in self._wire:
-                sp_, Ttot, rho, length = (complex(v) for v in self._wire[el.name](s, *pvec))
-                G, Rb = F[0], F[1]
-                z = np.linspace(0.0, length.real, 401)
-                c2 = -G / (Ttot * sp_)
-                c1 = (Rb / (Ttot * sp_) + G * np.cosh(sp_ * length) / (Ttot * sp_)) / np.sinh(sp_ * length)
-                U = c1 * np.cosh(sp_ * z) + c2 * np.sinh(sp_ * z)
+                sp_, Ttot, rho, length = (complex(v) for v in self._wire[el.name](s))
+                z, U = _profile(F[0], F[1], sp_, Ttot, length.real)
                 energy[el.name] = w2 * rho.real * float(np.trapezoid(np.abs(U) ** 2, z))
-                disp[el.name] = {"z": sp_ * length, "U": U}
+                info[el.name] = {"z": sp_ * length}
                 continue
-            Y = np.asarray(self._Y[el.name](s, *pvec), dtype=complex)
+            if el.name in self._wire3:
+                v = [complex(x) for x in self._wire3[el.name](s)]
+                sps, stiff, rho, length = v[0:3], v[3:6], v[6].real, v[7].real
+                Rot = np.array(v[8:17]).reshape(3, 3).real
+                Ft, Fb = Rot @ F[:3], Rot @ F[3:6]
+                parts = []
+                for k in range(3):
+                    z, U = _profile(Ft[k], Fb[k], sps[k], stiff[k], length)
+                    parts.append(w2 * rho * float(np.trapezoid(np.abs(U) ** 2, z)))
+                energy[el.name] = sum(parts)
+                k = int(np.argmax(parts))
+                info[el.name] = {"z": sps[k] * length, "component": ("x'", "y'", "z'")[k], "parts": parts}
+                continue
+            if el.name in self._inertia:
+                M, I = self._mass[el.name], self._inertia[el.name]
+                parts = {}
+                for d in ("x", "y", "z"):
+                    if f"{el.name}.{d}" in y:
+                        parts[d] = M * abs(y[f"{el.name}.{d}"]) ** 2
+                for d, Ik in zip(_ROT, I):
+                    if f"{el.name}.{d}" in y:
+                        parts[d] = Ik * abs(y[f"{el.name}.{d}"]) ** 2
+                if parts:
+                    energy[el.name] = w2 * sum(parts.values())
+                    info[el.name] = {"parts": parts}
+                    continue
+            fun, _ = self._Y[el.name]
+            Y = np.asarray(fun(s), dtype=complex)
             x = (Y @ F) / s**2 if Y.size else np.zeros(0)
-            m = float(self._mass[el.name](*pvec)) if callable(self._mass[el.name]) else float(self._mass[el.name])
-            energy[el.name] = w2 * m * float(np.sum(np.abs(x) ** 2)) / max(len(el.ports), 1)
-            disp[el.name] = {"x": x}
-        return energy, disp
+            energy[el.name] = w2 * self._mass[el.name] * float(np.sum(np.abs(x) ** 2)) / max(len(el.ports), 1)
+            info[el.name] = {"x": x}
+        return energy, info
 
 
-def _label(model, mode_s, R, shapes, pvec, asm, CR):
-    energy, disp = shapes.energies(mode_s, R, pvec)
-    total = sum(energy.values()) or 1.0
-    frac = {k: v / total for k, v in energy.items() if v > 0}
-    dom = max(frac, key=frac.get) if frac else model.elements[0].name
-    el = next(e for e in model.elements if e.name == dom)
+def _label(model, mode_s, R, shapes, asm, CR):
     y = CR @ R
     ymax = np.max(np.abs(y)) if y.size else 0.0
     shape = {}
@@ -466,19 +603,28 @@ def _label(model, mode_s, R, shapes, pvec, asm, CR):
         k = int(np.argmax(np.abs(y)))
         y = y / y[k]
         shape = {o: complex(v) for o, v in zip(asm.outputs, y)}
-    if el.kind.startswith("wire") and "z" in disp[dom]:
-        n = max(1, int(round(abs(disp[dom]["z"]) / math.pi)))
-        return f"violin {n} of {dom}", dom, "violin", n, shape, frac
-    # body: the dominant component among the element's own outputs
+    energy, info = shapes.energies(mode_s, R, dict(zip(asm.outputs, CR @ R)))
+    total = sum(energy.values()) or 1.0
+    frac = {k: v / total for k, v in energy.items() if v > 0}
+    dom = max(frac, key=frac.get) if frac else model.elements[0].name
+    el = next(e for e in model.elements if e.name == dom)
+    d = info.get(dom, {})
+    if "z" in d:
+        n = max(1, int(round(abs(d["z"]) / math.pi)))
+        comp = d.get("component")
+        if comp == "z'":
+            return f"longitudinal {n} of {dom}", dom, "longitudinal", n, shape, frac
+        return f"violin {n} of {dom}" + (f" ({comp})" if comp else ""), dom, "violin", n, shape, frac
+    if "parts" in d:
+        dof = max(d["parts"], key=d["parts"].get)
+        return _DOF_WORDS.get(dof, dof), dom, dof, None, shape, frac
     own = [(o, abs(shape.get(o, 0))) for o in asm.outputs if o.startswith(dom + ".")]
     if own:
-        o = max(own, key=lambda t: t[1])[0]
-        dof = o[len(dom) + 1:]
+        dof = max(own, key=lambda t: t[1])[0][len(dom) + 1:]
     else:
-        x = disp[dom].get("x", np.zeros(0))
+        x = d.get("x", np.zeros(0))
         dof = el.dofs[int(np.argmax(np.abs(x)))] if len(x) else el.dofs[0]
-    word = _DOF_WORDS.get(dof, dof)
-    return f"{word} ({dom})", dom, dof, None, shape, frac
+    return f"{_DOF_WORDS.get(dof, dof)} ({dom})", dom, dof, None, shape, frac
 
 
 def _null_vectors(T, mult):
@@ -559,7 +705,7 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             if w_lo <= abs(s) <= w_hi:
                 roots.append((s, mult))
     table = []
-    sh = _Shapes(model) if shapes else None
+    sh = _Shapes(model, pvec) if shapes else None
     for s, mult in roots:
         M = prob.matrices([s])
         T, CR = M["T"][0], M["C_R"][0]
@@ -568,7 +714,7 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         q = abs(s) / (-2 * s.real) if s.real < 0 else math.inf
         if sh is not None:
             R = _null_vectors(T, mult)[0]
-            label, el, dof, order, shape, frac = _label(model, s, R, sh, pvec, asm, CR)
+            label, el, dof, order, shape, frac = _label(model, s, R, sh, asm, CR)
         else:
             label, el, dof, order, shape, frac = "", "", "", None, {}, {}
         table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
