@@ -423,6 +423,16 @@ class Model:
                     "gamma_over_rho": num(el.gamma_over_rho),
                     "violin_estimate_hz": [n * a / (2 * num(el.length)) for n in (1, 2, 3)],
                 }
+                if hasattr(el, "flexural_length"):   # stiff wire: bending-corrected estimates
+                    out[el.name].update({
+                        "ends": el.ends,
+                        "youngs_modulus": num(el.youngs_modulus),
+                        "second_moment": num(el.second_moment),
+                        "loss_angle": num(el.loss_angle),
+                        "flexural_length": num(el.flexural_length()),
+                        "violin_estimate_hz": [num(el.violin_frequency(n)) for n in (1, 2, 3)],
+                        "violin_loss_estimate": [num(el.violin_loss_angle(n)) for n in (1, 2, 3)],
+                    })
             elif isinstance(el, Wire3D):
                 at, al = (num(v) for v in el.wave_speeds())
                 length = num(el.length)

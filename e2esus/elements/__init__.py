@@ -3,6 +3,7 @@
 from .base import Element, ExtraOutput, Stamp
 from .mass import PointMass
 from .sources import DisplacementSource
+from .stiff_wire import StiffWire
 from .wire import Wire
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "PointMass", "Wire", "DisplacementSource"]
+__all__ = ["Element", "Stamp", "ExtraOutput", "PointMass", "Wire", "StiffWire", "DisplacementSource"]
