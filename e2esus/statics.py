@@ -156,7 +156,10 @@ class AuxParameters:
         vals, table = self._derived_values(base_values)
         out = [table[n] for n in self.derived]
         if self._statics is not None:
-            out.extend(self._solve(vals))
+            tens = self._solve(vals)
+            out.extend(tens)
+            for fn in self._d_fns:
+                out.extend(float(v) for v in fn(*vals, *tens))
         return out
 
     def all_values(self, base_values):
@@ -259,6 +262,19 @@ class AuxParameters:
                 torque = sum(((pos - b.position).cross(fw) for pos, fw in forces), sp.zeros(3, 1))
                 rows.extend((f"torque balance of {b.name!r} ({'xyz'[d]})", torque[d]) for d in range(3))
         tsyms = [self.tension_symbols[w.name] for w in unknown]
+        # the restoring-torque matrices of the rigid bodies, as Symbols of their own
+        self._d_fns = []
+        for b in bodies:
+            if not isinstance(b, RigidBody):
+                continue
+            names = [f"{b.name}_D{i + 1}{k + 1}" for i in range(3) for k in range(3)]
+            for n in names:
+                if n in self.base or n in self.derived:
+                    raise ModelError(src, f"elements.{b.name}", f"the name {n!r} of its restoring matrix is already taken")
+            dsyms = [sp.Symbol(n, real=True) for n in names]
+            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, list(b.dead_load_matrix()), modules="numpy"))
+            b.restoring_symbols = sp.Matrix(3, 3, dsyms)
+            self.symbols = self.symbols + dsyms
         G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
         W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
         args = list(self._known)

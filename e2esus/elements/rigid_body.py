@@ -137,6 +137,9 @@ class RigidBody(Element):
         self.rotation = sp.eye(3) if rotation is None else sp.Matrix(rotation)
         #: equilibrium force (GRF, N) acting on the body at each port; set by the statics
         self.equilibrium_forces = {p: sp.zeros(3, 1) for p in self.port_names}
+        #: 3x3 matrix of Symbols standing for ``D`` in the stamp (values computed
+        #: with the statics, keeping the matrices small); ``None``: use the expression
+        self.restoring_symbols = None
 
     # -- declarations -----------------------------------------------------
     def inputs(self):
@@ -163,6 +166,16 @@ class RigidBody(Element):
 
     # -- physics ------------------------------------------------------------
     def restoring_matrix(self):
+        """The restoring-torque matrix ``D`` (N m/rad) used in the stamp.
+
+        Either :attr:`restoring_symbols` (set by the statics, whose values are
+        :meth:`dead_load_matrix` evaluated) or the expression itself.
+        """
+        if self.restoring_symbols is not None:
+            return self.restoring_symbols
+        return self.dead_load_matrix()
+
+    def dead_load_matrix(self):
         """The restoring-torque matrix ``D`` (N m/rad) in space-frame components.
 
         ``N = D omega`` is the first-order torque of the constant equilibrium
@@ -175,9 +188,11 @@ class RigidBody(Element):
 
     def _jinv(self, s):
         J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
-        adj = J.adjugate()
-        det = J.det(method="berkowitz")
-        return adj / det
+        # explicit cofactors: no simplification of possibly large entries
+        c = [[J[(i + 1) % 3, (k + 1) % 3] * J[(i + 2) % 3, (k + 2) % 3]
+              - J[(i + 1) % 3, (k + 2) % 3] * J[(i + 2) % 3, (k + 1) % 3] for k in range(3)] for i in range(3)]
+        det = J[0, 0] * c[0][0] + J[0, 1] * c[0][1] + J[0, 2] * c[0][2]
+        return sp.Matrix(3, 3, lambda i, k: c[k][i] / det)
 
     def stamp(self, s):
         R = self.rotation
