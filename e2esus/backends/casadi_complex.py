@@ -38,7 +38,7 @@ import math
 import casadi as ca
 
 __all__ = [
-    "CSX", "as_csx", "add", "sub", "mul", "div", "recip", "neg", "conj", "absval",
+    "CSX", "as_csx", "add", "sub", "mul", "div", "recip", "recip_fast", "neg", "conj", "absval",
     "sqrt", "exp", "expm1", "log", "pow_int", "pow_real",
     "sinh", "cosh", "tanh", "coth", "csch", "sech", "sin", "cos", "tan",
     "hyperbolic_kernel", "HyperbolicKernel",
@@ -208,6 +208,37 @@ def recip(b: CSX) -> CSX:
     inv = 1.0 / (p + q * r)
     t = r * inv
     return CSX(ca.if_else(big, inv, t), -ca.if_else(big, t, inv))
+
+
+#: ``c^2 + d^2`` must lie in ``[_DEN_MIN, _DEN_MAX]`` for :func:`recip_fast`'s result to be valid
+_DEN_MIN = 2.0 ** -1020
+_DEN_MAX = 2.0 ** 1020
+
+
+def recip_fast(b: CSX):
+    """``1 / b = conj(b) / |b|^2`` with one division, and a range flag.
+
+    Where ``|b|^2`` neither overflows nor underflows this is as accurate as
+    Smith's algorithm (a sum of two nonnegative squares does not cancel); the
+    returned flag is 1 where ``|b|^2`` is outside ``[2^-1020, 2^1020]``, so
+    that the caller can recompute those points with :func:`recip`.  It keeps a
+    single division on the chain of dependent pivots of an elimination.
+
+    Returns
+    -------
+    (CSX, casadi.SX)
+        The reciprocal and the flag (0 or 1; constant 0 when ``b`` is
+        structurally real or imaginary, which needs no check).
+    """
+    if b.is_real:
+        return CSX(1.0 / b.re, 0.0), ca.SX(0.0)
+    if _is_zero(b.re):
+        return CSX(0.0, -1.0 / b.im), ca.SX(0.0)
+    c, d = b.re, b.im
+    den = c * c + d * d
+    t = 1.0 / den
+    bad = (den < _DEN_MIN) + (den > _DEN_MAX)
+    return CSX(c * t, -d * t), bad
 
 
 def absval(a: CSX):

@@ -134,7 +134,7 @@ class PointFunctions:
 
 
 def build_point_function(assembly, *, source="<model>", inputs=None, outputs=None, solver="lu",
-                         name=_FUNC_NAME, split=False, parts=False):
+                         name=_FUNC_NAME, split=False, parts=False, fast=False):
     """The CasADi function of one frequency point.
 
     Parameters
@@ -157,6 +157,12 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     parts : bool
         Return the :class:`PointFunctions` (parameter-only part separated)
         instead of one function.
+    fast : bool
+        Invert the pivots of the ``"lu"`` elimination with one division
+        (:func:`~e2esus.backends.casadi_complex.recip_fast`) and add a last
+        output ``bad``, nonzero where a pivot's ``|p|^2`` left the safe range
+        and the point must be recomputed with ``fast=False`` (Smith's
+        algorithm).
 
     Returns
     -------
@@ -187,13 +193,14 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
         H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
 
     point = None
+    flags = [] if fast else None
     if n and CR and A:
         if solver == "lu":
             if pout < k:
                 # H_R = (T^-T C_R^T)^T A : solve with the output rows as right-hand sides
                 TT = {(j, i): v for (i, j), v in T.items()}
                 Y = lu_solve(TT, n, {(j, i): v for (i, j), v in CR.items()}, pout,
-                             order=pivot_order(set(TT), n))
+                             order=pivot_order(set(TT), n), flags=flags)
                 by_row = {}
                 for (r, b), v in A.items():
                     by_row.setdefault(r, []).append((b, v))
@@ -201,7 +208,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
                     for b, a in by_row.get(r, ()):
                         accumulate(i, b, cc.mul(y, a))
             else:
-                X = lu_solve(T, n, A, k)
+                X = lu_solve(T, n, A, k, flags=flags)
                 by_col = {}
                 for (i, r), v in CR.items():
                     by_col.setdefault(r, []).append((i, v))
@@ -215,6 +222,8 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
                     if rr == r:
                         accumulate(i, b, cc.mul(cval, x))
         elif solver in ("embed-qr", "embed-ldl"):
+            if fast:
+                raise BackendError("fast=True needs solver='lu'")
             point = _embedded_mx_function(T, n, A, k, CR, CX, pout, f, c, solver[6:], name, split)
         else:
             raise BackendError(f"unknown solver {solver!r} (use 'lu', 'embed-sx', 'embed-qr' or 'embed-ldl')")
@@ -229,14 +238,20 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
                 re.append(r_)
                 im.append(i_)
                 flat += [r_, i_]
+        extra, extra_names = [], []
+        if fast:
+            bad = ca.SX(0.0)
+            for fl in flags or []:
+                bad = bad + fl
+            extra, extra_names = [ca.densify(bad)], ["bad"]
         if split:
             # row-major (output, input) vectors
-            re, im = ca.cse([ca.densify(ca.vertcat(*re)) if re else ca.SX(0, 1),
-                             ca.densify(ca.vertcat(*im)) if im else ca.SX(0, 1)])
-            point = ca.Function(name, [f, c], [re, im], ["f", "c"], ["H_re", "H_im"])
+            outs = ca.cse([ca.densify(ca.vertcat(*re)) if re else ca.SX(0, 1),
+                           ca.densify(ca.vertcat(*im)) if im else ca.SX(0, 1)] + extra)
+            point = ca.Function(name, [f, c], outs, ["f", "c"], ["H_re", "H_im"] + extra_names)
         else:
-            out = ca.cse(ca.densify(ca.vertcat(*flat))) if flat else ca.SX(0, 1)
-            point = ca.Function(name, [f, c], [out], ["f", "c"], ["H"])
+            outs = ca.cse([ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)] + extra)
+            point = ca.Function(name, [f, c], outs, ["f", "c"], ["H"] + extra_names)
     pf = PointFunctions(prep, point, (pout, k))
     return pf if parts else pf.composed(name)
 
@@ -316,9 +331,10 @@ def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
     return lib, True
 
 
-def _generate_code(fn):
+def _generate_code(fns):
     cg = ca.CodeGenerator(f"{_BLOCK_NAME}.c", {"with_header": False, "verbose": False})
-    cg.add(fn)
+    for fn in fns:
+        cg.add(fn)
     return cg.dump()
 
 
@@ -347,8 +363,9 @@ class CasadiEvaluator:
     """
 
     def __init__(self, block_fn, block, n_params, shape, backend, inputs, outputs, parameters,
-                 build_time, library=None, point_fn=None, source="<model>"):
-        self._block_fn = block_fn
+                 build_time, library=None, point_fn=None, source="<model>", safe_fn=None):
+        self._fns = {"fast": block_fn, "safe": safe_fn if safe_fn is not None else block_fn}
+        self._flagged = safe_fn is not None
         self.block = int(block)
         self.n_params = int(n_params)
         self.shape = tuple(shape)
@@ -361,21 +378,24 @@ class CasadiEvaluator:
         self.freshly_compiled = False
         self.point_function = point_fn
         self.source = source
+        #: number of points recomputed with Smith's algorithm in the last call
+        self.last_recomputed = 0
         self._calls = {}
         self._lock = threading.Lock()
 
-    def _caller(self, nblocks, threads):
-        key = (nblocks, threads)
+    def _caller(self, which, nblocks, threads):
+        key = (which, nblocks, threads)
         with self._lock:
             hit = self._calls.get(key)
             if hit is None:
+                base = self._fns[which]
                 if nblocks == 1:
-                    fn = self._block_fn
+                    fn = base
                 elif threads > 1 and nblocks > 1:
-                    fn = self._block_fn.map(f"sweep_{nblocks}_t{threads}", "thread", nblocks, [1], [],
-                                            {"max_num_threads": threads})
+                    fn = base.map(f"sweep_{which}_{nblocks}_t{threads}", "thread", nblocks, [1], [],
+                                  {"max_num_threads": threads})
                 else:
-                    fn = self._block_fn.map(f"sweep_{nblocks}", "serial", nblocks, [1], [])
+                    fn = base.map(f"sweep_{which}_{nblocks}", "serial", nblocks, [1], [])
                 hit = self._calls[key] = fn.buffer()
         return hit
 
@@ -413,6 +433,20 @@ class CasadiEvaluator:
         if f.size == 0 or pout * k == 0:
             H[...] = 0.0
             return H
+        flags = np.zeros(f.size) if self._flagged else None
+        self._sweep("fast", f, pv, H, flags, threads, chunk)
+        self.last_recomputed = 0
+        if flags is not None:
+            redo = np.flatnonzero(flags)
+            if redo.size:
+                Hs = np.empty((redo.size, pout, k), dtype=complex)
+                self._sweep("safe", np.ascontiguousarray(f[redo]), pv, Hs, None, threads, chunk)
+                H[redo] = Hs
+                self.last_recomputed = int(redo.size)
+        return H
+
+    def _sweep(self, which, f, pv, H, flags, threads, chunk):
+        pout, k = self.shape
         B = self.block
         nfull = max(1, -(-max(1, int(chunk)) // B))
         if threads > 1:
@@ -425,23 +459,27 @@ class CasadiEvaluator:
             todo = f.size - start
             nb = min(nfull, -(-todo // B))
             npts = nb * B
-            buf, run = self._caller(nb, threads)
+            buf, run = self._caller(which, nb, threads)
             if todo >= npts:
-                buf.set_arg(0, memoryview(f[start:start + npts]))
-                buf.set_arg(1, pv_view)
-                buf.set_res(0, memoryview(flat[start * width:(start + npts) * width]))
-                run()
+                fin = f[start:start + npts]
+                res = flat[start * width:(start + npts) * width]
+                fl = flags[start:start + npts] if flags is not None else None
             else:
                 fin = np.full(npts, f[-1])
                 fin[:todo] = f[start:]
                 res = np.empty(npts * width)
-                buf.set_arg(0, memoryview(fin))
-                buf.set_arg(1, pv_view)
-                buf.set_res(0, memoryview(res))
-                run()
+                fl = np.empty(npts) if flags is not None else None
+            buf.set_arg(0, memoryview(fin))
+            buf.set_arg(1, pv_view)
+            buf.set_res(0, memoryview(res))
+            if fl is not None:
+                buf.set_res(1, memoryview(fl))
+            run()
+            if todo < npts:
                 flat[start * width:] = res[:todo * width]
+                if flags is not None:
+                    flags[start:] = fl[:todo]
             start += npts
-        return H
 
 
 def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, inputs=None,
@@ -488,10 +526,18 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     t0 = time.perf_counter()
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
+    fast = solver == "lu"
     parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver,
-                                 parts=True)
+                                 parts=True, fast=fast)
     blk = parts.block(int(block))
-    point = parts.composed()
+    safe_blk = None
+    if fast:
+        safe_parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
+                                          solver=solver, parts=True, name=_FUNC_NAME + "_safe")
+        safe_blk = safe_parts.block(int(block), name=_BLOCK_NAME + "_safe")
+        point = safe_parts.composed()
+    else:
+        point = parts.composed()
     cc_path = shutil.which(compiler) if backend == "compiled" else None
     if backend == "compiled" and cc_path is None:
         warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
@@ -499,15 +545,17 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
         backend = "casadi"
     lib = None
     fresh = False
-    fn = blk
+    fn, safe_fn = blk, safe_blk
     if backend == "compiled":
-        code = _generate_code(blk)
+        code = _generate_code([blk] + ([safe_blk] if safe_blk is not None else []))
         lib, fresh = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
-                          tuple(flags))
+                              tuple(flags))
         fn = ca.external(_BLOCK_NAME, str(lib))
+        if safe_blk is not None:
+            safe_fn = ca.external(_BLOCK_NAME + "_safe", str(lib))
     ev = CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
                          [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
-                         assembly.parameters, time.perf_counter() - t0, lib, point, source)
+                         assembly.parameters, time.perf_counter() - t0, lib, point, source, safe_fn)
     ev.freshly_compiled = fresh
     return ev
 
@@ -554,18 +602,22 @@ def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
     parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
-                                 name=f"{name}_point", split=True, parts=True)
+                                 name=f"{name}_point", split=True, parts=True, fast=True)
+    safe = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
+                                name=f"{name}_point_safe", split=True, parts=True).point
     prep, point = parts.prep, parts.point
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "verbose": False,
                                          "with_export": False})
     cg.add(prep)
     cg.add(point)
+    cg.add(safe)
     core = cg.dump()
     n_c = prep.numel_out(0)
-    sz_arg = max(prep.sz_arg(), point.sz_arg(), 2)
-    sz_res = max(prep.sz_res(), point.sz_res(), 2)
-    sz_iw = max(prep.sz_iw(), point.sz_iw(), 1)
-    sz_w = max(prep.sz_w(), point.sz_w(), 1)
+    fns = (prep, point, safe)
+    sz_arg = max(max(fn.sz_arg() for fn in fns), 3)
+    sz_res = max(max(fn.sz_res() for fn in fns), 3)
+    sz_iw = max(max(fn.sz_iw() for fn in fns), 1)
+    sz_w = max(max(fn.sz_w() for fn in fns), 1)
     pout, k = len(out_idx), len(in_idx)
     up = name.upper()
     params = [str(s) for s in assembly.parameters]
@@ -648,16 +700,22 @@ static int {name}_prepare(const double *params, double *c) {{
   return {name}_point_prep(arg, res, iw, w, 0);
 }}
 
+/* one point: the fast elimination, redone with Smith's divisions if a pivot left the safe range */
 static int {name}_at(double f_hz, const double *c, double *h_re, double *h_im) {{
   const casadi_real *arg[{sz_arg}];
   casadi_real *res[{sz_res}];
   casadi_int iw[{sz_iw}];
   casadi_real w[{sz_w}];
+  double bad = 0.0;
+  int flag;
   arg[0] = &f_hz;
   arg[1] = c;
   res[0] = h_re;
   res[1] = h_im;
-  return {name}_point(arg, res, iw, w, 0);
+  res[2] = &bad;
+  flag = {name}_point(arg, res, iw, w, 0);
+  if (flag || bad == 0.0) return flag;
+  return {name}_point_safe(arg, res, iw, w, 0);
 }}
 
 int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im) {{

@@ -83,7 +83,7 @@ def pivot_order(pattern, n):
     return order
 
 
-def lu_solve(T, n, B, ncols, order=None):
+def lu_solve(T, n, B, ncols, order=None, flags=None):
     """Solve ``T X = B`` in complex pairs by sparse Gaussian elimination.
 
     Parameters
@@ -98,6 +98,11 @@ def lu_solve(T, n, B, ncols, order=None):
         Number of right-hand sides.
     order : list of int, optional
         Pivot order; default :func:`pivot_order` of ``T``'s pattern.
+    flags : list, optional
+        If given, pivots are inverted with
+        :func:`~e2esus.backends.casadi_complex.recip_fast` and its range flags
+        are appended to this list (a nonzero flag means: recompute with
+        ``flags=None``, which uses Smith's algorithm throughout).
 
     Returns
     -------
@@ -113,39 +118,51 @@ def lu_solve(T, n, B, ncols, order=None):
     for (i, c), v in B.items():
         rhs[i][c] = v
     done = set()
-    inv = {}
+    inv, ys, ws = {}, {}, {}
     for k in order:
         piv = rows[k].get(k)
         if piv is None:
             raise BackendError(f"structurally zero pivot at row {k}")
-        inv[k] = cc.recip(piv)
+        if flags is None:
+            ik = inv[k] = cc.recip(piv)
+        else:
+            ik, bad = cc.recip_fast(piv)
+            inv[k] = ik
+            if not cc._is_zero(bad):
+                flags.append(bad)
         done.add(k)
         upper = {j: v for j, v in rows[k].items() if j not in done}
+        # y_k = b_k / p_k, multipliers l_ik = T_ik / p_k, Schur update T_ij -= l_ik T_kj
+        # (forming T_ik T_kj first would shorten the chain of dependent pivots by a
+        # multiplication, but it can overflow where this order does not)
+        yk = ys[k] = {c: cc.mul(bkc, ik) for c, bkc in rhs[k].items()}
         for i in list(rows):
             if i in done or k not in rows[i]:
                 continue
-            lik = cc.mul(rows[i].pop(k), inv[k])
+            tik = rows[i].pop(k)
             ri = rows[i]
+            lik = cc.mul(tik, ik) if upper else None
             for j, ukj in upper.items():
                 prod = cc.mul(lik, ukj)
                 ri[j] = cc.sub(ri[j], prod) if j in ri else cc.neg(prod)
-            for c, bkc in rhs[k].items():
-                prod = cc.mul(lik, bkc)
+            for c, yc in yk.items():
+                prod = cc.mul(tik, yc)
                 rhs[i][c] = cc.sub(rhs[i][c], prod) if c in rhs[i] else cc.neg(prod)
-        # keep only the strictly-later part of row k for back substitution
-        rows[k] = upper
+        # back substitution uses U_kj / p_k
+        ws[k] = {j: cc.mul(ukj, ik) for j, ukj in upper.items()}
+        rows[k] = {}
     X = {}
     for k in reversed(order):
         for c in range(ncols):
-            acc = rhs[k].get(c)
-            for j, ukj in rows[k].items():
+            acc = ys[k].get(c)
+            for j, wkj in ws[k].items():
                 xj = X.get((j, c))
                 if xj is None:
                     continue
-                prod = cc.mul(ukj, xj)
+                prod = cc.mul(wkj, xj)
                 acc = cc.neg(prod) if acc is None else cc.sub(acc, prod)
             if acc is not None:
-                X[(k, c)] = cc.mul(acc, inv[k])
+                X[(k, c)] = acc
     return X
 
 

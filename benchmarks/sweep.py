@@ -1,0 +1,134 @@
+"""Frequency-sweep benchmark of the numeric backends.
+
+Prints one row per backend: model, points, backend, build time (translation,
+code generation and compilation into an empty cache), microseconds per
+frequency point (best of ``--repeat`` runs), the speed-up over the numpy
+reference measured in the same run, and the largest normwise relative
+difference ``||H - H_numpy|| / ||H_numpy||`` over the sweep.
+
+The numpy reference is the package's numpy backend (``sympy.lambdify`` with
+shared sub-expressions, batched ``numpy.linalg.solve`` over chunks of 4096
+frequencies) restricted to the requested input columns; the row
+``numpy (all inputs)`` is the same backend computing every input column.
+
+Usage::
+
+    python benchmarks/sweep.py                      # nine-stage chain, 1e5 points
+    python benchmarks/sweep.py --points 20000 --repeat 2 --threads 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import e2esus  # noqa: E402
+from e2esus.backends.compiled import build_evaluator  # noqa: E402
+from e2esus.backends.numpy_backend import NumpyEvaluator  # noqa: E402
+
+
+def _best(fn, repeat):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def numpy_reference(asm, cols, chunk=4096):
+    """The numpy backend restricted to the input columns ``cols``: ``(f, p) -> H``."""
+    ev = NumpyEvaluator(asm, chunk=chunk)
+
+    def run(f, values):
+        H = np.empty((f.size, len(asm.outputs), len(cols)), dtype=complex)
+        for a in range(0, f.size, chunk):
+            sl = slice(a, min(a + chunk, f.size))
+            M = ev.matrices(2j * np.pi * f[sl], values)
+            X = np.linalg.solve(M["T"], M["A"][:, :, cols])
+            H[sl] = M["C_R"] @ X + M["C_X"][:, :, cols]
+        return H
+
+    return ev, run
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--model", default=str(ROOT / "models" / "cella_chain.toml"))
+    ap.add_argument("--points", type=int, default=100_000)
+    ap.add_argument("--fmin", type=float, default=0.1)
+    ap.add_argument("--fmax", type=float, default=2000.0)
+    ap.add_argument("--input", action="append", default=None, help="input channel(s); default top.x")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1, help="also time the compiled backend with this many threads")
+    ap.add_argument("--no-embedding", action="store_true", help="skip the real-embedding solver rows")
+    args = ap.parse_args(argv)
+
+    model = e2esus.load_model(args.model)
+    asm = model.assembly
+    values = np.asarray(model.parameter_vector(), dtype=float)
+    inputs = args.input or ["top.x"]
+    cols = [asm.inputs.index(i) for i in inputs]
+    f = np.logspace(np.log10(args.fmin), np.log10(args.fmax), args.points)
+    name = Path(args.model).stem
+    rows = []
+
+    t0 = time.perf_counter()
+    ev_np, run_np = numpy_reference(asm, cols)
+    build_np = time.perf_counter() - t0
+    t_np, H_np = _best(lambda: run_np(f, values), args.repeat)
+    rows.append(("numpy", build_np, t_np, H_np))
+    t_full, _ = _best(lambda: ev_np(f, values), max(1, args.repeat - 1))
+    rows.append(("numpy (all inputs)", build_np, t_full, None))
+
+    variants = [("casadi VM", "casadi", "lu", 1), ("compiled", "compiled", "lu", 1)]
+    if args.threads > 1:
+        variants.append((f"compiled, {args.threads} threads", "compiled", "lu", args.threads))
+    if not args.no_embedding:
+        variants += [("compiled, real embedding, SX solve", "compiled", "embed-sx", 1),
+                     ("compiled, real embedding, Linsol qr", "compiled", "embed-qr", 1)]
+    with tempfile.TemporaryDirectory() as cache:
+        for label, backend, solver, threads in variants:
+            # an empty cache per row: the build time includes the compilation
+            sub = Path(cache) / f"{solver}-{backend}-{threads}"
+            t0 = time.perf_counter()
+            ev = build_evaluator(asm, backend, cache_dir=sub, inputs=inputs, solver=solver, source=args.model)
+            build = time.perf_counter() - t0
+            ev(f[:1000], values, threads=threads)  # warm up
+            t, H = _best(lambda: ev(f, values, threads=threads), args.repeat)
+            rows.append((label, build, t, H))
+        t0 = time.perf_counter()
+        build_evaluator(asm, "compiled", cache_dir=Path(cache) / "lu-compiled-1", inputs=inputs)
+        cached = time.perf_counter() - t0
+
+    print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+          f"{args.points} log points {args.fmin:g}-{args.fmax:g} Hz, inputs {', '.join(inputs)} "
+          f"-> {len(asm.outputs)} outputs, best of {args.repeat}")
+    head = f"| {'model':<12} | {'points':>7} | {'backend':<36} | {'build s':>7} | {'us/point':>8} | " \
+           f"{'vs numpy':>8} | {'max rel diff':>12} |"
+    print(head)
+    print("|" + "|".join("-" * (len(c)) for c in head.split("|")[1:-1]) + "|")
+    for label, build, t, H in rows:
+        us = t / f.size * 1e6
+        ratio = t_np / t
+        if H is None:
+            diff = "-"
+        else:
+            d = np.linalg.norm(H - H_np, axis=(1, 2)) / np.linalg.norm(H_np, axis=(1, 2))
+            diff = f"{d.max():.1e}"
+        print(f"| {name:<12} | {f.size:>7} | {label:<36} | {build:>7.2f} | {us:>8.3f} | {ratio:>7.1f}x | {diff:>12} |")
+    print(f"# loading the cached compiled evaluator (translation + code generation + dlopen): {cached:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
