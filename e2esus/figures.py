@@ -342,7 +342,9 @@ FIGURES = [
                _los("23", ["mirror.x"], _X, "mirror X, common X drive of both suspension points"), ("los_mirror",)),
     FigureSpec("24", "Pitch motion T_rot(2,1) + T_rot(2,4) for the same suspension-point displacements as Fig. 23.",
                _los("24", ["mirror.pitch"], _X, "mirror pitch, common X drive"), ("los_mirror",)),
-    FigureSpec("25", "Yaw and roll motion for the same drive as Fig. 23 (ideally zero: no coupling to roll and yaw).",
+    FigureSpec("25", "Yaw and roll motion for the same drive as Fig. 23 (ideally zero: no coupling to roll and yaw). "
+               "Here both vanish to rounding: yaw is at the 1e-14 rad/m rounding level (noise, also in the phase) "
+               "and roll is exactly zero, so it has no points on the log axis.",
                _los("25", ["mirror.yaw", "mirror.roll"], _X, "mirror yaw and roll, common X drive"),
                ("los_mirror",)),
     FigureSpec("26", "X, pitch and yaw of the mirror when the suspension points move in X out of phase with relative "
