@@ -14,7 +14,7 @@ frequencies) restricted to the requested input columns; the row
 Usage::
 
     python benchmarks/sweep.py                      # nine-stage chain, 1e5 points
-    python benchmarks/sweep.py --points 20000 --repeat 2 --threads 2
+    python benchmarks/sweep.py --threads 2 --smith --embedding   # more rows
 """
 
 from __future__ import annotations
@@ -71,7 +71,12 @@ def main(argv=None):
     ap.add_argument("--input", action="append", default=None, help="input channel(s); default top.x")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="also time the compiled backend with this many threads")
-    ap.add_argument("--no-embedding", action="store_true", help="skip the real-embedding solver rows")
+    ap.add_argument("--embedding", action="store_true",
+                    help="also time the real block embedding solved with CasADi's Linsol 'qr'")
+    ap.add_argument("--embedding-sx", action="store_true",
+                    help="also time the real block embedding solved by casadi.solve on SX (builds for minutes)")
+    ap.add_argument("--smith", action="store_true",
+                    help="also time the compiled LU with Smith's algorithm for every pivot")
     args = ap.parse_args(argv)
 
     model = e2esus.load_model(args.model)
@@ -91,24 +96,28 @@ def main(argv=None):
     t_full, _ = _best(lambda: ev_np(f, values), max(1, args.repeat - 1))
     rows.append(("numpy (all inputs)", build_np, t_full, None))
 
-    variants = [("casadi VM", "casadi", "lu", 1), ("compiled", "compiled", "lu", 1)]
+    variants = [("casadi VM", "casadi", "lu", 1, True), ("compiled", "compiled", "lu", 1, True)]
     if args.threads > 1:
-        variants.append((f"compiled, {args.threads} threads", "compiled", "lu", args.threads))
-    if not args.no_embedding:
-        variants += [("compiled, real embedding, SX solve", "compiled", "embed-sx", 1),
-                     ("compiled, real embedding, Linsol qr", "compiled", "embed-qr", 1)]
+        variants.append((f"compiled, {args.threads} threads", "compiled", "lu", args.threads, True))
+    if args.smith:
+        variants.append(("compiled, Smith for every pivot", "compiled", "lu", 1, False))
+    if args.embedding:
+        variants.append(("compiled, real embedding, Linsol qr", "compiled", "embed-qr", 1, True))
+    if args.embedding_sx:
+        variants.append(("compiled, real embedding, SX solve", "compiled", "embed-sx", 1, True))
     with tempfile.TemporaryDirectory() as cache:
-        for label, backend, solver, threads in variants:
+        for label, backend, solver, threads, fast in variants:
             # an empty cache per row: the build time includes the compilation
-            sub = Path(cache) / f"{solver}-{backend}-{threads}"
+            sub = Path(cache) / f"{solver}-{backend}-{threads}-{fast}"
             t0 = time.perf_counter()
-            ev = build_evaluator(asm, backend, cache_dir=sub, inputs=inputs, solver=solver, source=args.model)
+            ev = build_evaluator(asm, backend, cache_dir=sub, inputs=inputs, solver=solver, source=args.model,
+                                 fast_pivots=fast)
             build = time.perf_counter() - t0
             ev(f[:1000], values, threads=threads)  # warm up
             t, H = _best(lambda: ev(f, values, threads=threads), args.repeat)
             rows.append((label, build, t, H))
         t0 = time.perf_counter()
-        build_evaluator(asm, "compiled", cache_dir=Path(cache) / "lu-compiled-1", inputs=inputs)
+        build_evaluator(asm, "compiled", cache_dir=Path(cache) / "lu-compiled-1-True", inputs=inputs)
         cached = time.perf_counter() - t0
 
     print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "

@@ -384,18 +384,18 @@ class CasadiEvaluator:
         self._lock = threading.Lock()
 
     def _caller(self, which, nblocks, threads):
+        """Buffer and runner for ``nblocks`` blocks (a multiple of ``threads``)."""
         key = (which, nblocks, threads)
         with self._lock:
             hit = self._calls.get(key)
             if hit is None:
                 base = self._fns[which]
-                if nblocks == 1:
-                    fn = base
-                elif threads > 1 and nblocks > 1:
-                    fn = base.map(f"sweep_{which}_{nblocks}_t{threads}", "thread", nblocks, [1], [],
-                                  {"max_num_threads": threads})
-                else:
-                    fn = base.map(f"sweep_{which}_{nblocks}", "serial", nblocks, [1], [])
+                per = nblocks // threads
+                fn = base if per == 1 else base.map(f"sweep_{which}_{per}", "serial", per, [1], [])
+                if threads > 1:
+                    # one thread per share of the blocks (not one per block)
+                    fn = fn.map(f"sweep_{which}_{per}_t{threads}", "thread", threads, [1], [],
+                                {"max_num_threads": threads})
                 hit = self._calls[key] = fn.buffer()
         return hit
 
@@ -458,6 +458,7 @@ class CasadiEvaluator:
         while start < f.size:
             todo = f.size - start
             nb = min(nfull, -(-todo // B))
+            nb = -(-nb // threads) * threads
             npts = nb * B
             buf, run = self._caller(which, nb, threads)
             if todo >= npts:
@@ -483,7 +484,8 @@ class CasadiEvaluator:
 
 
 def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, inputs=None,
-                    outputs=None, solver="lu", block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS):
+                    outputs=None, solver="lu", block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS,
+                    fast_pivots=True):
     """Build a CasADi evaluator of ``H(f) = C_R T^{-1} A + C_X``.
 
     Parameters
@@ -507,6 +509,10 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
         C compiler command.
     flags : sequence of str
         Compiler flags of the shared library.
+    fast_pivots : bool
+        Invert the elimination's pivots with one division, recomputing (with
+        Smith's algorithm) the points where a pivot's ``|p|^2`` over- or
+        underflows; ``False`` uses Smith's algorithm everywhere (slower).
 
     Returns
     -------
@@ -526,7 +532,7 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     t0 = time.perf_counter()
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
-    fast = solver == "lu"
+    fast = solver == "lu" and fast_pivots
     parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver,
                                  parts=True, fast=fast)
     blk = parts.block(int(block))
