@@ -79,21 +79,33 @@ def _to_np(H):
     return np.array([[complex(H[i, j]) for j in range(H.cols)] for i in range(H.rows)])
 
 
+def rounding_floor(asm, fk, values, cols, exact=None):
+    """Normwise change of ``H`` caused by rounding the exact entries of the matrices to double."""
+    exact = mpmath_reference(asm, fk, values, cols) if exact is None else exact
+    rounded = mpmath_reference(asm, fk, values, cols, round_entries=True)
+    with mpmath.workdps(30):
+        return float(mpmath.norm(rounded - exact) / mpmath.norm(exact))
+
+
 def check_against_numpy(H, R, asm, f, values, cols=None, tol=1e-9, max_bad=5):
-    """``normwise(H, R) <= tol`` at every frequency, except where the numpy result is the inaccurate one.
+    """``normwise(H, R) <= tol`` at every frequency, except where conditioning forbids it.
 
     Next to a lightly damped pole the conditioning of ``T`` limits any
     double-precision solve to about ``tol``; at the (few) frequencies where
     the two differ by more, a 30-digit evaluation must show ``H`` within
-    ``tol`` of the exact value.
+    ``tol`` of the exact value, or within 10x of the error that merely
+    rounding the matrices' entries to double causes there.
     """
     cols = list(range(asm.A.cols)) if cols is None else cols
     err = normwise(H, R)
     bad = np.flatnonzero(err > tol)
     assert bad.size <= max_bad, (f[bad], err[bad])
     for k in bad:
-        exact = _to_np(mpmath_reference(asm, f[k], values, cols))
-        assert normwise(H[k], exact) <= tol, (f[k], normwise(H[k], exact), normwise(R[k], exact))
+        exact = mpmath_reference(asm, f[k], values, cols)
+        e = normwise(H[k], _to_np(exact))
+        if e > tol:
+            floor = rounding_floor(asm, f[k], values, cols, exact)
+            assert e <= 10 * floor, (f[k], e, floor)
     return err
 
 
@@ -196,9 +208,7 @@ def test_cella_chain_against_mpmath(cella, cella_compiled):
             report.append((fk, err, None))
             continue
         assert fk < 2.0, (fk, err)
-        rounded = mpmath_reference(asm, fk, values, col, round_entries=True)
-        with mpmath.workdps(30):
-            floor = float(mpmath.norm(rounded - exact) / mpmath.norm(exact))
+        floor = rounding_floor(asm, fk, values, col, exact)
         report.append((fk, err, floor))
         assert err <= 10 * floor, (fk, err, floor)
     print("\n".join(f"f={fk:8.3f} Hz err={e:.2e} floor={fl}" for fk, e, fl in report))

@@ -216,3 +216,30 @@ def test_translator_shares_subexpressions():
     assert ops.count(ca.OP_EXPM1) == 1
     assert ops.count(ca.OP_SIN) == 1 and ops.count(ca.OP_COS) == 1
     assert ops.count(ca.OP_SQRT) == 1
+
+
+@pytest.mark.parametrize("b,flag", [
+    (3 - 4j, 0), (1e150 + 1e150j, 0), (1e-150 - 1e-151j, 0), (2.5e-7 + 1e3j, 0),
+    (1e160 + 1j, 1), (1e-160 + 1e-161j, 1), (1e300 - 1e300j, 1),
+])
+def test_fast_reciprocal_accuracy_and_range_flag(b, flag):
+    zr, zi = ca.SX.sym("zr"), ca.SX.sym("zi")
+    w, bad = cc.recip_fast(cc.CSX(zr, zi))
+    F = ca.Function("r", [zr, zi], [w.re, w.im, bad])
+    re, im, got_flag = (float(v) for v in F(b.real, b.imag))
+    assert got_flag == flag
+    if not flag:
+        assert _relerr(complex(re, im), 1 / mpmath.mpc(b)) < 1e-15
+
+
+def test_translator_collects_range_flags():
+    fs, ps = ca.SX.sym("f"), ca.SX.sym("p", 1)
+    flags = []
+    tr = Translator(S, [A], fs, ps, hoist=True, flags=flags)
+    z = tr(sp.coth(A * sp.sqrt(S)) / sp.sqrt(S + A))
+    assert len(flags) >= 2          # 1/q of coth and the complex denominator
+    F = ca.Function("t", [fs, ca.vertcat(*tr.hoisted_symbols)], [z.re, z.im, sum(flags[1:], flags[0])])
+    exact = mpmath.coth(mpmath.mpf(0.3) * mpmath.sqrt(2j * mpmath.pi * 5)) / mpmath.sqrt(2j * mpmath.pi * 5 + 0.3)
+    c = ca.Function("prep", [ps], [ca.vertcat(*tr.hoisted_values)])(0.3)
+    re, im, bad = (float(v) for v in F(5.0, c))
+    assert bad == 0 and _relerr(complex(re, im), exact) < 1e-14

@@ -381,11 +381,13 @@ def _odd(sgn, v: CSX) -> CSX:
 class HyperbolicKernel:
     """``(sgn, q, e1)`` of :func:`hyperbolic_kernel`, with shared reciprocals."""
 
-    __slots__ = ("sgn", "q", "e1", "_inv_q", "_inv_p", "_inv_e1")
+    __slots__ = ("sgn", "q", "e1", "_inv_q", "_inv_p", "_inv_e1", "reciprocal")
 
     def __init__(self, sgn, q, e1):
         self.sgn, self.q, self.e1 = sgn, q, e1
         self._inv_q = self._inv_p = self._inv_e1 = None
+        #: the reciprocal used for ``1/q`` etc. (replaceable, e.g. by a range-checked one)
+        self.reciprocal = recip
 
     def __iter__(self):
         return iter((self.sgn, self.q, self.e1))
@@ -399,21 +401,21 @@ class HyperbolicKernel:
     def inv_q(self) -> CSX:
         """``1/q``."""
         if self._inv_q is None:
-            self._inv_q = recip(self.q)
+            self._inv_q = self.reciprocal(self.q)
         return self._inv_q
 
     @property
     def inv_p(self) -> CSX:
         """``1/(2 - q)``."""
         if self._inv_p is None:
-            self._inv_p = recip(self.p)
+            self._inv_p = self.reciprocal(self.p)
         return self._inv_p
 
     @property
     def inv_2e1(self) -> CSX:
         """``1/(2 exp(-w))``."""
         if self._inv_e1 is None:
-            self._inv_e1 = recip(scale(self.e1, 2.0))
+            self._inv_e1 = self.reciprocal(scale(self.e1, 2.0))
         return self._inv_e1
 
 

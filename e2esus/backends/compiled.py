@@ -158,9 +158,10 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
         Return the :class:`PointFunctions` (parameter-only part separated)
         instead of one function.
     fast : bool
-        Invert the pivots of the ``"lu"`` elimination with one division
-        (:func:`~e2esus.backends.casadi_complex.recip_fast`) and add a last
-        output ``bad``, nonzero where a pivot's ``|p|^2`` left the safe range
+        Compute the complex reciprocals (pivots of the ``"lu"`` elimination,
+        ``1/q`` of the hyperbolic functions, complex denominators) with one
+        division (:func:`~e2esus.backends.casadi_complex.recip_fast`) and add
+        a last output ``bad``, nonzero where some ``|z|^2`` left the safe range
         and the point must be recomputed with ``fast=False`` (Smith's
         algorithm).
 
@@ -177,7 +178,8 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     k, pout = len(in_idx), len(out_idx)
     f = ca.SX.sym("f")
     p = ca.SX.sym("p", len(assembly.parameters))
-    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True)
+    flags = [] if fast else None
+    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True, flags=flags)
 
     T = _entries(assembly.T, tr)
     A = _entries(assembly.A, tr, cols=in_idx)
@@ -193,7 +195,6 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
         H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
 
     point = None
-    flags = [] if fast else None
     if n and CR and A:
         if solver == "lu":
             if pout < k:

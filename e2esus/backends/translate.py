@@ -71,6 +71,11 @@ class Translator:
         Real ``len(parameters) x 1`` symbol of the parameter values.
     source : str
         Model name for error messages.
+    flags : list, optional
+        If given, complex reciprocals of frequency-dependent quantities use
+        :func:`~e2esus.backends.casadi_complex.recip_fast` (one division) and
+        its range flags are appended here; a point with a nonzero flag must be
+        recomputed without ``flags`` (Smith's algorithm throughout).
     hoist : bool
         If True, every maximal sub-expression free of ``s`` (the parameter-only
         part of the model: wave impedances, tensions, ``1/m``) is translated
@@ -79,8 +84,9 @@ class Translator:
         parameter vector rather than once per frequency.
     """
 
-    def __init__(self, s, parameters, f, p, source="<model>", hoist=False):
+    def __init__(self, s, parameters, f, p, source="<model>", hoist=False, flags=None):
         self.s = s
+        self.flags = flags
         self.parameters = tuple(parameters)
         self.source = source
         self.hoist = bool(hoist)
@@ -233,8 +239,17 @@ class Translator:
         key = ("recip", base)
         hit = self._memo.get(key)
         if hit is None:
-            hit = self._memo[key] = cc.recip(value)
+            hit = self._memo[key] = self.reciprocal(value)
         return hit
+
+    def reciprocal(self, value) -> cc.CSX:
+        """``1/value``: Smith's algorithm, or the range-checked fast form when collecting flags."""
+        if self.flags is None:
+            return cc.recip(value)
+        out, bad = cc.recip_fast(value)
+        if not cc._is_zero(bad):
+            self.flags.append(bad)
+        return out
 
     def _pow(self, base, ex) -> cc.CSX:
         if not ex.is_Number:
@@ -274,6 +289,7 @@ class Translator:
         k = self._kernels.get(arg)
         if k is None:
             k = cc.hyperbolic_kernel(self(arg))
+            k.reciprocal = self.reciprocal
             self._kernels[arg] = k
         return k
 
