@@ -36,16 +36,6 @@ from e2esus.backends.compiled import build_evaluator  # noqa: E402
 from e2esus.backends.numpy_backend import NumpyEvaluator  # noqa: E402
 
 
-def _best(fn, repeat):
-    best = np.inf
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def numpy_reference(asm, cols, chunk=4096):
     """The numpy backend restricted to the input columns ``cols``: ``(f, p) -> H``."""
     ev = NumpyEvaluator(asm, chunk=chunk)
@@ -86,15 +76,13 @@ def main(argv=None):
     cols = [asm.inputs.index(i) for i in inputs]
     f = np.logspace(np.log10(args.fmin), np.log10(args.fmax), args.points)
     name = Path(args.model).stem
-    rows = []
-
     t0 = time.perf_counter()
     ev_np, run_np = numpy_reference(asm, cols)
     build_np = time.perf_counter() - t0
-    t_np, H_np = _best(lambda: run_np(f, values), args.repeat)
-    rows.append(("numpy", build_np, t_np, H_np))
-    t_full, _ = _best(lambda: ev_np(f, values), max(1, args.repeat - 1))
-    rows.append(("numpy (all inputs)", build_np, t_full, None))
+    # (label, build seconds, run callable); all rows are timed round-robin, best of --repeat,
+    # so that a change of the machine's load affects every row alike
+    runs = [("numpy", build_np, lambda: run_np(f, values)),
+            ("numpy (all inputs)", build_np, lambda: ev_np(f, values))]
 
     variants = [("casadi VM", "casadi", "lu", 1, True), ("compiled", "compiled", "lu", 1, True)]
     if args.threads > 1:
@@ -114,11 +102,23 @@ def main(argv=None):
                                  fast_pivots=fast)
             build = time.perf_counter() - t0
             ev(f[:1000], values, threads=threads)  # warm up
-            t, H = _best(lambda: ev(f, values, threads=threads), args.repeat)
-            rows.append((label, build, t, H))
+            runs.append((label, build, (lambda ev=ev, th=threads: ev(f, values, threads=th))))
         t0 = time.perf_counter()
         build_evaluator(asm, "compiled", cache_dir=Path(cache) / "lu-compiled-1-True", inputs=inputs)
         cached = time.perf_counter() - t0
+
+    best = [np.inf] * len(runs)
+    results = [None] * len(runs)
+    for _ in range(args.repeat):
+        for i, (_, _, run) in enumerate(runs):
+            t0 = time.perf_counter()
+            out = run()
+            best[i] = min(best[i], time.perf_counter() - t0)
+            results[i] = out
+    H_np = results[0]
+    t_np = best[0]
+    rows = [(label, build, best[i], results[i] if label != "numpy (all inputs)" else None)
+            for i, (label, build, _) in enumerate(runs)]
 
     print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
           f"{args.points} log points {args.fmin:g}-{args.fmax:g} Hz, inputs {', '.join(inputs)} "

@@ -165,18 +165,20 @@ def div(a: CSX, b: CSX) -> CSX:
     which is done with selections rather than branches.
     """
     if b.is_real:
-        inv = 1.0 / b.re
-        return CSX(a.re * inv, a.im * inv)
+        if a.is_real:
+            return CSX(a.re / b.re, 0.0)
+        t2 = 2.0 / b.re  # see recip_fast: keeps one division
+        return CSX((0.5 * a.re) * t2, (0.5 * a.im) * t2)
     if _is_zero(b.re):
         # a / (i d) = (a_im - i a_re) / d
-        inv = 1.0 / b.im
-        return CSX(a.im * inv, -a.re * inv)
+        t2 = 2.0 / b.im
+        return CSX((0.5 * a.im) * t2, (-0.5 * a.re) * t2)
     c, d = b.re, b.im
     big = ca.fabs(c) >= ca.fabs(d)
     p = ca.if_else(big, c, d)
     q = ca.if_else(big, d, c)
     r = q / p
-    inv = 1.0 / (p + q * r)
+    inv2 = 2.0 / (p + q * r)  # twice 1/den (see recip_fast: one division, not two)
     # branch |c|>=|d|: re = (a + b r)/den, im = (b - a r)/den
     # branch |c|< |d|: re = (b + a r)/den, im = -(a - b r)/den
     if a.is_real:
@@ -185,8 +187,8 @@ def div(a: CSX, b: CSX) -> CSX:
     else:
         u = ca.if_else(big, a.re, a.im)
         v = ca.if_else(big, a.im, a.re)
-    sgn = ca.if_else(big, 1.0, -1.0)
-    return CSX((u + v * r) * inv, sgn * (v - u * r) * inv)
+    sgn = ca.if_else(big, 0.5, -0.5)
+    return CSX((0.5 * (u + v * r)) * inv2, (sgn * (v - u * r)) * inv2)
 
 
 def recip(b: CSX) -> CSX:
@@ -205,8 +207,9 @@ def recip(b: CSX) -> CSX:
     p = ca.if_else(big, c, d)
     q = ca.if_else(big, d, c)
     r = q / p
-    inv = 1.0 / (p + q * r)
-    t = r * inv
+    inv2 = 2.0 / (p + q * r)  # twice 1/den (see recip_fast: one division, not two)
+    inv = 0.5 * inv2
+    t = (0.5 * r) * inv2
     return CSX(ca.if_else(big, inv, t), -ca.if_else(big, t, inv))
 
 
@@ -236,9 +239,11 @@ def recip_fast(b: CSX):
         return CSX(0.0, -1.0 / b.im), ca.SX(0.0)
     c, d = b.re, b.im
     den = c * c + d * d
-    t = 1.0 / den
+    # CasADi rewrites x * (1/y) as x / y, which would turn one division into
+    # two; (x/2) * (2/y) is bit-identical and keeps a single division
+    t2 = 2.0 / den
     bad = (den < _DEN_MIN) + (den > _DEN_MAX)
-    return CSX(c * t, -d * t), bad
+    return CSX((0.5 * c) * t2, (-0.5 * d) * t2), bad
 
 
 def absval(a: CSX):
