@@ -14,6 +14,13 @@ pairs on the pattern of ``T`` with a static pivot order
 (:mod:`e2esus.backends.csolve`); only the requested output rows and input
 columns are computed, solving for whichever of the two sets is smaller.
 
+Complex reciprocals of frequency-dependent quantities (the pivots, ``1/q``
+of the hyperbolic functions) are computed as ``conj(z)/|z|^2`` with one
+division, which is as accurate as Smith's algorithm wherever ``|z|^2`` does
+not over- or underflow; the generated function flags the points where it
+does, and those are recomputed by a second function that uses Smith's
+algorithm throughout (``fast_pivots=False`` uses only the latter).
+
 ``backend="compiled"`` generates C for a block of ``block`` points with
 CasADi's ``CodeGenerator``, compiles it with the system C compiler
 (``cc -O3 -shared -fPIC``) into the user cache directory
@@ -361,6 +368,13 @@ class CasadiEvaluator:
         The compiled library (``None`` for the VM).
     freshly_compiled : bool
         False when the library was found in the cache.
+    last_recomputed : int
+        Points of the last call recomputed with Smith's algorithm.
+
+    Notes
+    -----
+    One evaluator must not be called from several Python threads at once
+    (its CasADi buffers are shared); use ``threads=`` instead.
     """
 
     def __init__(self, block_fn, block, n_params, shape, backend, inputs, outputs, parameters,
