@@ -213,23 +213,34 @@ def _extra_commands():
     else:
         regs.append(register_cli)
     from .commands import register_cli as modes_and_figures
+    from .simulate import register_cli as simulate
 
     regs.append(modes_and_figures)
+    regs.append(simulate)
     return regs
 
 
 def main(argv=None):
     """Entry point of the ``e2esus`` command; returns the exit status."""
+    from threadpoolctl import threadpool_limits
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        # e2esus's linear algebra is many small problems: BLAS threads only contend
+        with threadpool_limits(limits=1, user_api="blas"):
+            return int(args.func(args) or 0)
     except E2esusError as exc:
         print(f"e2esus: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("e2esus: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (e2esus modes ... | head): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

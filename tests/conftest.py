@@ -1,4 +1,8 @@
 import os
+
+# many small linear-algebra problems: BLAS threads only contend (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 import pathlib
 
 import pytest

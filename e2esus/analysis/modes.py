@@ -255,10 +255,21 @@ def _rational_poles(model, pvec, w_lo, w_hi, n_grid=4000):
             continue
         w = np.geomspace(w_lo, w_hi, n_grid)
 
+        def stamp_at(xi):
+            try:
+                return np.asarray(fun(1j * xi), dtype=complex)
+            except ZeroDivisionError:       # exactly on a pole of a rational stamp
+                return None
+
         def diag(x):
             x = np.atleast_1d(x)
-            vals = [np.asarray(fun(1j * xi), dtype=complex) for xi in x]
-            return np.array([-np.diag(v).real / xi**2 for v, xi in zip(vals, x)])
+            rows = []
+            for xi in x:
+                v = stamp_at(xi)
+                rows.append(np.full(G_width, -np.inf) if v is None else -np.diag(v).real / xi**2)
+            return np.array(rows)
+
+        G_width = np.asarray(fun(1j * w[0]), dtype=complex).shape[0]
 
         G = diag(w)
         for j in range(G.shape[1]):

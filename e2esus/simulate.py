@@ -1,0 +1,98 @@
+"""The ``e2esus simulate`` command: time-domain responses through fitted digital filters."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .errors import ModelError
+from .response import atomic_write
+
+__all__ = ["register_cli", "cmd_simulate"]
+
+
+def cmd_simulate(args):
+    """Fit, discretise and filter; write the time series, the filters and a report."""
+    from .analysis.statespace import fit_statespace, read_series, seismic_demo
+    from .cli import _load, _outdir
+
+    fs = float(args.rate)
+    if not fs > 0:
+        raise ModelError(args.model, "--rate", f"must be > 0, got {args.rate}")
+    model = _load(args)
+    series = {}
+    for item in args.input or []:
+        if "=" not in item:
+            raise ModelError(args.model, "--input", f"expected CHANNEL=FILE, got {item!r}")
+        ch, path = item.split("=", 1)
+        if ch not in model.inputs:
+            raise ModelError(args.model, "--input", f"unknown input channel {ch!r} (known: {', '.join(model.inputs)})")
+        series[ch] = read_series(path, fs)
+    if args.seismic_demo:
+        ch = args.seismic_demo
+        if ch not in model.inputs:
+            raise ModelError(args.model, "--seismic-demo", f"unknown input channel {ch!r}")
+        series[ch] = seismic_demo(args.duration, fs, seed=args.seed)
+    if not series:
+        raise ModelError(args.model, "--input", "give --input CHANNEL=FILE or --seismic-demo CHANNEL")
+    lengths = {len(v) for v in series.values()}
+    if len(lengths) != 1:
+        raise ModelError(args.model, "--input", f"input series have different lengths {sorted(lengths)}")
+    fmax = args.fmax if args.fmax is not None else 0.4 * fs
+    if not (0 < args.fmin < fmax < fs / 2):
+        raise ModelError(args.model, "--fmin/--fmax", f"need 0 < fmin < fmax < rate/2, got {args.fmin:g}, {fmax:g}")
+    outputs = args.output or model.outputs
+    fit = fit_statespace(model, args.fmin, fmax, outputs=outputs, inputs=list(series), tol=args.tol,
+                         backend=args.backend)
+    dig = fit.discretize(fs, fmax=fmax)
+    ys = dig.simulate(series)
+    out = _outdir(args.out)
+    stem = os.path.join(out, model.name)
+    n = lengths.pop()
+    t = np.arange(n) / fs
+    cols = ["t_s"] + list(series) + list(ys)
+    data = np.column_stack([t] + [series[k] for k in series] + [ys[k] for k in ys])
+    atomic_write(stem + "_simulation.csv",
+                 lambda fh: np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g"))
+    dig.to_json(stem + "_filters.json")
+    A, B, C, D = fit.matrices()
+    atomic_write(stem + "_statespace.npz", lambda fh: np.savez(fh, A=A, B=B, C=C, D=D,
+                                                              inputs=np.array(fit.inputs), outputs=np.array(fit.outputs)),
+                 mode="wb")
+    report = {"band_hz": list(fit.band), "states": fit.order, "continuous_error": fit.error,
+              "digital_band_hz": list(dig.band), "digital_error": dig.error, "rate_hz": fs,
+              "sections": int(sum(len(v) for v in dig.sections.values()))}
+    atomic_write(stem + "_fit.json", lambda fh: json.dump(report, fh, indent=1))
+    if not args.quiet:
+        print(f"state space: {fit.order} states, max relative error {fit.error:.2e} over "
+              f"{fit.band[0]:g}-{fit.band[1]:g} Hz")
+        print(f"digital filters at {fs:g} Hz: {report['sections']} sections, max relative error "
+              f"{dig.error:.2e} up to {dig.band[1]:g} Hz")
+        for suffix in ("_simulation.csv", "_filters.json", "_statespace.npz", "_fit.json"):
+            print(stem + suffix)
+    return 0
+
+
+def register_cli(sub):
+    """Add the ``simulate`` subcommand to an ``argparse`` subparsers object."""
+    from .cli import _add_model_args
+
+    p = sub.add_parser("simulate", help="time-domain response through fitted digital filters")
+    _add_model_args(p)
+    p.add_argument("--input", action="append", metavar="CHANNEL=FILE",
+                   help="input time series (one value per line, or t,value), sampled at --rate; repeatable")
+    p.add_argument("--seismic-demo", metavar="CHANNEL", help="drive CHANNEL with a synthetic ground motion record")
+    p.add_argument("--duration", type=float, default=100.0, help="length of the demo record, s (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the demo record")
+    p.add_argument("--rate", type=float, required=True, help="sample rate, Hz")
+    p.add_argument("--fmin", type=float, default=0.01, help="low edge of the fit band, Hz (default 0.01)")
+    p.add_argument("--fmax", type=float, default=None, help="high edge of the fit band, Hz (default 0.4 rate)")
+    p.add_argument("--tol", type=float, default=1e-6, help="target relative error of the fit (default 1e-6)")
+    p.add_argument("--output", action="append", help="output channel (repeatable; default all)")
+    p.add_argument("--backend", default="numpy", choices=["compiled", "casadi", "numpy"],
+                   help="backend of the exact response (default numpy)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=cmd_simulate)

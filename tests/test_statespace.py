@@ -1,0 +1,141 @@
+"""Chosen modes, state space, digital filters and time-domain simulation."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import e2esus
+from e2esus.analysis.statespace import fit_statespace, seismic_demo
+
+SIMPLE = "models/simple_pendulum.toml"
+
+
+def modal_model(path, K, tmp_path, params=None):
+    text = open(path).read().replace('gamma_over_rho = "gamma_over_rho"\n',
+                                     f'gamma_over_rho = "gamma_over_rho"\nmodes = {K}\n')
+    p = tmp_path / f"modal{K}.toml"
+    p.write_text(text)
+    return e2esus.load_model(str(p), params=params)
+
+
+def test_truncated_modes_converge_below_next_violin_mode(tmp_path):
+    """Below the second violin mode, keeping K >= 1 modes converges to the exact wire as K grows.
+
+    (Over a band that grows with K the error does not shrink: the bob pins the
+    wire's end, so the system's violin modes sit at zeros of the free-free
+    modal sum, where the truncation error is relatively largest.)
+    """
+    exact = e2esus.load_model(SIMPLE, params={"gamma_over_rho": 1.0})
+    el = next(e for e in exact.elements if e.name == "wire1")
+    sub = {exact.symbols[k]: val for k, val in exact.parameter_values.items()}
+    f = np.logspace(-1, np.log10(1.7 * float(el.violin_frequency(1).xreplace(sub))), 600)
+    He = exact.frequency_response(f, backend="numpy")
+    errors = []
+    for K in (1, 2, 4, 8, 16, 32):
+        Hm = modal_model(SIMPLE, K, tmp_path, params={"gamma_over_rho": 1.0}).frequency_response(f, backend="numpy")
+        errors.append(np.max(np.linalg.norm((Hm - He).reshape(len(f), -1), axis=1)
+                             / np.linalg.norm(He.reshape(len(f), -1), axis=1)))
+    assert all(b < a for a, b in zip(errors, errors[1:])), errors
+    assert errors[-1] < 2e-3
+    assert errors[-2] / errors[-1] > 4          # faster than 1/K^2
+    # and exact at low frequency: the static residual keeps the quasi-static limit
+    m = modal_model(SIMPLE, 1, tmp_path)
+    f = np.array([1e-3, 1e-2])
+    np.testing.assert_allclose(m.frequency_response(f, backend="numpy"), exact.frequency_response(f, backend="numpy"),
+                               rtol=1e-6)
+
+
+def test_rational_model_state_space_is_exact(tmp_path):
+    m = modal_model("models/double_pendulum.toml", 3, tmp_path, params={"gamma_over_rho": 0.3})
+    fit = fit_statespace(m, 0.05, 800, inputs=["top.x", "force2.x"], tol=1e-9)
+    assert fit.error < 1e-7
+    ss = fit.statespace()
+    import control
+
+    assert isinstance(ss, control.StateSpace)
+    assert np.all(np.linalg.eigvals(ss.A).real <= 0)
+    rng = np.random.default_rng(0)
+    f = np.sort(10 ** rng.uniform(np.log10(0.05), np.log10(800), 60))
+    H = m.frequency_response(f, inputs=["top.x", "force2.x"], backend="numpy")
+    Hss = np.array([ss(2j * np.pi * fk) for fk in f])             # python-control's own evaluation
+    err = np.linalg.norm((Hss - H).reshape(len(f), -1), axis=1) / np.linalg.norm(H.reshape(len(f), -1), axis=1)
+    assert err.max() <= 2 * fit.error + 1e-12
+
+
+def test_exact_wire_state_space_within_reported_error():
+    m = e2esus.load_model("models/double_pendulum.toml", params={"gamma_over_rho": 0.3})
+    fit = fit_statespace(m, 0.05, 600, inputs=["top.x"], tol=1e-5)
+    assert fit.error < 1e-4
+    rng = np.random.default_rng(1)
+    f = np.sort(10 ** rng.uniform(np.log10(0.05), np.log10(600), 80))
+    H = m.frequency_response(f, inputs=["top.x"], backend="numpy")
+    Hf = fit.frequency_response(f)
+    err = np.linalg.norm((Hf - H).reshape(len(f), -1), axis=1) / np.linalg.norm(H.reshape(len(f), -1), axis=1)
+    assert err.max() <= 2 * fit.error
+
+
+@pytest.fixture(scope="module")
+def pendulum_filter():
+    m = e2esus.load_model("models/double_pendulum.toml", params={"gamma_over_rho": 0.3})
+    fit = fit_statespace(m, 0.05, 300, inputs=["top.x", "force2.x"], tol=1e-6)
+    return m, fit, fit.discretize(1024.0)
+
+
+def test_digital_filter_matches_up_to_stated_fraction_of_nyquist(pendulum_filter):
+    m, fit, dig = pendulum_filter
+    assert dig.band[1] == pytest.approx(300.0)           # 0.59 of Nyquist at 1024 Hz
+    assert dig.error < 1e-5
+    rng = np.random.default_rng(2)
+    f = np.sort(10 ** rng.uniform(np.log10(0.05), np.log10(300), 80))
+    H = m.frequency_response(f, inputs=["top.x", "force2.x"], backend="numpy")
+    Hd = dig.frequency_response(f)
+    err = np.linalg.norm((Hd - H).reshape(len(f), -1), axis=1) / np.linalg.norm(H.reshape(len(f), -1), axis=1)
+    assert err.max() <= 2 * dig.error
+    for sos in dig.sections.values():                    # stable sections
+        for row in sos:
+            assert np.all(np.abs(np.roots(row[3:])) < 1)
+
+
+def test_time_domain_white_noise_matches_frequency_response(pendulum_filter):
+    from scipy.signal import csd, welch
+
+    m, fit, dig = pendulum_filter
+    fs = dig.fs
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(2**18)
+    y = dig.simulate({"force2.x": u})["mass2.x"]
+    f, Puu = welch(u, fs, nperseg=2**13)
+    _, Puy = csd(u, y, fs, nperseg=2**13)
+    H1 = Puy / Puu                                       # scipy's csd(x, y) = E[conj(X) Y]
+    sel = (f > 2) & (f < 150)
+    ref = m.frequency_response(f[sel], outputs=["mass2.x"], inputs=["force2.x"], backend="numpy")[:, 0, 0]
+    rel = np.abs(H1[sel] - ref) / np.abs(ref)
+    assert np.median(rel) < 0.01
+    assert np.percentile(rel, 90) < 0.05
+
+
+def test_filters_round_trip_json(pendulum_filter, tmp_path):
+    from e2esus.analysis.statespace import DigitalFilter
+
+    _, _, dig = pendulum_filter
+    dig.to_json(tmp_path / "f.json")
+    back = DigitalFilter.from_json(tmp_path / "f.json")
+    f = np.logspace(0, 2, 20)
+    np.testing.assert_allclose(back.frequency_response(f), dig.frequency_response(f), rtol=1e-14)
+
+
+def test_simulate_cli(tmp_path, models_dir):
+    series = tmp_path / "x.txt"
+    np.savetxt(series, seismic_demo(20.0, 256.0))
+    r = subprocess.run([sys.executable, "-m", "e2esus.cli", "simulate", str(models_dir / "simple_pendulum.toml"),
+                        "--input", f"top.x={series}", "--rate", "256", "--fmin", "0.05", "--fmax", "100",
+                        "--out", str(tmp_path / "sim")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    data = np.loadtxt(tmp_path / "sim" / "simple_pendulum_simulation.csv", delimiter=",", skiprows=1)
+    assert data.shape == (20 * 256, 3)
+    bad = subprocess.run([sys.executable, "-m", "e2esus.cli", "simulate", str(models_dir / "simple_pendulum.toml"),
+                          "--input", f"top.x={tmp_path / 'missing.txt'}", "--rate", "256", "--out", str(tmp_path / "s2")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "missing.txt" in bad.stderr and "Traceback" not in bad.stderr
