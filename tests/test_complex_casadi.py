@@ -4,7 +4,6 @@ import math
 
 import casadi as ca
 import mpmath
-import numpy as np
 import pytest
 import sympy as sp
 
@@ -177,6 +176,7 @@ def _mp_value(expr, params, f, values):
     (A * S + 1) ** sp.Rational(3, 2) + (S + B) ** sp.Rational(-1, 2) + sp.sqrt(C),
     A ** sp.Rational(1, 3) * (S + 1) ** sp.Rational(1, 3) + (S + A) ** 0.25,
     sp.Pow(S + A, B) + 1 / (A * B * S),
+    sp.Abs(C) * S + sp.Abs(S + A) + sp.re(S + C) * sp.im(S * B) + sp.conjugate(S) * A,
 ])
 def test_translator_node_types(expr):
     params = [A, B, C]

@@ -47,7 +47,6 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-import sympy as sp
 
 from ..errors import BackendError, ParameterError
 from . import casadi_complex as cc
@@ -64,7 +63,7 @@ COMPILE_FLAGS = ("-O3", "-fno-math-errno", "-fno-semantic-interposition", "-shar
 #: Points per compiled block (the generated code loops over a block).
 DEFAULT_BLOCK = 64
 #: Points per call into CasADi (bounds the temporary memory of a sweep).
-DEFAULT_CHUNK = 8192
+DEFAULT_CHUNK = 4096
 
 _FUNC_NAME = "e2esus_point"
 _BLOCK_NAME = "e2esus_block"
@@ -472,8 +471,11 @@ class CasadiEvaluator:
         start = 0
         while start < f.size:
             todo = f.size - start
-            nb = min(nfull, -(-todo // B))
-            nb = -(-nb // threads) * threads
+            nb = -(-todo // B)
+            if nb < nfull:
+                # a power of two: few distinct (cached) sweep functions for the tails
+                nb = min(nfull, 1 << (nb - 1).bit_length())
+            nb = -(-min(nb, nfull) // threads) * threads
             npts = nb * B
             buf, run = self._caller(which, nb, threads)
             if todo >= npts:
@@ -532,7 +534,7 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     Returns
     -------
     CasadiEvaluator
-        Callable ``ev(f, param_values, *, threads=1, chunk=8192)`` returning a
+        Callable ``ev(f, param_values, *, threads=1, chunk=4096)`` returning a
         complex array ``(len(f), n_out, n_in)``; ``f`` in Hz.
 
     Raises

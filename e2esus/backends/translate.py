@@ -11,7 +11,8 @@ share one exponential) is computed once in the generated code.
 Supported nodes: ``Add``, ``Mul``, ``Pow`` (integer, half-integer and other
 real exponents), ``Symbol``, ``Integer``, ``Rational``, ``Float``, ``pi``,
 ``E``, ``I``, ``exp``, ``log``, ``sinh``, ``cosh``, ``tanh``, ``coth``,
-``csch``, ``sech``, ``sin``, ``cos``, ``tan``.  Anything else raises
+``csch``, ``sech``, ``sin``, ``cos``, ``tan``, ``Abs``, ``re``, ``im``,
+``conjugate``.  Anything else raises
 :class:`~e2esus.errors.BackendError` naming the node.
 """
 
@@ -171,7 +172,8 @@ class Translator:
             return handler(self, e.args[0])
         raise BackendError(
             f"cannot translate sympy node {type(e).__name__} ({e}) to CasADi; supported: Add, Mul, Pow, "
-            "numbers, pi, E, I, exp, log, sinh, cosh, tanh, coth, csch, sech, sin, cos, tan")
+            "numbers, pi, E, I, exp, log, sinh, cosh, tanh, coth, csch, sech, sin, cos, tan, Abs, re, im, "
+            "conjugate")
 
     def _number(self, e) -> cc.CSX:
         if e.is_real and e.is_finite:
@@ -346,7 +348,30 @@ def _log(tr, arg):
     return cc.log(a)
 
 
+def _abs(tr, arg):
+    a = tr(arg)
+    return cc.CSX(cc.absval(a), 0.0, re_nonneg=True)
+
+
+def _re(tr, arg):
+    a = tr(arg)
+    return cc.CSX(a.re, 0.0, re_nonneg=a.re_nonneg)
+
+
+def _im(tr, arg):
+    return cc.CSX(tr(arg).im, 0.0)
+
+
+def _conj(tr, arg):
+    a = tr(arg)
+    return cc.CSX(a.re, -a.im, re_nonneg=a.re_nonneg)
+
+
 _FUNCTIONS = {
+    sp.Abs: _abs,
+    sp.re: _re,
+    sp.im: _im,
+    sp.conjugate: _conj,
     sp.exp: _plain(cc.exp),
     sp.log: _log,
     sp.sinh: _hyp(cc.sinh),
