@@ -92,6 +92,9 @@ class Assembly:
     blocks: list = field(default_factory=list)
     output_units: tuple = ()
     input_units: tuple = ()
+    #: numeric implementations ``{name: callable(s) -> complex array}`` of the
+    #: undefined sympy functions some elements use (tabulated data)
+    functions: dict = field(default_factory=dict)
 
     @property
     def free_symbols(self) -> set:
@@ -117,6 +120,7 @@ class Assembly:
             parameters=tuple(p for p in self.parameters if p not in sub),
             unknowns=self.unknowns, inputs=self.inputs, outputs=self.outputs,
             blocks=self.blocks, output_units=self.output_units, input_units=self.input_units,
+            functions=self.functions,
         )
 
 
@@ -274,5 +278,6 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         T=_mat(T, (n, n)), A=_mat(A, (n, m)), C_R=_mat(CR, (p_out, n)), C_X=_mat(CX, (p_out, m)),
         s=s, parameters=tuple(parameters), unknowns=tuple(unknowns), inputs=tuple(inputs),
         outputs=tuple(outputs), blocks=blocks,
+        functions={k: v for el in elements for k, v in el.numeric_functions().items()},
         output_units=tuple(available[o][5] for o in outputs), input_units=tuple(input_units),
     )

@@ -104,6 +104,7 @@ class Model:
         self.check_parameters(self.parameter_values)
         self._assembly = None
         self._evaluators = {}
+        self._warned_tables = False
 
     # -- construction helpers ------------------------------------------
     def _joint(self, j):
@@ -310,17 +311,25 @@ class Model:
         return expr
 
     # -- numeric responses ------------------------------------------------------
-    def _evaluator(self, backend):
+    def _evaluator(self, backend, oi=None, ii=None):
+        """Evaluator for one backend and channel selection (built once, then cached).
+
+        The CasADi backends compute only the selected rows and columns, so
+        each selection has its own evaluator; the numpy reference computes
+        everything and is sliced.
+        """
         if backend not in BACKENDS:
             raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
-        if backend not in self._evaluators:
+        key = backend if backend == "numpy" else (backend, tuple(oi), tuple(ii))
+        if key not in self._evaluators:
             if backend == "numpy":
                 from .backends.numpy_backend import NumpyEvaluator
-                self._evaluators[backend] = NumpyEvaluator(self.assembly)
+                self._evaluators[key] = NumpyEvaluator(self.assembly)
             else:
                 from .backends.compiled import build_evaluator
-                self._evaluators[backend] = build_evaluator(self.assembly, backend=backend, source=self.source)
-        return self._evaluators[backend]
+                self._evaluators[key] = build_evaluator(self.assembly, backend=backend, source=self.source,
+                                                        inputs=list(ii), outputs=list(oi))
+        return self._evaluators[key]
 
     def frequency_response(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
         """Complex frequency response ``H(i 2 pi f)``.
@@ -351,12 +360,16 @@ class Model:
             raise ValueError("f must be one-dimensional")
         oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
         pvec = self.parameter_vector(params)
-        ev = self._evaluator(backend)
+        if backend != "numpy" and self.assembly.functions:
+            if not self._warned_tables:
+                warnings.warn(f"{self.source}: tabulated elements are interpolated by the numpy backend; "
+                              f"using it instead of {backend!r}", stacklevel=2)
+                self._warned_tables = True
+            backend = "numpy"
         if backend == "numpy":
-            H = ev(f, pvec)
-        else:
-            H = ev(f, pvec, threads=threads)
-        return H[:, oi, :][:, :, ii]
+            H = self._evaluator(backend)(f, pvec)
+            return H[:, oi, :][:, :, ii]
+        return self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
 
     def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
         """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names."""

@@ -15,6 +15,7 @@ import tomllib
 import sympy as sp
 
 from .elements.mass import PointMass
+from .elements.measured import MeasuredElement
 from .elements.rigid_body import RigidBody, cylinder_inertia
 from .elements.wire3d import Wire3D
 from .frames import kardan
@@ -37,6 +38,7 @@ ELEMENT_TYPES = {
     "wire3d": (set(), {"radius", "diameter", "density", "linear_density", "youngs_modulus", "axial_stiffness",
                        "gamma_over_rho", "gamma_over_rho_x", "gamma_over_rho_y", "gamma_over_rho_z", "tension"}),
     "rigid_body": ({"mass", "position", "points"}, {"inertia", "radius", "length", "forces", "orientation"}),
+    "measured": ({"file", "ports"}, {"mass"}),
 }
 
 _TOP_KEYS = {"model", "parameters", "derived", "elements", "drives"}
@@ -344,6 +346,16 @@ def build_from_dict(data, source="<model>", params=None):
             if k not in raw:
                 raise ModelError(path, f"elements.{name}.{k}", f"missing required key for a {etype}")
         key = f"elements.{name}"
+        if etype == "measured":
+            ports = raw["ports"]
+            if (not isinstance(ports, list) or not ports or len(set(ports)) != len(ports)
+                    or not all(isinstance(p, str) and re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", p) for p in ports)):
+                raise ModelError(path, f"{key}.ports", f"must be a list of distinct port names, got {ports!r}")
+            if not isinstance(raw["file"], str):
+                raise ModelError(path, f"{key}.file", f"must be a file name, got {raw['file']!r}")
+            mass = ctx.expr(f"{key}.mass", raw["mass"], f"mass of {name!r}", rel=">=0") if "mass" in raw else 0
+            elements.append(MeasuredElement.from_file(name, raw["file"], ports, mass=mass, model_file=path))
+            continue
         if etype == "mass":
             force = raw.get("force")
             if force is not None and (not isinstance(force, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", force)):

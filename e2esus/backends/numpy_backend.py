@@ -89,7 +89,8 @@ class NumpyEvaluator:
                         self._slots.append((key, i, k))
                         exprs.append(M[i, k])
         args = [assembly.s, *assembly.parameters]
-        self._fn = sp.lambdify(args, exprs, modules=_MODULES, cse=True) if exprs else None
+        modules = [{**getattr(assembly, "functions", {}), **_MODULES[0]}, "numpy"]
+        self._fn = sp.lambdify(args, exprs, modules=modules, cse=True) if exprs else None
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).

@@ -105,6 +105,15 @@ class Element:
         """Total mass of the element (kg), used for the weight hanging on wires."""
         return sp.Integer(0)
 
+    def numeric_functions(self) -> dict:
+        """Numeric implementations of undefined sympy functions in the stamp.
+
+        ``{name: callable}``; each callable takes Laplace points ``s``
+        (rad/s, complex array) and returns complex values.  Empty for
+        elements given in closed form.
+        """
+        return {}
+
     # -- Step 1 and 2 -------------------------------------------------
     def stamp(self, s: sp.Symbol) -> Stamp:
         """Return the element's :class:`Stamp` in the Laplace variable ``s`` (rad/s)."""
