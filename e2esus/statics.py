@@ -232,7 +232,6 @@ class AuxParameters:
 
         # free bodies and their balance equations
         unknown = [w for w in self.wires if w.name in self.tension_symbols]
-        col = {w.name: k for k, w in enumerate(unknown)}
         bodies = []
         for el in model.elements:
             if isinstance(el, (PointMass, RigidBody)) and tuple(el.dofs) == ("x", "y", "z"):

@@ -1,6 +1,5 @@
 """Bad input: one line naming file, key and value; exit status 2; no traceback; nothing half-written."""
 
-import os
 import subprocess
 import sys
 import textwrap
@@ -8,7 +7,6 @@ import textwrap
 import pytest
 
 import e2esus
-from e2esus.cli import main
 from e2esus.errors import ChannelError, ModelError, ParameterError
 
 GOOD = textwrap.dedent("""

@@ -5,7 +5,6 @@ frame independence."""
 import tomllib
 
 import numpy as np
-import pytest
 import sympy as sp
 
 from e2esus.assembly import S
