@@ -52,8 +52,6 @@ def _outdir(path):
 
 
 def cmd_sweep(args):
-    from .plot import bode_plot, save_figure
-
     if not (args.fmin > 0 and args.fmax > args.fmin):
         raise ModelError(args.model, "--fmin/--fmax", f"need 0 < fmin < fmax, got {args.fmin:g}, {args.fmax:g}")
     if args.points < 2:
@@ -66,13 +64,20 @@ def cmd_sweep(args):
 
     resp = sweep_with_progress(model, f, Reporter(quiet=args.quiet), outputs=args.output, inputs=args.input,
                                backend=args.backend, threads=args.threads)
+    return _write_sweep(resp, model.name, args, kind="response", what="input")
+
+
+def _write_sweep(resp, name, args, kind, what):
+    """Write the CSV, NPZ and one Bode plot per input (or drive) of a sweep."""
+    from .plot import bode_plot, save_figure
+
     out = _outdir(args.out)
-    stem = os.path.join(out, model.name)
-    resp.to_csv(stem + "_response.csv")
-    resp.to_npz(stem + "_response.npz")
-    files = [stem + "_response.csv", stem + "_response.npz"]
+    stem = os.path.join(out, name)
+    resp.to_csv(f"{stem}_{kind}.csv")
+    resp.to_npz(f"{stem}_{kind}.npz")
+    files = [f"{stem}_{kind}.csv", f"{stem}_{kind}.npz"]
     for inp in resp.inputs:
-        plot = bode_plot(resp, pairs=[(o, inp) for o in resp.outputs], title=f"{model.name}: input {inp}")
+        plot = bode_plot(resp, pairs=[(o, inp) for o in resp.outputs], title=f"{name}: {what} {inp}")
         png = f"{stem}_bode_{inp.replace('.', '_')}.png"
         save_figure(plot.figure, png)
         plot.figure.clf()
@@ -85,26 +90,10 @@ def cmd_sweep(args):
 
 def _sweep_drives(model, f, args):
     """``sweep --drive NAME``: responses to named input combinations of the model file."""
-    from .plot import bode_plot, save_figure
-
     if args.input:
         raise ModelError(args.model, "--drive", "give either --drive or --input, not both")
     resp = model.drive_sweep(f, args.drive, outputs=args.output, backend=args.backend, threads=args.threads)
-    out = _outdir(args.out)
-    stem = os.path.join(out, model.name)
-    resp.to_csv(stem + "_drives.csv")
-    resp.to_npz(stem + "_drives.npz")
-    files = [stem + "_drives.csv", stem + "_drives.npz"]
-    for drv in resp.inputs:
-        plot = bode_plot(resp, pairs=[(o, drv) for o in resp.outputs], title=f"{model.name}: drive {drv}")
-        png = f"{stem}_bode_{drv}.png"
-        save_figure(plot.figure, png)
-        plot.figure.clf()
-        files.append(png)
-    if not args.quiet:
-        for p in files:
-            print(p)
-    return 0
+    return _write_sweep(resp, model.name, args, kind="drives", what="drive")
 
 
 def cmd_tf(args):
