@@ -95,6 +95,18 @@ class Assembly:
     #: numeric implementations ``{name: callable(s) -> complex array}`` of the
     #: undefined sympy functions some elements use (tabulated data)
     functions: dict = field(default_factory=dict)
+    #: the same system in better-conditioned coordinates for numeric backends
+    #: (see :func:`_conditioned`), or ``None``
+    conditioned: "Assembly | None" = None
+
+    def for_numerics(self) -> "Assembly":
+        """The form numeric backends should evaluate: :attr:`conditioned` if there is one.
+
+        Both forms have the same ``H(s)``; the conditioned one keeps the
+        physics of nearly rigid light elements (a wire's end-to-end
+        difference) in entries of their own.
+        """
+        return self.conditioned if self.conditioned is not None else self
 
     @property
     def free_symbols(self) -> set:
@@ -121,6 +133,7 @@ class Assembly:
             unknowns=self.unknowns, inputs=self.inputs, outputs=self.outputs,
             blocks=self.blocks, output_units=self.output_units, input_units=self.input_units,
             functions=self.functions,
+            conditioned=None if self.conditioned is None else self.conditioned.subs(values),
         )
 
 
@@ -128,6 +141,74 @@ def _add(d, key, value):
     if value == 0:
         return
     d[key] = d.get(key, sp.Integer(0)) + value
+
+
+def _conditioned(elements, s, P, port_rows, n, build):
+    r"""The assembled system in modal coordinates of the elements that offer them.
+
+    At low frequency a light wire is almost a rigid body: its two end
+    accelerances ``s^2 C_same`` and ``s^2 C_cross`` both tend to
+    ``1/(rho l)`` and agree to a relative ``(s'l)^2/2`` (1e-7 at 0.1 Hz for
+    1 m of steel), while the pendulum physics lives in their difference.
+    Stored as separate entries of ``T``, each rounded to double, that
+    difference keeps only about nine digits.
+
+    An element may therefore offer a *conditioned stamp* ``(Q_e, Z)``:
+    a constant ``Q_e`` and ``Z = Q_e^T Y Q_e`` with every entry in a closed
+    form of its own.  For a wire ``Q_e = [[1, 1], [0, -1]]`` (new unknowns:
+    the sum of its end forces and minus its bottom force) and
+    ``Z = s^2 [[C_same, C_odd], [C_odd, 2 C_odd]]`` with
+    ``C_odd = C_same - C_cross = tanh(s'l/2)/(T s')`` computed directly.  If
+    each of the element's port components is joined through exactly one
+    reaction (sign ``sigma``) that no other such element claims, the change
+    of unknowns ``R = Q R'`` with ``Q = diag(sigma) Q_e`` on those reactions
+    turns its contribution ``Q^T P^T Y P Q`` into exactly ``Z``; all other
+    contributions are transformed by the constant ``Q``.  The congruence
+    leaves ``H = C_R Q (Q^T T Q)^{-1} Q^T A + C_X`` unchanged, and the small
+    difference is now an entry computed to full precision (the elimination
+    never has to form it from two nearly equal numbers).  ``Q_e`` is chosen
+    so that ``T`` stays nearly as sparse: for a chain it becomes
+    pentadiagonal-like (68 instead of 52 nonzeros for nine stages).
+
+    Returns ``((T, A, C_R, C_X) as dicts, rename)`` or ``None`` when no
+    element qualifies.
+    """
+    claimed, modal, qmap = set(), {}, {}
+    for el in elements:
+        ms = el.conditioned_stamp(s)
+        if ms is None:
+            continue
+        Qe, Z = ms
+        rows = port_rows[el.name]
+        links = [P.get(r, ()) for r in rows]
+        if any(len(lk) != 1 for lk in links):
+            continue
+        us = [lk[0][0] for lk in links]
+        sg = [lk[0][1] for lk in links]
+        if len(set(us)) != len(us) or claimed & set(us):
+            continue
+        claimed |= set(us)
+        modal[el.name] = (us, Z)
+        for i, ui in enumerate(us):
+            qmap[ui] = [(us[j], sg[i] * Qe[i, j]) for j in range(len(us)) if Qe[i, j] != 0]
+    if not modal:
+        return None
+    inc = {}
+    for r, links in P.items():
+        combo = {}
+        for u, sgn in links:
+            for v, c in qmap.get(u, [(u, 1)]):
+                combo[v] = combo.get(v, 0) + sgn * c
+        inc[r] = [(v, c) for v, c in combo.items() if c != 0]
+
+    def rename(unknowns):
+        out = list(unknowns)
+        for name, (us, _) in modal.items():
+            for k, u in enumerate(us):
+                out[u] = f"{name}.mode{k}"
+        return out
+
+    return build(inc, modal), rename
 
 
 def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) -> Assembly:
@@ -212,7 +293,6 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
     col_of = {name: k for k, name in enumerate(inputs)}
 
     n, m = len(unknowns), len(inputs)
-    T, A = {}, {}
     stamps, port_rows = {}, {}
     for el in elements:
         st = el.stamp(s)
@@ -223,16 +303,6 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         if st.B.shape != (len(rows), len(cols)):
             raise ModelError(source, f"elements.{el.name}", f"input map has shape {st.B.shape}, expected {(len(rows), len(cols))}")
         stamps[el.name], port_rows[el.name] = st, rows
-        for i, ri in enumerate(rows):
-            for ui, si in P.get(ri, ()):
-                for k, rk in enumerate(rows):
-                    y = st.Y[i, k]
-                    if y == 0:
-                        continue
-                    for uk, sk in P.get(rk, ()):
-                        _add(T, (ui, uk), si * sk * y)
-                for c, col in enumerate(cols):
-                    _add(A, (ui, col), -si * st.B[i, c])
 
     # -- outputs -----------------------------------------------------------
     available = {}
@@ -251,22 +321,53 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             if o not in available:
                 raise ChannelError(source, "outputs", f"unknown output channel {o!r} (known: {', '.join(available)})")
     p_out = len(outputs)
-    CR, CX = {}, {}
-    for oi, o in enumerate(outputs):
-        kind, el, what, rows, cols, _unit = available[o]
-        st = stamps[el.name]
-        if kind == "port":
-            frow = st.Y[what, :] / s**2
-            irow = st.B[what, :] / s**2
-        else:
-            frow, irow = what.force_row, what.input_row
-        for k, rk in enumerate(rows):
-            if frow[k] == 0:
-                continue
-            for uk, sk in P.get(rk, ()):
-                _add(CR, (oi, uk), sk * frow[k])
-        for c, col in enumerate(cols):
-            _add(CX, (oi, col), irow[c])
+
+    def build(inc, modal=None):
+        """Stamp every element through the incidence ``inc`` (row -> [(unknown, coefficient)]).
+
+        Elements in ``modal`` ({name: (unknowns, Z)}) contribute ``Z`` on
+        their own unknowns instead of ``E^T Y E``.
+        """
+        modal = modal or {}
+        T, A, CR, CX = {}, {}, {}, {}
+        for el in elements:
+            st, rows = stamps[el.name], port_rows[el.name]
+            cols = [col_of[c] for c in el.inputs()]
+            if el.name in modal:
+                us, Z = modal[el.name]
+                for a, ua in enumerate(us):
+                    for b, ub in enumerate(us):
+                        _add(T, (ua, ub), Z[a, b])
+            for i, ri in enumerate(rows):
+                for ui, si in inc.get(ri, ()):
+                    if el.name not in modal:
+                        for k, rk in enumerate(rows):
+                            yv = st.Y[i, k]
+                            if yv == 0:
+                                continue
+                            for uk, sk in inc.get(rk, ()):
+                                _add(T, (ui, uk), si * sk * yv)
+                    for c, col in enumerate(cols):
+                        _add(A, (ui, col), -si * st.B[i, c])
+        for oi, o in enumerate(outputs):
+            kind, el, what, rows, cols, _unit = available[o]
+            st = stamps[el.name]
+            if kind == "port":
+                frow = st.Y[what, :] / s**2
+                irow = st.B[what, :] / s**2
+            else:
+                frow, irow = what.force_row, what.input_row
+            for k, rk in enumerate(rows):
+                if frow[k] == 0:
+                    continue
+                for uk, sk in inc.get(rk, ()):
+                    _add(CR, (oi, uk), sk * frow[k])
+            for c, col in enumerate(cols):
+                _add(CX, (oi, col), irow[c])
+        return T, A, CR, CX
+
+    T, A, CR, CX = build(P)
+    numeric = _conditioned(elements, s, P, port_rows, n, build)
 
     def _mat(d, shape):
         M = sp.zeros(*shape)
@@ -274,10 +375,16 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             M[i, k] = v
         return M
 
+    extra = dict(s=s, parameters=tuple(parameters), inputs=tuple(inputs), outputs=tuple(outputs),
+                 output_units=tuple(available[o][5] for o in outputs), input_units=tuple(input_units),
+                 functions={k: v for el in elements for k, v in el.numeric_functions().items()})
+    cond = None
+    if numeric is not None:
+        (Tn, An, CRn, CXn), names = numeric
+        cond = Assembly(T=_mat(Tn, (n, n)), A=_mat(An, (n, m)), C_R=_mat(CRn, (p_out, n)), C_X=_mat(CXn, (p_out, m)),
+                        unknowns=tuple(names(unknowns)), blocks=blocks, **extra)
     return Assembly(
         T=_mat(T, (n, n)), A=_mat(A, (n, m)), C_R=_mat(CR, (p_out, n)), C_X=_mat(CX, (p_out, m)),
-        s=s, parameters=tuple(parameters), unknowns=tuple(unknowns), inputs=tuple(inputs),
-        outputs=tuple(outputs), blocks=blocks,
-        functions={k: v for el in elements for k, v in el.numeric_functions().items()},
-        output_units=tuple(available[o][5] for o in outputs), input_units=tuple(input_units),
+        unknowns=tuple(unknowns), blocks=blocks, conditioned=cond, **extra,
     )
+

@@ -316,18 +316,20 @@ class Model:
 
         The CasADi backends compute only the selected rows and columns, so
         each selection has its own evaluator; the numpy reference computes
-        everything and is sliced.
+        everything and is sliced.  Both evaluate the assembly's conditioned
+        form (:meth:`Assembly.for_numerics`), which has the same ``H``.
         """
         if backend not in BACKENDS:
             raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
         key = backend if backend == "numpy" else (backend, tuple(oi), tuple(ii))
         if key not in self._evaluators:
+            asm = self.assembly.for_numerics()
             if backend == "numpy":
                 from .backends.numpy_backend import NumpyEvaluator
-                self._evaluators[key] = NumpyEvaluator(self.assembly)
+                self._evaluators[key] = NumpyEvaluator(asm)
             else:
                 from .backends.compiled import build_evaluator
-                self._evaluators[key] = build_evaluator(self.assembly, backend=backend, source=self.source,
+                self._evaluators[key] = build_evaluator(asm, backend=backend, source=self.source,
                                                         inputs=list(ii), outputs=list(oi))
         return self._evaluators[key]
 

@@ -300,9 +300,14 @@ class _Problem:
     def __init__(self, model, pvec):
         from ..assembly import S
 
+        from ..backends.numpy_backend import NumpyEvaluator
+
         self.model = model
         self.asm = model.assembly
-        self.ev = model._evaluator("numpy")
+        # the joint-space T (its rows and columns are the reactions the mode shapes are read from)
+        if "numpy-joints" not in model._evaluators:
+            model._evaluators["numpy-joints"] = NumpyEvaluator(model.assembly)
+        self.ev = model._evaluators["numpy-joints"]
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]

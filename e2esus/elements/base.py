@@ -105,6 +105,17 @@ class Element:
         """Total mass of the element (kg), used for the weight hanging on wires."""
         return sp.Integer(0)
 
+    def conditioned_stamp(self, s):
+        """Optional well-conditioned form ``Z = Q^T Y Q`` of the stamp.
+
+        Returns ``None`` (default) or ``(Q, Z)``: a constant (``s``-free)
+        invertible matrix ``Q`` and the matrix ``Z = Q^T Y Q`` with every
+        entry in a closed form of its own, evaluated to full precision.
+        Numeric backends use it to keep nearly equal accelerances apart
+        (see :func:`e2esus.assembly._conditioned`).
+        """
+        return None
+
     def numeric_functions(self) -> dict:
         """Numeric implementations of undefined sympy functions in the stamp.
 

@@ -282,6 +282,26 @@ class StiffWire(Wire):
             ce, co = delta / (P * xe), delta / (P * xo)
         return ce / self.count, co / self.count
 
+    def conditioned_stamp(self, s):
+        """``Q = [[1, 1], [0, -1]]``, ``Z = s^2 [[C_same, C_odd], [C_odd, 2 C_odd]]`` (see :class:`Wire`).
+
+        Clamped ends write both entries through the same ``t_2 = tanh(lambda_2 l/2)``
+        and ``t_1 = tanh(lambda_1 l/2)`` (``coth(2y) = (1 + t^2)/(2 t)``), so
+        near a violin mode, where ``t_2`` has a pole, they stay consistent.
+        """
+        if self.ends != "clamped":
+            return super().conditioned_stamp(s)
+        delta, l1, l2 = self.roots(s)
+        L = self.length
+        e = sp.exp(-l1 * L)
+        t1 = (1 - e) / (1 + e)
+        t2 = sp.tanh(l2 * L / 2)
+        nd = self.count * delta
+        same = ((1 + t2**2) / (2 * t2 * l2) - (1 + t1**2) / (2 * t1 * l1)) / nd
+        odd = (t2 / l2 - t1 / l1) / nd
+        Z = s**2 * sp.Matrix([[same, odd], [odd, 2 * odd]])
+        return sp.Matrix([[1, 1], [0, -1]]), Z
+
     def compliances(self, s):
         """End compliances ``(C_same, C_cross)`` in m/N of the whole bundle.
 

@@ -158,6 +158,49 @@ class Wire(Element):
         x = sprime * self.length
         return sp.coth(x) / (Ttot * sprime), sp.csch(x) / (Ttot * sprime)
 
+    def even_odd_compliances(self, s):
+        """``(C_even, C_odd) = (C_same + C_cross, C_same - C_cross)`` in m/N, each in a closed form of its own.
+
+        Exact wire: ``coth(s'l/2)/(T s')`` and ``tanh(s'l/2)/(T s')`` (no
+        cancellation at low frequency, where ``C_same`` and ``C_cross``
+        agree to ``(s'l)^2/2``); with chosen modes, the even and odd modes
+        of the expansion.
+        """
+        Ttot = self.count * self.tension
+        if self.modes is not None:
+            K = self.modes
+            x2 = self.length**2 * (s**2 + self.gamma_over_rho * s) * self.rho / self.tension
+            odd = [n for n in range(1, K + 1) if n % 2]
+            even = [n for n in range(1, K + 1) if not n % 2]
+            # residuals: sum_{n>K} 4/(n pi)^2 over even n, and over odd n
+            res_even = sp.Rational(1, 6) - 4 / sp.pi**2 * sum(sp.Rational(1, n**2) for n in even)
+            res_odd = sp.Rational(1, 2) - 4 / sp.pi**2 * sum(sp.Rational(1, n**2) for n in odd)
+            ce = 2 / x2 + res_even + sum(4 / (x2 + n**2 * sp.pi**2) for n in even)
+            co = res_odd + sum(4 / (x2 + n**2 * sp.pi**2) for n in odd)
+            return self.length / Ttot * ce, self.length / Ttot * co
+        sprime = self.s_prime(s)
+        x = sprime * self.length / 2
+        return sp.coth(x) / (Ttot * sprime), sp.tanh(x) / (Ttot * sprime)
+
+    def conditioned_stamp(self, s):
+        """``Q = [[1, 1], [0, -1]]`` and ``Z = Q^T Y Q = s^2 [[C_same, C_odd], [C_odd, 2 C_odd]]``.
+
+        ``C_odd = C_same - C_cross`` comes from :meth:`even_odd_compliances`,
+        so the end-to-end difference that carries the pendulum physics is
+        never formed from two nearly equal numbers.
+        """
+        if type(self) is Wire and self.modes is None:
+            # one hyperbolic function serves both: coth(x) = (1 + t^2)/(2 t), t = tanh(x/2)
+            sprime = self.s_prime(s)
+            tt = sp.tanh(sprime * self.length / 2)
+            Ts = self.count * self.tension * sprime
+            same, odd = (1 + tt**2) / (2 * tt * Ts), tt / Ts
+        else:
+            same = self.compliances(s)[0]
+            odd = self.even_odd_compliances(s)[1]
+        Z = s**2 * sp.Matrix([[same, odd], [odd, 2 * odd]])
+        return sp.Matrix([[1, 1], [0, -1]]), Z
+
     def _modal_compliances(self, s, Ttot):
         """Truncated modal expansion of the compliances (see the module notes)."""
         K = self.modes

@@ -166,6 +166,29 @@ class Wire3D(Element):
             cross.append(b)
         return same, cross
 
+    def conditioned_stamp(self, s):
+        """``Q = [[R^T, R^T], [0, -R^T]]``, ``Z = Q^T Y Q = s^2 [[C, O], [O, 2 O]]`` in the wire frame.
+
+        ``R`` rotates GRF components into the wire's preferred frame;
+        ``C = diag(C_same)`` and ``O = diag(C_same - C_cross)`` per axis, the
+        latter computed directly as ``tanh(s'l/2)/(K s')`` (``K`` the
+        tension or the axial stiffness), never as a difference of nearly
+        equal terms.
+        """
+        self._need()
+        stiff = (self.tension, self.tension, self.axial_stiffness)
+        same, odd = [], []
+        for k in range(3):
+            sprime = sp.sqrt((s**2 + self.gammas[k] * s) * self.rho / stiff[k])
+            tt = sp.tanh(sprime * self.length / 2)        # coth(x) = (1 + t^2)/(2 t), t = tanh(x/2)
+            same.append((1 + tt**2) / (2 * tt * stiff[k] * sprime))
+            odd.append(tt / (stiff[k] * sprime))
+        C, O = sp.diag(*same), sp.diag(*odd)
+        Rt = self.rotation.T
+        Q = sp.Matrix(sp.BlockMatrix([[Rt, Rt], [sp.zeros(3, 3), -Rt]]))
+        Z = s**2 * sp.Matrix(sp.BlockMatrix([[C, O], [O, 2 * O]]))
+        return Q, Z
+
     def _grf(self, c):
         if c[0] == c[1]:
             u = self.direction
