@@ -308,6 +308,10 @@ class _Problem:
         if "numpy-joints" not in model._evaluators:
             model._evaluators["numpy-joints"] = NumpyEvaluator(model.assembly)
         self.ev = model._evaluators["numpy-joints"]
+        # the inertia count uses the conditioned form Q^T T Q (Q real and constant): by Sylvester's
+        # law of inertia it has the same number of negative eigenvalues, and near the poles of
+        # T's entries (where they reach 1e8 and more) its small eigenvalues keep their signs
+        self.ev_count = model._evaluator("numpy")
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]
@@ -341,17 +345,55 @@ class _Problem:
     def K(self, w):
         """``-Re T(i w) / w^2``, symmetrised: shape ``(len(w), n, n)``."""
         w = np.atleast_1d(np.asarray(w, dtype=float))
-        T = self.T(1j * w).real
+        T = self.ev_count.matrices(1j * w, self.pvec)["T"].real
         K = -T / (w**2)[:, None, None]
         return 0.5 * (K + np.swapaxes(K, 1, 2))
 
+    #: within this relative distance of a pole of T's entries, counts use extended precision
+    NEAR_POLE = 1e-7
+
+    def _near_pole(self, w):
+        poles = getattr(self, "pole_list", None)
+        if not poles:
+            return np.zeros(len(w), dtype=bool)
+        p = np.asarray(poles)
+        return np.min(np.abs(w[:, None] / p[None, :] - 1), axis=1) < self.NEAR_POLE
+
+    def _mp_eigs(self, w):
+        """Eigenvalues of ``K(w)`` in 30-digit arithmetic (next to a pole the entries reach
+        1e8 and more, and double precision no longer resolves the signs of the small ones)."""
+        import mpmath
+
+        if getattr(self, "_mp_T", None) is None:
+            from ..assembly import S
+
+            asm = self.model.assembly.for_numerics()
+            mods = [{"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"]
+            self._mp_T = sp.lambdify([S, *asm.parameters], asm.T, modules=mods)
+        with mpmath.workdps(30):
+            pm = [mpmath.mpf(float(v)) for v in self.pvec]
+            ww = mpmath.mpf(float(w))
+            T = mpmath.matrix(self._mp_T(mpmath.mpc(0, ww), *pm))
+            n = T.rows
+            K = mpmath.matrix(n, n)
+            for i in range(n):
+                for j in range(n):
+                    K[i, j] = -(mpmath.re(T[i, j]) + mpmath.re(T[j, i])) / (2 * ww**2)
+            return sorted(mpmath.eigsy(K, eigvals_only=True))
+
     def neg(self, w):
         """Number of negative eigenvalues of ``K(w)`` at every ``w``."""
+        w = np.atleast_1d(np.asarray(w, dtype=float))
         with np.errstate(all="ignore"):
             lam = np.linalg.eigvalsh(self.K(w))
-        return np.sum(lam < 0, axis=1)
+        out = np.sum(lam < 0, axis=1)
+        for i in np.nonzero(self._near_pole(w))[0]:
+            out[i] = sum(1 for e in self._mp_eigs(w[i]) if e < 0)
+        return out
 
     def eig(self, w, k):
+        if self._near_pole(np.array([w]))[0]:
+            return float(self._mp_eigs(w)[k])
         return np.linalg.eigvalsh(self.K([w])[0])[k]
 
     def poles_on_axis(self, w_lo, w_hi, n_grid=400):
@@ -397,6 +439,7 @@ def _undamped(prob, w_lo, w_hi, n_grid):
             continue
         merged.append((p, k))
     poles = merged
+    prob.pole_list = [p for p, _ in poles]
     edges = [(w_lo, None)]
     for p, k in poles:
         edges += [(p * (1 - _GUARD), k), (p * (1 + _GUARD), k)]

@@ -1,0 +1,45 @@
+"""Modes within 1e-6 of a pole of T's entries: the LOS violin quartet against a 30-digit count."""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+import e2esus
+
+
+def mp_negative_count(model, f, dps=40):
+    """Negative eigenvalues of -Re T(i w)/w^2 of the joint-form T, in `dps` digits (written independently)."""
+    asm = model.assembly
+    fT = sp.lambdify([asm.s, *asm.parameters], asm.T,
+                     modules=[{"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"])
+    with mpmath.workdps(dps):
+        w = 2 * mpmath.pi * mpmath.mpf(f)
+        T = mpmath.matrix(fT(mpmath.mpc(0, w), *[mpmath.mpf(float(x)) for x in model.parameter_vector()]))
+        K = mpmath.matrix(T.rows, T.cols)
+        for i in range(T.rows):
+            for j in range(T.cols):
+                K[i, j] = -(T[i, j].real + T[j, i].real) / (2 * w**2)
+        return sum(1 for e in mpmath.eigsy(K, eigvals_only=True) if e < 0)
+
+
+@pytest.fixture(scope="module")
+def los():
+    return e2esus.load_model("models/los_mirror.toml")
+
+
+def test_first_violin_quartet(los):
+    modes = [m for m in los.modes(300, 400)]
+    assert len(modes) == 4                      # two wires, two transverse polarisations
+    assert all(m.label.startswith("violin 1") for m in modes)
+    f = sorted(m.frequency for m in modes)
+    # between consecutive modes the 40-digit inertia count drops by one, and not elsewhere
+    probes = [f[0] * (1 - 1e-8), *[math.sqrt(a * b) for a, b in zip(f, f[1:])], f[-1] * (1 + 1e-8)]
+    counts = [mp_negative_count(los, x) for x in probes]
+    assert all(a - b == 1 for a, b in zip(counts, counts[1:])), counts
+    # and each mode is a pole of the response (a sign change of an undamped response through infinity)
+    H = los.frequency_response(np.array([f[0] * (1 - 1e-9), f[0] * (1 + 1e-9), f[0] * (1 - 1e-5)]),
+                               outputs=["mirror.z"], inputs=["susp1.y"], backend="numpy")[:, 0, 0].real
+    assert H[0] * H[1] < 0 and min(abs(H[:2])) > 30 * abs(H[2])
