@@ -31,6 +31,11 @@ there.  ``backend="casadi"`` evaluates the same function in CasADi's virtual
 machine; it is also the fallback, with one warning, when there is no C
 compiler.  Sweeps run in chunks through CasADi's zero-copy buffer interface,
 optionally over several threads.
+
+In the compiled library each block evaluates its points eight at a time
+with the instructions of the eight points interleaved and vectorised
+(:mod:`e2esus.backends.lanes`); the values are bit-identical to those of
+CasADi's one-point code (``lockstep=False``).
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ import numpy as np
 
 from ..errors import BackendError, ParameterError
 from . import casadi_complex as cc
+from . import lanes
 from .csolve import embedded_solve, lu_solve, pivot_order
 from .translate import Translator, check_symbols
 
@@ -120,6 +126,8 @@ class PointFunctions:
         self.prep = prep
         self.point = point
         self.shape = tuple(shape)
+        #: ``(inner function name, point function, points)`` of the last lockstep :meth:`block`
+        self.lockstep = None
 
     def composed(self, name=_FUNC_NAME):
         """``(f, p) -> H`` as one ``MX`` function."""
@@ -129,11 +137,32 @@ class PointFunctions:
         outs = outs if isinstance(outs, (list, tuple)) else [outs]
         return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
 
-    def block(self, size, name=_BLOCK_NAME):
-        """``(f[1 x size], p) -> H[:, size]``: ``size`` points sharing one ``prep``."""
+    def block(self, size, name=_BLOCK_NAME, lockstep=1):
+        """``(f[1 x size], p) -> H[:, size]``: ``size`` points sharing one ``prep``.
+
+        Parameters
+        ----------
+        size : int
+            Points per block.
+        name : str
+            Function name.
+        lockstep : int
+            Points evaluated together by one inner function (a divisor of
+            ``size``); that function, named ``{name}_x{lockstep}``, is the
+            one :func:`_generate_code` rewrites in lockstep form
+            (:data:`~e2esus.backends.lanes.POINTS` points).
+        """
         f = ca.MX.sym("f", 1, size)
         p = ca.MX.sym("p", self.prep.size1_in(0))
-        mapped = self.point.map(f"{name}_map", "serial", int(size), [1], [])
+        n = int(lockstep)
+        if n > 1:
+            if size % n:
+                raise BackendError(f"block size {size} is not a multiple of lockstep {n}")
+            inner = self.point.map(f"{name}_x{n}", "serial", n, [1], [])
+            mapped = inner.map(f"{name}_map", "serial", int(size) // n, [1], [])
+            self.lockstep = (inner.name(), self.point, n)
+        else:
+            mapped = self.point.map(f"{name}_map", "serial", int(size), [1], [])
         outs = mapped(f, self.prep(p))
         outs = outs if isinstance(outs, (list, tuple)) else [outs]
         return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
@@ -338,11 +367,43 @@ def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
     return lib, True
 
 
-def _generate_code(fns):
+def _generate_code(fns, lockstep=()):
+    """C source of the functions ``fns``.
+
+    ``lockstep`` lists ``(name, point, n)``: the body of the generated
+    function ``name`` (``point`` mapped over ``n`` points) is replaced by a
+    call of :func:`~e2esus.backends.lanes.lockstep_function` of ``point``,
+    which computes the same values with the ``n`` points' instructions
+    interleaved.  Where that translation does not apply, CasADi's code is
+    kept.
+    """
     cg = ca.CodeGenerator(f"{_BLOCK_NAME}.c", {"with_header": False, "verbose": False})
     for fn in fns:
         cg.add(fn)
-    return cg.dump()
+    code = cg.dump()
+    for name, point, n in lockstep:
+        ident = f"e2_lockstep_{_c_ident(name)}"
+        defs = lanes.lockstep_function(point, ident) if n == lanes.POINTS else None
+        if defs is not None:
+            code = _replace_body(code, name, f"  (void)iw; (void)w; (void)mem;\n  return {ident}(arg, res);\n", defs)
+    return code
+
+
+def _replace_body(code, name, body, defs):
+    """``code`` with the body of the function commented ``/* name:(...) */`` replaced, ``defs`` before it."""
+    lines = code.split("\n")
+    marks = [a for a, ln in enumerate(lines) if ln.startswith(f"/* {name}:(")]
+    if len(marks) != 1:
+        return code
+    head = marks[0] + 1
+    if not (head < len(lines) and lines[head].startswith("static int casadi_f") and lines[head].endswith("{")):
+        return code
+    try:
+        end = lines.index("}", head + 1)
+    except ValueError:
+        return code
+    out = lines[:marks[0]] + [defs] + lines[marks[0]:head + 1] + [body.rstrip("\n")] + lines[end:]
+    return "\n".join(out)
 
 
 # ----------------------------------------------------------------------------
@@ -502,7 +563,7 @@ class CasadiEvaluator:
 
 def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, inputs=None,
                     outputs=None, solver="lu", block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS,
-                    fast_pivots=True):
+                    fast_pivots=True, lockstep=True):
     """Build a CasADi evaluator of ``H(f) = C_R T^{-1} A + C_X``.
 
     Parameters
@@ -530,6 +591,11 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
         Invert the elimination's pivots with one division, recomputing (with
         Smith's algorithm) the points where a pivot's ``|p|^2`` over- or
         underflows; ``False`` uses Smith's algorithm everywhere (slower).
+    lockstep : bool
+        Compile the point function as C that evaluates
+        :data:`~e2esus.backends.lanes.POINTS` points at once with their
+        instructions interleaved (:mod:`e2esus.backends.lanes`; same values
+        bit for bit, faster); used when ``block`` is a multiple of it.
 
     Returns
     -------
@@ -552,7 +618,9 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     fast = solver == "lu" and fast_pivots
     parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx, solver=solver,
                                  parts=True, fast=fast)
-    blk = parts.block(int(block))
+    # the interleaved code only pays in C; it needs blocks of whole lockstep groups
+    n_lock = lanes.POINTS if lockstep and backend == "compiled" and int(block) % lanes.POINTS == 0 else 1
+    blk = parts.block(int(block), lockstep=n_lock)
     safe_blk = None
     if fast:
         safe_parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
@@ -570,7 +638,8 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     fresh = False
     fn, safe_fn = blk, safe_blk
     if backend == "compiled":
-        code = _generate_code([blk] + ([safe_blk] if safe_blk is not None else []))
+        code = _generate_code([blk] + ([safe_blk] if safe_blk is not None else []),
+                              [parts.lockstep] if parts.lockstep else [])
         lib, fresh = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
                               tuple(flags))
         fn = ca.external(_BLOCK_NAME, str(lib))
