@@ -6,6 +6,11 @@ frequency point (best of ``--repeat`` runs), the speed-up over the numpy
 reference measured in the same run, and the largest normwise relative
 difference ``||H - H_numpy|| / ||H_numpy||`` over the sweep.
 
+Every row evaluates the form ``Model.frequency_response`` evaluates,
+``model.assembly.for_numerics()`` (the conditioned form); ``--joint-form``
+adds a compiled row on the joint-form ``T`` of the note's eq. (33) for
+comparison.
+
 The numpy reference is the package's numpy backend (``sympy.lambdify`` with
 shared sub-expressions, batched ``numpy.linalg.solve`` over chunks of 4096
 frequencies) restricted to the requested input columns; the row
@@ -67,10 +72,12 @@ def main(argv=None):
                     help="also time the real block embedding solved by casadi.solve on SX (builds for minutes)")
     ap.add_argument("--smith", action="store_true",
                     help="also time the compiled LU with Smith's algorithm for every pivot")
+    ap.add_argument("--joint-form", action="store_true",
+                    help="also time the compiled evaluator on the joint-form T (no conditioning)")
     args = ap.parse_args(argv)
 
     model = e2esus.load_model(args.model)
-    asm = model.assembly
+    asm = model.assembly.for_numerics()
     values = np.asarray(model.parameter_vector(), dtype=float)
     inputs = args.input or ["top.x"]
     cols = [asm.inputs.index(i) for i in inputs]
@@ -84,27 +91,29 @@ def main(argv=None):
     runs = [("numpy", build_np, lambda: run_np(f, values)),
             ("numpy (all inputs)", build_np, lambda: ev_np(f, values))]
 
-    variants = [("casadi VM", "casadi", "lu", 1, True), ("compiled", "compiled", "lu", 1, True)]
+    variants = [("casadi VM", "casadi", "lu", 1, True, asm), ("compiled", "compiled", "lu", 1, True, asm)]
     if args.threads > 1:
-        variants.append((f"compiled, {args.threads} threads", "compiled", "lu", args.threads, True))
+        variants.append((f"compiled, {args.threads} threads", "compiled", "lu", args.threads, True, asm))
     if args.smith:
-        variants.append(("compiled, Smith for every pivot", "compiled", "lu", 1, False))
+        variants.append(("compiled, Smith for every pivot", "compiled", "lu", 1, False, asm))
+    if args.joint_form:
+        variants.append(("compiled, joint-form T", "compiled", "lu", 1, True, model.assembly))
     if args.embedding:
-        variants.append(("compiled, real embedding, Linsol qr", "compiled", "embed-qr", 1, True))
+        variants.append(("compiled, real embedding, Linsol qr", "compiled", "embed-qr", 1, True, asm))
     if args.embedding_sx:
-        variants.append(("compiled, real embedding, SX solve", "compiled", "embed-sx", 1, True))
+        variants.append(("compiled, real embedding, SX solve", "compiled", "embed-sx", 1, True, asm))
     with tempfile.TemporaryDirectory() as cache:
-        for label, backend, solver, threads, fast in variants:
+        for label, backend, solver, threads, fast, form in variants:
             # an empty cache per row: the build time includes the compilation
-            sub = Path(cache) / f"{solver}-{backend}-{threads}-{fast}"
+            sub = Path(cache) / f"{solver}-{backend}-{threads}-{fast}-{id(form)}"
             t0 = time.perf_counter()
-            ev = build_evaluator(asm, backend, cache_dir=sub, inputs=inputs, solver=solver, source=args.model,
+            ev = build_evaluator(form, backend, cache_dir=sub, inputs=inputs, solver=solver, source=args.model,
                                  fast_pivots=fast)
             build = time.perf_counter() - t0
             ev(f[:1000], values, threads=threads)  # warm up
             runs.append((label, build, (lambda ev=ev, th=threads: ev(f, values, threads=th))))
         t0 = time.perf_counter()
-        build_evaluator(asm, "compiled", cache_dir=Path(cache) / "lu-compiled-1-True", inputs=inputs)
+        build_evaluator(asm, "compiled", cache_dir=Path(cache) / f"lu-compiled-1-True-{id(asm)}", inputs=inputs)
         cached = time.perf_counter() - t0
 
     best = [np.inf] * len(runs)
