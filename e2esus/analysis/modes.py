@@ -538,7 +538,10 @@ def _damping_parameters(model, damping):
             if n not in model.symbols:
                 raise ModelError(model.source, "modes.damping", f"unknown parameter {n!r}")
         return names
-    return [n for n in model.symbols if "gamma" in n.lower()]
+    declared = set()
+    for el in model.elements:
+        declared |= {str(x) for x in el.damping_symbols()}
+    return [n for n in model.symbols if n in declared or "gamma" in n.lower()]
 
 
 def _is_real(prob, w_lo, w_hi):
@@ -704,7 +707,9 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         Parameter overrides (SI units).
     damping : str or list of str, optional
         Parameters to set to zero for the undamped problem the damped search
-        starts from; default every parameter whose name contains ``gamma``.
+        starts from; default the parameters the elements declare as losses
+        (damping rates, loss angles: :meth:`Element.damping_symbols`) and any
+        whose name contains ``gamma``.
     n_grid : int
         Points of the initial log-spaced scan (the count-based bisection
         does not depend on it for correctness, only for speed).

@@ -105,6 +105,14 @@ class Element:
         """Total mass of the element (kg), used for the weight hanging on wires."""
         return sp.Integer(0)
 
+    def damping_symbols(self) -> set:
+        """Parameter Symbols that only add losses (damping rates, loss angles).
+
+        The mode finder sets them to zero to find the undamped modes it
+        starts its damped search from.
+        """
+        return set()
+
     def conditioned_stamp(self, s):
         """Optional well-conditioned form ``Z = Q^T Y Q`` of the stamp.
 

@@ -210,6 +210,9 @@ class StiffWire(Wire):
         self.second_moment = sp.sympify(second_moment)
         self.loss_angle = sp.sympify(loss_angle)
 
+    def damping_symbols(self):
+        return super().damping_symbols() | set(self.loss_angle.free_symbols)
+
     def symbols(self):
         syms = super().symbols()
         for e in (self.youngs_modulus, self.second_moment, self.loss_angle):

@@ -126,6 +126,9 @@ class Wire(Element):
     def mass(self):
         return self.count * self.rho * self.length
 
+    def damping_symbols(self):
+        return set(self.gamma_over_rho.free_symbols)
+
     def wave_speed(self):
         """Transverse wave speed ``a = sqrt(T/rho)`` in m/s."""
         self._need_tension()

@@ -189,6 +189,12 @@ class Wire3D(Element):
         Z = s**2 * sp.Matrix(sp.BlockMatrix([[C, O], [O, 2 * O]]))
         return Q, Z
 
+    def damping_symbols(self):
+        out = set()
+        for g in self.gammas:
+            out |= g.free_symbols
+        return out
+
     def _grf(self, c):
         if c[0] == c[1]:
             u = self.direction
