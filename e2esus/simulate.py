@@ -32,6 +32,12 @@ def cmd_simulate(args):
         series[ch] = read_series(path, fs)
     if args.seismic_demo:
         ch = args.seismic_demo
+        if ch == "auto":   # the first displacement input (the suspension point)
+            asm = model.assembly
+            disp = [i for i, u in zip(asm.inputs, asm.input_units) if u == "m"]
+            if not disp:
+                raise ModelError(args.model, "--seismic-demo", "the model has no displacement input to drive")
+            ch = disp[0]
         if ch not in model.inputs:
             raise ModelError(args.model, "--seismic-demo", f"unknown input channel {ch!r}")
         series[ch] = seismic_demo(args.duration, fs, seed=args.seed)
@@ -65,6 +71,13 @@ def cmd_simulate(args):
               "digital_band_hz": list(dig.band), "digital_error": dig.error, "rate_hz": fs,
               "sections": int(sum(len(v) for v in dig.sections.values()))}
     atomic_write(stem + "_fit.json", lambda fh: json.dump(report, fh, indent=1))
+    if max(fit.error, dig.error) > 1e-3:
+        import sys
+
+        print(f"e2esus: warning: the filters reproduce the model only to {max(fit.error, dig.error):.1e} "
+              f"(relative) over {fit.band[0]:g}-{dig.band[1]:g} Hz: the response spans too many decades for a "
+              "sum of sections in double precision; narrow the band (--fmin/--fmax) or choose fewer outputs",
+              file=sys.stderr)
     if not args.quiet:
         print(f"state space: {fit.order} states, max relative error {fit.error:.2e} over "
               f"{fit.band[0]:g}-{fit.band[1]:g} Hz")
@@ -83,7 +96,8 @@ def register_cli(sub):
     _add_model_args(p)
     p.add_argument("--input", action="append", metavar="CHANNEL=FILE",
                    help="input time series (one value per line, or t,value), sampled at --rate; repeatable")
-    p.add_argument("--seismic-demo", metavar="CHANNEL", help="drive CHANNEL with a synthetic ground motion record")
+    p.add_argument("--seismic-demo", metavar="CHANNEL", nargs="?", const="auto",
+                   help="drive CHANNEL (default: the first displacement input) with a synthetic ground-motion record")
     p.add_argument("--duration", type=float, default=100.0, help="length of the demo record, s (default 100)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the demo record")
     p.add_argument("--rate", type=float, required=True, help="sample rate, Hz")
