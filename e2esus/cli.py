@@ -52,6 +52,7 @@ def _outdir(path):
 
 
 def cmd_sweep(args):
+    """``e2esus sweep``: sweep, write CSV/NPZ and Bode plots; returns the exit status."""
     if not (args.fmin > 0 and args.fmax > args.fmin):
         raise ModelError(args.model, "--fmin/--fmax", f"need 0 < fmin < fmax, got {args.fmin:g}, {args.fmax:g}")
     if args.points < 2:
@@ -97,6 +98,7 @@ def _sweep_drives(model, f, args):
 
 
 def cmd_tf(args):
+    """``e2esus tf``: print a closed-form transfer function in ``s`` (rad/s)."""
     import sympy as sp
 
     model = _load(args)
@@ -112,6 +114,7 @@ def _fmt_list(v):
 
 
 def cmd_info(args):
+    """``e2esus info``: parameters, channels and derived quantities (SI units)."""
     model = _load(args)
     info = {
         "name": model.name,

@@ -8,6 +8,7 @@ __all__ = ["register_cli"]
 
 
 def cmd_modes(args):
+    """``e2esus modes``: print the resonance table (Hz, Q, label); returns the exit status."""
     from .cli import _load
     from .progress import Reporter
 
@@ -26,6 +27,7 @@ def cmd_modes(args):
 
 
 def cmd_figures(args):
+    """``e2esus figures``: recompute the seed's figures into ``--out``; returns the exit status."""
     from .figures import build_figures
     from .progress import Reporter
 
