@@ -104,7 +104,6 @@ class Model:
         self.check_parameters(self.parameter_values)
         self._assembly = None
         self._evaluators = {}
-        self._warned_tables = False
 
     # -- construction helpers ------------------------------------------
     def _joint(self, j):
@@ -362,12 +361,9 @@ class Model:
             raise ValueError("f must be one-dimensional")
         oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
         pvec = self.parameter_vector(params)
-        if backend != "numpy" and self.assembly.functions:
-            if not self._warned_tables:
-                warnings.warn(f"{self.source}: tabulated elements are interpolated by the numpy backend; "
-                              f"using it instead of {backend!r}", stacklevel=2)
-                self._warned_tables = True
-            backend = "numpy"
+        for fn in self.assembly.functions.values():      # tabulated elements: the sweep must stay in band
+            if hasattr(fn, "check_band"):
+                fn.check_band(f)
         if backend == "numpy":
             H = self._evaluator(backend)(f, pvec)
             return H[:, oi, :][:, :, ii]

@@ -2,8 +2,6 @@
 
 import subprocess
 import sys
-import warnings
-
 import numpy as np
 import pytest
 
@@ -63,14 +61,22 @@ def test_sweep_outside_the_band_is_an_error(models):
         meas.frequency_response([2000.0], backend="numpy")
 
 
-def test_compiled_request_uses_numpy_with_one_warning(models):
+@pytest.mark.parametrize("backend", ["casadi", pytest.param("compiled", marks=pytest.mark.compiler)])
+def test_casadi_backends_interpolate_the_same_table(models, backend):
+    """CasADi's bspline interpolant is the same not-a-knot cubic as scipy's CubicSpline."""
+    import shutil
+
+    if backend == "compiled" and shutil.which("cc") is None:
+        pytest.skip("no C compiler")
     _, meas, _ = models
-    with warnings.catch_warnings(record=True) as w:
-        warnings.simplefilter("always")
-        H = meas.frequency_response([1.0, 10.0])
-        meas.frequency_response([2.0])
-    assert H.shape == (2, 2, 3)
-    assert sum("tabulated" in str(x.message) for x in w) <= 1
+    f = np.sqrt(F_TABLE[1:] * F_TABLE[:-1])[::9]
+    H0 = meas.frequency_response(f, backend="numpy")
+    H1 = meas.frequency_response(f, backend=backend)
+    err = np.linalg.norm((H1 - H0).reshape(len(f), -1), axis=1) / np.linalg.norm(H0.reshape(len(f), -1), axis=1)
+    assert np.median(err) < 1e-12
+    assert err.max() < 1e-8                  # next to the sharp resonances, where 1e-14 differences grow
+    with pytest.raises(ModelError, match="outside the table's band"):
+        meas.frequency_response([1500.0], backend=backend)
 
 
 def test_cli_sweep_and_bad_table(models, tmp_path):

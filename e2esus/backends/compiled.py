@@ -214,7 +214,8 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     f = ca.SX.sym("f")
     p = ca.SX.sym("p", len(assembly.parameters))
     flags = [] if fast else None
-    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True, flags=flags)
+    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True, flags=flags,
+                    tables=getattr(assembly, "functions", None))
 
     T = _entries(assembly.T, tr)
     A = _entries(assembly.A, tr, cols=in_idx)

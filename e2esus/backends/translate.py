@@ -22,6 +22,7 @@ import math
 
 import casadi as ca
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..errors import BackendError, ModelError
 from . import casadi_complex as cc
@@ -85,8 +86,12 @@ class Translator:
         parameter vector rather than once per frequency.
     """
 
-    def __init__(self, s, parameters, f, p, source="<model>", hoist=False, flags=None):
+    def __init__(self, s, parameters, f, p, source="<model>", hoist=False, flags=None, tables=None):
         self.s = s
+        self.f = f
+        #: tabulated functions of ``s`` ({name: object with ``logf``, ``re_values``, ``im_values``})
+        self.tables = dict(tables or {})
+        self._table_fns = {}
         self.flags = flags
         self.parameters = tuple(parameters)
         self.source = source
@@ -165,6 +170,8 @@ class Translator:
             return self._mul(e)
         if e.is_Pow:
             return self._pow(e.base, e.exp)
+        if isinstance(e, AppliedUndef):
+            return self._table(e)
         handler = _FUNCTIONS.get(type(e))
         if handler is not None:
             if len(e.args) != 1:
@@ -174,6 +181,23 @@ class Translator:
             f"cannot translate sympy node {type(e).__name__} ({e}) to CasADi; supported: Add, Mul, Pow, "
             "numbers, pi, E, I, exp, log, sinh, cosh, tanh, coth, csch, sech, sin, cos, tan, Abs, re, im, "
             "conjugate")
+
+    def _table(self, e) -> cc.CSX:
+        """A tabulated function of ``s`` on the imaginary axis: cubic B-splines of Re and Im in ``log f``."""
+        name = e.func.__name__
+        tab = self.tables.get(name)
+        if tab is None or not hasattr(tab, "logf"):
+            raise BackendError(f"no tabulated data for the function {name} in {e}")
+        if e.args != (self.s,) or self.f is None:
+            raise BackendError(f"tabulated function {name} must be applied to s itself, got {e}")
+        fns = self._table_fns.get(name)
+        if fns is None:
+            grid = [list(map(float, tab.logf))]
+            fns = (ca.interpolant(f"{name}_re", "bspline", grid, list(map(float, tab.re_values))),
+                   ca.interpolant(f"{name}_im", "bspline", grid, list(map(float, tab.im_values))))
+            self._table_fns[name] = fns
+        x = ca.log(self.f)
+        return cc.CSX(fns[0](x), fns[1](x))
 
     def _number(self, e) -> cc.CSX:
         if e.is_real and e.is_finite:

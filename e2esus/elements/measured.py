@@ -9,8 +9,10 @@ function of ``s``; numeric backends evaluate it by interpolating the table
 on the imaginary axis, ``f = s/(2 pi i)``:
 
 * the real and imaginary parts are interpolated separately by cubic
-  splines in ``log f`` (:class:`scipy.interpolate.CubicSpline`), so the
-  table is reproduced exactly at its own frequencies;
+  splines in ``log f`` (:class:`scipy.interpolate.CubicSpline` in the numpy
+  backend, CasADi's ``bspline`` interpolant — the same not-a-knot cubic to
+  ~1e-14 — in the CasADi and compiled backends), so the table is reproduced
+  exactly at its own frequencies;
 * a sweep outside ``[f_min, f_max]`` of the table is an error naming the
   file, the band and the requested frequency — tabulated data say nothing
   beyond their band;
@@ -173,8 +175,23 @@ class _TableFunction:
         self.fmin, self.fmax = float(f[0]), float(f[-1])
         self.source, self.element = source, element
         x = np.log(f)
+        #: the table in ``log f`` (the CasADi backends build B-splines of the same data)
+        self.logf, self.re_values, self.im_values = x, np.asarray(values.real), np.asarray(values.imag)
         self._re = CubicSpline(x, values.real)
         self._im = CubicSpline(x, values.imag)
+
+    def check_band(self, f):
+        """Raise :class:`ModelError` if any frequency ``f`` (Hz) lies outside the table's band."""
+        f = np.asarray(f, dtype=float)
+        if f.size == 0:
+            return
+        lo, hi = float(np.min(f)), float(np.max(f))
+        tol = 1e-9
+        if lo < self.fmin * (1 - tol) or hi > self.fmax * (1 + tol):
+            bad = lo if lo < self.fmin * (1 - tol) else hi
+            raise ModelError(self.source, f"elements.{self.element}",
+                             f"the sweep reaches {bad:g} Hz, outside the table's band "
+                             f"{self.fmin:g}-{self.fmax:g} Hz")
 
     def __call__(self, s):
         s = np.asarray(s, dtype=complex)
@@ -183,13 +200,7 @@ class _TableFunction:
             raise E2esusError(f"{self.source}: element {self.element!r} is tabulated on the imaginary axis only; "
                               "it cannot be evaluated at complex s")
         f = w / (2 * np.pi)
-        lo, hi = np.min(f), np.max(f)
-        tol = 1e-9
-        if lo < self.fmin * (1 - tol) or hi > self.fmax * (1 + tol):
-            bad = lo if lo < self.fmin * (1 - tol) else hi
-            raise ModelError(self.source, f"elements.{self.element}",
-                             f"the sweep reaches {bad:g} Hz, outside the table's band "
-                             f"{self.fmin:g}-{self.fmax:g} Hz")
+        self.check_band(f)
         x = np.log(np.clip(f, self.fmin, self.fmax))
         return self._re(x) + 1j * self._im(x)
 
