@@ -119,7 +119,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .wire import Wire
+from .wire import Wire, string_compliances
 
 __all__ = ["StiffWire", "complex_modulus", "axial_compliances", "END_CONDITIONS"]
 
@@ -159,9 +159,7 @@ def axial_compliances(s, axial_stiffness, linear_density, length, loss_angle=0, 
         Viscous damping rate, 1/s.
     """
     ea = sp.sympify(axial_stiffness) * (1 + sp.I * sp.sympify(loss_angle))
-    k = sp.sqrt((s**2 + gamma_over_rho * s) * linear_density / ea)
-    x = k * length
-    return sp.coth(x) / (ea * k), sp.csch(x) / (ea * k)
+    return string_compliances(s, ea, linear_density, gamma_over_rho, length)
 
 
 class StiffWire(Wire):

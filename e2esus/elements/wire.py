@@ -74,7 +74,33 @@ import sympy as sp
 
 from .base import Element, Stamp
 
-__all__ = ["Wire"]
+__all__ = ["Wire", "string_compliances", "string_conditioned"]
+
+
+def string_compliances(s, stiffness, linear_density, gamma_over_rho, length):
+    """End compliances of a string-like member (transverse string or longitudinal rod), m/N.
+
+    ``C_same = coth(k l)/(K k)`` and ``C_cross = csch(k l)/(K k)`` with
+    ``k^2 = rho (s^2 + (gamma/rho) s)/K``, ``K`` the tension or the axial
+    stiffness (N), ``rho`` in kg/m, ``l`` in m, ``s`` in rad/s.
+    """
+    k = sp.sqrt((s**2 + gamma_over_rho * s) * linear_density / stiffness)
+    x = k * length
+    return sp.coth(x) / (stiffness * k), sp.csch(x) / (stiffness * k)
+
+
+def string_conditioned(s, stiffness, linear_density, gamma_over_rho, length):
+    """``(C_same, C_same - C_cross)`` of a string-like member through one ``t = tanh(k l/2)``, m/N.
+
+    ``C_same - C_cross = t/(K k)`` is computed directly (at low frequency
+    the two compliances agree to ``(k l)^2/2``), and ``C_same`` as
+    ``(1 + t^2)/(2 t K k)`` from the same ``t`` (``coth(2y) = (1 + t^2)/(2 t)``),
+    so the two stay consistent next to a pole of ``t``.
+    """
+    k = sp.sqrt((s**2 + gamma_over_rho * s) * linear_density / stiffness)
+    tt = sp.tanh(k * length / 2)
+    Kk = stiffness * k
+    return (1 + tt**2) / (2 * tt * Kk), tt / Kk
 
 
 class Wire(Element):
@@ -157,9 +183,7 @@ class Wire(Element):
         Ttot = self.count * self.tension
         if self.modes is not None:
             return self._modal_compliances(s, Ttot)
-        sprime = self.s_prime(s)
-        x = sprime * self.length
-        return sp.coth(x) / (Ttot * sprime), sp.csch(x) / (Ttot * sprime)
+        return string_compliances(s, Ttot, self.count * self.rho, self.gamma_over_rho, self.length)
 
     def even_odd_compliances(self, s):
         """``(C_even, C_odd) = (C_same + C_cross, C_same - C_cross)`` in m/N, each in a closed form of its own.
@@ -193,11 +217,8 @@ class Wire(Element):
         never formed from two nearly equal numbers.
         """
         if type(self) is Wire and self.modes is None:
-            # one hyperbolic function serves both: coth(x) = (1 + t^2)/(2 t), t = tanh(x/2)
-            sprime = self.s_prime(s)
-            tt = sp.tanh(sprime * self.length / 2)
-            Ts = self.count * self.tension * sprime
-            same, odd = (1 + tt**2) / (2 * tt * Ts), tt / Ts
+            same, odd = string_conditioned(s, self.count * self.tension, self.count * self.rho,
+                                           self.gamma_over_rho, self.length)
         else:
             same = self.compliances(s)[0]
             odd = self.even_odd_compliances(s)[1]

@@ -55,14 +55,9 @@ import sympy as sp
 
 from ..frames import wire_frame
 from .base import Element, Stamp
+from .wire import string_compliances, string_conditioned
 
 __all__ = ["Wire3D"]
-
-
-def _compliances(s, stiffness, rho, gamma_over_rho, length):
-    sprime = sp.sqrt((s**2 + gamma_over_rho * s) * rho / stiffness)
-    x = sprime * length
-    return sp.coth(x) / (stiffness * sprime), sp.csch(x) / (stiffness * sprime)
 
 
 class Wire3D(Element):
@@ -161,7 +156,7 @@ class Wire3D(Element):
         stiff = (self.tension, self.tension, self.axial_stiffness)
         same, cross = [], []
         for k in range(3):
-            a, b = _compliances(s, stiff[k], self.rho, self.gammas[k], self.length)
+            a, b = string_compliances(s, stiff[k], self.rho, self.gammas[k], self.length)
             same.append(a)
             cross.append(b)
         return same, cross
@@ -179,10 +174,9 @@ class Wire3D(Element):
         stiff = (self.tension, self.tension, self.axial_stiffness)
         same, odd = [], []
         for k in range(3):
-            sprime = sp.sqrt((s**2 + self.gammas[k] * s) * self.rho / stiff[k])
-            tt = sp.tanh(sprime * self.length / 2)        # coth(x) = (1 + t^2)/(2 t), t = tanh(x/2)
-            same.append((1 + tt**2) / (2 * tt * stiff[k] * sprime))
-            odd.append(tt / (stiff[k] * sprime))
+            c, o = string_conditioned(s, stiff[k], self.rho, self.gammas[k], self.length)
+            same.append(c)
+            odd.append(o)
         C, O = sp.diag(*same), sp.diag(*odd)
         Rt = self.rotation.T
         Q = sp.Matrix(sp.BlockMatrix([[Rt, Rt], [sp.zeros(3, 3), -Rt]]))
