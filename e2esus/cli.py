@@ -103,6 +103,16 @@ def cmd_tf(args):
 
     model = _load(args)
     expr = model.transfer_function(args.output, args.input, symbolic=args.symbolic, simplify=not args.no_simplify)
+    from .model import TIDY_MAX_REACTIONS
+
+    if args.cse or len(model.assembly.unknowns) > TIDY_MAX_REACTIONS:
+        # long chains: shared sub-expressions once each, then the result
+        defs, (body,) = sp.cse(expr, symbols=sp.numbered_symbols("x"))
+        show = sp.latex if args.latex else sp.sstr
+        for sym, val in defs:
+            print(f"{show(sym)} = {show(val)}")
+        print(f"H = {show(body)}")
+        return 0
     print(sp.latex(expr) if args.latex else sp.sstr(expr))
     return 0
 
@@ -184,6 +194,8 @@ def build_parser():
     tf.add_argument("--symbolic", action="store_true", help="keep parameters as symbols")
     tf.add_argument("--latex", action="store_true", help="print LaTeX")
     tf.add_argument("--no-simplify", action="store_true", help="skip simplification")
+    tf.add_argument("--cse", action="store_true",
+                    help="print shared sub-expressions first (automatic for large closed forms)")
     tf.set_defaults(func=cmd_tf)
 
     inf = sub.add_parser("info", help="parameters, channels and derived quantities")

@@ -30,6 +30,10 @@ __all__ = ["Model"]
 
 BACKENDS = ("compiled", "casadi", "numpy")
 
+#: :meth:`Model.transfer_function` tidies closed forms of systems with at most this many reactions
+#: (beyond, putting the nested solution over one denominator grows without bound)
+TIDY_MAX_REACTIONS = 6
+
 
 def tidy(expr):
     """Cheap exact simplification of a transfer function built from wires.
@@ -278,9 +282,12 @@ class Model:
             otherwise substitute their numeric values.
         simplify : bool or "full"
             ``True`` (default): rewrite the hyperbolic functions in ``sinh`` and
-            ``cosh``, use ``cosh^2 = 1 + sinh^2`` and cancel common factors
-            (fast at any size); ``"full"``: :func:`sympy.simplify` as well
-            (slow beyond a few reactions); ``False``: the raw solution.
+            ``cosh``, use ``cosh^2 = 1 + sinh^2`` and cancel common factors;
+            ``"full"``: :func:`sympy.simplify` as well (slow beyond a few
+            reactions); ``False``: the raw solution.  Systems with more than
+            ``TIDY_MAX_REACTIONS`` reactions (long chains) get the raw
+            solution, whose tree repeats sub-expressions:
+            :func:`sympy.cse` shows it compactly (``e2esus tf`` does).
         params : dict, optional
             Parameter overrides (only with ``symbolic=False``).
 
@@ -303,7 +310,7 @@ class Model:
             expr = (CR * r)[0, 0] + CX
         else:
             expr = CX
-        if simplify:
+        if simplify and T.rows <= TIDY_MAX_REACTIONS:
             expr = tidy(expr)
             if simplify == "full":
                 expr = sp.simplify(expr)

@@ -68,3 +68,31 @@ def test_info_json(tmp_path, models_dir):
     assert info["inputs"][0] == "top.x" and len(info["outputs"]) == 9
     r2 = run(["info", str(models_dir / "cella_chain.toml")], cwd=tmp_path)
     assert r2.returncode == 0 and "violin" in r2.stdout
+
+
+def test_tf_of_a_long_chain_prints_shared_subexpressions(tmp_path, models_dir):
+    """The nine-stage closed form is printed as x_k = ... definitions and H = ...; evaluating them gives the sweep."""
+    import sympy as sp
+
+    r = run(["tf", str(models_dir / "cella_chain.toml"), "--output", "mass5.x", "--input", "force2.x"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert lines[-1].startswith("H = ") and len(lines) > 10
+    model = e2esus.load_model(models_dir / "cella_chain.toml")
+    import mpmath
+
+    parsed, names = [], ["s"]
+    for line in lines:
+        name, text = line.split(" = ", 1)
+        expr = sp.sympify(text, locals={k: sp.Symbol(k) for k in names})
+        parsed.append((name, sp.lambdify([sp.Symbol(k) for k in names], expr,
+                                         modules=[{"coth": mpmath.coth, "csch": mpmath.csch}, "mpmath"])))
+        names.append(name)
+    for f in (0.37, 42.0):
+        with mpmath.workdps(30):
+            vals = [mpmath.mpc(0, 2 * mpmath.pi * f)]
+            for _, fn in parsed:
+                vals.append(fn(*vals))
+            got = complex(vals[-1])
+        ref = model.frequency_response([f], outputs=["mass5.x"], inputs=["force2.x"], backend="numpy")[0, 0, 0]
+        assert got == pytest.approx(ref, rel=1e-9)
