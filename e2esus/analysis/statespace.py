@@ -3,13 +3,17 @@ r"""Rational approximation, state space, digital filters and time-domain simulat
 From an exact (possibly transcendental) frequency response to something a
 time-domain simulation can run at a fixed sample rate:
 
-1. **Rational fit** of every transfer function over a band.  The poles come
-   from the AAA algorithm (:class:`scipy.interpolate.AAA`) run on the
-   samples at ``s = i 2 pi f`` and their complex conjugates (so poles come in
-   conjugate pairs); the residues and the direct term then come from a
-   *relative-error* weighted linear least-squares fit with the poles fixed,
-   so that the small parts of a response with a dynamic range of twenty
-   decades are fitted as well as its resonance peaks.  For rational models
+1. **Rational fit** of every transfer function over a band by relaxed
+   vector fitting (Gustavsen's algorithm) with weights ``1/|H|``: the
+   starting poles sit at the resonance peaks of ``|H|`` and just above the
+   band, all poles are relocated in rounds, and wherever the relative error
+   still exceeds the tolerance a pole pair is added at its local maxima.
+   Poles are stable and come in conjugate pairs; residues and the direct
+   term come from the same *relative-error* weighted least squares, so that
+   the small parts of a response with a dynamic range of twenty decades are
+   fitted as well as its resonance peaks.  (Plain AAA,
+   :class:`scipy.interpolate.AAA`, controls the error relative to the
+   largest sample and misses the small resonances.)  For rational models
    (every wire with ``modes = K``) the fit recovers the exact response to
    rounding; for exact wires it is an approximation whose error is measured
    and reported.
@@ -98,7 +102,7 @@ def _split_poles(poles, tol=1e-9, domain="s"):
             out.append(complex(p.real, 0.0))
         elif p.imag > 0:
             out.append(p)
-    # merge duplicates (AAA returns both members of a pair; we keep one)
+    # merge duplicates (an eigenvalue solve returns both members of a pair; we keep one)
     out = sorted(out, key=lambda z: (abs(z), z.imag))
     merged = []
     for p in out:
