@@ -152,14 +152,15 @@ class Wire3D(Element):
         same, cross : list of 3 sympy expressions
             ``C^same_k`` and ``C^cross_k`` for ``k = x', y', z'``.
         """
+        return self._per_axis(string_compliances, s)
+
+    def _per_axis(self, pair, s):
+        """``pair(s, K, rho, gamma/rho, l)`` for the axes ``x', y'`` (``K = T``) and ``z'`` (``K = E A``):
+        the two lists of its two results."""
         self._need()
         stiff = (self.tension, self.tension, self.axial_stiffness)
-        same, cross = [], []
-        for k in range(3):
-            a, b = string_compliances(s, stiff[k], self.rho, self.gammas[k], self.length)
-            same.append(a)
-            cross.append(b)
-        return same, cross
+        first, second = zip(*(pair(s, stiff[k], self.rho, self.gammas[k], self.length) for k in range(3)))
+        return list(first), list(second)
 
     def conditioned_stamp(self, s):
         """``Q = [[R^T, R^T], [0, -R^T]]``, ``Z = Q^T Y Q = s^2 [[C, O], [O, 2 O]]`` in the wire frame.
@@ -170,13 +171,7 @@ class Wire3D(Element):
         tension or the axial stiffness), never as a difference of nearly
         equal terms.
         """
-        self._need()
-        stiff = (self.tension, self.tension, self.axial_stiffness)
-        same, odd = [], []
-        for k in range(3):
-            c, o = string_conditioned(s, stiff[k], self.rho, self.gammas[k], self.length)
-            same.append(c)
-            odd.append(o)
+        same, odd = self._per_axis(string_conditioned, s)
         C, O = sp.diag(*same), sp.diag(*odd)
         Rt = self.rotation.T
         Q = sp.Matrix(sp.BlockMatrix([[Rt, Rt], [sp.zeros(3, 3), -Rt]]))
