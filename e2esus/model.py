@@ -5,13 +5,11 @@ the structure.  Parameter values are *not* baked into the assembly: numeric
 backends receive them as a vector, so changing a value (``with_params``)
 never rebuilds or recompiles anything.
 
-Wire tensions that are not given explicitly are computed from statics as the
-weight hanging below the wire: ``g`` times the masses of every point mass and
-every wire reached from the wire's bottom end without passing through the
-wire itself (wires entered at their top end are followed down).  If that
-sub-system is also held by something else (another wire's bottom end or a
-displacement source), the load split is statically indeterminate in 1-D and
-the tension must be given.
+Wire tensions that are not given explicitly are computed from statics
+(:mod:`e2esus.statics`).  The elements a model is given are never changed:
+tensions, geometry and restoring matrices go into new, resolved element
+objects (:attr:`Model.elements`), so one element list can build several
+models.
 """
 
 from __future__ import annotations
@@ -22,9 +20,10 @@ import warnings
 import numpy as np
 import sympy as sp
 
-from .assembly import S, Joint, assemble
+from .assembly import S, Joint, assemble, check_ports
 from .errors import BackendError, ChannelError, ModelError, ParameterError
 from .response import FrequencyResponse
+from .statics import AuxParameters, hanging_tensions
 
 __all__ = ["Model"]
 
@@ -91,40 +90,48 @@ class Model:
         self.name = name
         self.description = description
         self.source = str(source)
-        self.elements = list(elements)
-        self._by_name = {e.name: e for e in self.elements}
+        #: the elements as given (never modified)
+        self.given_elements = tuple(elements)
         self.parameter_values = {k: float(v) for k, v in parameters.items()}
         self.symbols = dict(symbols) if symbols else {k: sp.Symbol(k, real=True) for k in parameters}
         self.gravity = gravity
         self.constraints = list(constraints)
         self.drives = dict(drives or {})
-        self.joints = [self._joint(j) for j in joints]
+        names = {}
+        for el in self.given_elements:
+            if el.name in names:
+                raise ModelError(self.source, f"elements.{el.name}", "duplicate element name")
+            names[el.name] = el
+        self.joints = [self._joint(j, names) for j in joints]
         self._requested_outputs = None if outputs is None else list(outputs)
-        self._check_ports()
-        self._resolve_tensions()
-        from .statics import AuxParameters
-        self._aux = AuxParameters(self, derived)
+        check_ports(self.given_elements, self.joints, self.source)
+        gsym = self.symbols.get(self.gravity)
+        resolved = hanging_tensions(self.given_elements, self.joints, gsym, self.gravity, self.source)
+        self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
+                                  derived, self.source)
+        #: the resolved elements (tensions, geometry, restoring matrices): new objects
+        self.elements = list(self._aux.elements)
+        self._by_name = {e.name: e for e in self.elements}
         self._check_symbols()
         self.check_parameters(self.parameter_values)
         self._assembly = None
-        self._evaluators = {}
 
     # -- construction helpers ------------------------------------------
-    def _joint(self, j):
+    def _joint(self, j, by_name):
         if isinstance(j, Joint):
             return j
         a, b = j
-        return Joint(self._port(a), self._port(b))
+        return Joint(self._port(a, by_name), self._port(b, by_name))
 
-    def _port(self, text):
+    def _port(self, text, by_name):
         text = str(text)
         if "." in text:
             el, port = text.rsplit(".", 1)
         else:
             el, port = text, None
-        if el not in self._by_name:
+        if el not in by_name:
             raise ModelError(self.source, "model.connect", f"unknown element {el!r} in {text!r}")
-        ports = self._by_name[el].ports
+        ports = by_name[el].ports
         if port is None:
             if len(ports) != 1:
                 raise ModelError(self.source, "model.connect",
@@ -134,49 +141,6 @@ class Model:
             raise ModelError(self.source, "model.connect",
                              f"element {el!r} has no port {port!r} (ports: {', '.join(ports)})")
         return (el, port)
-
-    def _check_ports(self):
-        used = {j.a for j in self.joints} | {j.b for j in self.joints}
-        for el in self.elements:
-            for p in el.ports:
-                if (el.name, p) not in used:
-                    raise ModelError(self.source, f"elements.{el.name}.{p}", "port is not connected to anything")
-
-    def _resolve_tensions(self):
-        from .elements.wire import Wire
-        from .elements.sources import DisplacementSource
-
-        neighbours = {}
-        for j in self.joints:
-            neighbours.setdefault(j.a, []).append(j.b)
-            neighbours.setdefault(j.b, []).append(j.a)
-        for w in self.elements:
-            if not isinstance(w, Wire) or w.tension is not None:
-                continue
-            if self.gravity not in self.symbols:
-                raise ModelError(self.source, f"elements.{w.name}.tension",
-                                 f"no tension given and no gravity parameter {self.gravity!r} to compute it")
-            load = sp.Integer(0)
-            seen = {w.name}
-            stack = list(neighbours.get((w.name, "bottom"), []))
-            while stack:
-                el_name, port = stack.pop()
-                el = self._by_name[el_name]
-                if el_name in seen:
-                    continue
-                if isinstance(el, DisplacementSource) or (isinstance(el, Wire) and port == "bottom"):
-                    raise ModelError(self.source, f"elements.{w.name}.tension",
-                                     f"the load below wire {w.name!r} is also held by {el_name!r}: "
-                                     "statically indeterminate, give the tension explicitly")
-                seen.add(el_name)
-                load = load + el.mass()
-                nxt_ports = ["bottom"] if isinstance(el, Wire) else list(el.ports)
-                for p in nxt_ports:
-                    stack.extend(neighbours.get((el_name, p), []))
-            if load == 0:
-                raise ModelError(self.source, f"elements.{w.name}.tension",
-                                 "nothing hangs below this wire, so its tension cannot be computed: give it")
-            w.tension = self.symbols[self.gravity] * load / w.count
 
     def _check_symbols(self):
         known = set(self.symbols.values()) | set(self._aux.symbols)
@@ -327,17 +291,14 @@ class Model:
         """
         if backend not in BACKENDS:
             raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
-        key = backend if backend == "numpy" else (backend, tuple(oi), tuple(ii))
-        if key not in self._evaluators:
-            asm = self.assembly.for_numerics()
-            if backend == "numpy":
-                from .backends.numpy_backend import NumpyEvaluator
-                self._evaluators[key] = NumpyEvaluator(asm)
-            else:
-                from .backends.compiled import build_evaluator
-                self._evaluators[key] = build_evaluator(asm, backend=backend, source=self.source,
-                                                        inputs=list(ii), outputs=list(oi))
-        return self._evaluators[key]
+        asm = self.assembly.for_numerics()
+        if backend == "numpy":
+            from .backends.numpy_backend import NumpyEvaluator
+            return asm.cached("evaluator:numpy", lambda: NumpyEvaluator(asm))
+        from .backends.compiled import build_evaluator
+        return asm.cached(("evaluator", backend, tuple(oi), tuple(ii)),
+                          lambda: build_evaluator(asm, backend=backend, source=self.source,
+                                                  inputs=list(ii), outputs=list(oi)))
 
     def frequency_response(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
         """Complex frequency response ``H(i 2 pi f)``.
@@ -419,10 +380,6 @@ class Model:
         masses their mass; rigid bodies their moments of inertia and the
         restoring-torque matrix ``D`` (N m/rad).
         """
-        from .elements.rigid_body import RigidBody
-        from .elements.wire import Wire
-        from .elements.wire3d import Wire3D
-
         sub = self._aux.all_values(self._merged(params))
 
         def num(e):
@@ -430,51 +387,9 @@ class Model:
 
         out = {}
         for el in self.elements:
-            if isinstance(el, Wire):
-                a = num(el.wave_speed())
-                out[el.name] = {
-                    "length": num(el.length),
-                    "count": el.count,
-                    "tension": num(el.tension),
-                    "linear_density": num(el.rho),
-                    "wave_speed": a,
-                    "gamma_over_rho": num(el.gamma_over_rho),
-                    "violin_estimate_hz": [n * a / (2 * num(el.length)) for n in (1, 2, 3)],
-                }
-                if hasattr(el, "flexural_length"):   # stiff wire: bending-corrected estimates
-                    out[el.name].update({
-                        "ends": el.ends,
-                        "youngs_modulus": num(el.youngs_modulus),
-                        "second_moment": num(el.second_moment),
-                        "loss_angle": num(el.loss_angle),
-                        "flexural_length": num(el.flexural_length()),
-                        "violin_estimate_hz": [num(el.violin_frequency(n)) for n in (1, 2, 3)],
-                        "violin_loss_estimate": [num(el.violin_loss_angle(n)) for n in (1, 2, 3)],
-                    })
-            elif isinstance(el, Wire3D):
-                at, al = (num(v) for v in el.wave_speeds())
-                length = num(el.length)
-                out[el.name] = {
-                    "length": length,
-                    "direction": [num(c) for c in el.direction],
-                    "tension": num(el.tension),
-                    "linear_density": num(el.rho),
-                    "axial_stiffness": num(el.axial_stiffness),
-                    "wave_speed_transverse": at,
-                    "wave_speed_longitudinal": al,
-                    "gamma_over_rho": [num(g) for g in el.gammas],
-                    "violin_estimate_hz": [n * at / (2 * length) for n in (1, 2, 3)],
-                }
-            elif isinstance(el, RigidBody):
-                D = el.restoring_matrix()
-                out[el.name] = {
-                    "mass": num(el.mass()),
-                    "inertia": [num(v) for v in el.inertia],
-                    "position": [num(v) for v in el.position],
-                    "restoring_matrix": [[num(D[i, k]) for k in range(3)] for i in range(3)],
-                }
-            elif el.kind == "mass":
-                out[el.name] = {"mass": num(el.mass())}
+            data = el.info(num)
+            if data is not None:
+                out[el.name] = data
         return out
 
     # -- named drives ---------------------------------------------------------------

@@ -40,6 +40,23 @@ The tensions are Symbols (``<wire>_tension``) in the matrices, computed with
 the derived quantities; a rigid body's equilibrium forces ``T_i`` (which give
 its restoring-torque matrix ``D``) are built from them and the wire
 directions.
+
+Tensions of 1-D wires
+---------------------
+A 1-D wire whose tension is not given carries the weight hanging below it:
+``g`` times the masses of every element reached from its bottom end without
+passing through the wire itself (:func:`hanging_tensions`; each element
+says through which ports a load continues, :meth:`Element.load_ports`:
+wires entered at their top end are followed down).  If that sub-system is
+also held by something else (another wire's bottom end or a displacement
+source), the load split is statically indeterminate in 1-D and the tension
+must be given.
+
+Nothing here knows an element type: members, bodies and supports say what
+they contribute through the hooks of :class:`~e2esus.elements.base.Element`
+(:meth:`~Element.statics_member`, :meth:`~Element.statics_rows`,
+:meth:`~Element.with_statics`, :meth:`~Element.port_position`), and every
+resolved element is a new object.
 """
 
 from __future__ import annotations
@@ -47,15 +64,74 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .elements.mass import PointMass
-from .elements.rigid_body import RigidBody
-from .elements.sources import DisplacementSource
-from .elements.wire3d import Wire3D
 from .errors import ModelError, ParameterError
 
-__all__ = ["AuxParameters"]
+__all__ = ["AuxParameters", "hanging_tensions"]
 
-_EZ = sp.Matrix([0, 0, 1])
+_XYZ = ("x", "y", "z")
+
+
+def _neighbours(joints):
+    out = {}
+    for j in joints:
+        out.setdefault(j.a, []).append(j.b)
+        out.setdefault(j.b, []).append(j.a)
+    return out
+
+
+def hanging_tensions(elements, joints, g, gravity, source):
+    """Resolve the tensions of elements that carry the weight hanging below them.
+
+    Parameters
+    ----------
+    elements : sequence of Element
+        The elements (not changed).
+    joints : sequence of Joint
+    g : sympy.Symbol or None
+        The gravitational acceleration (m/s^2), ``None`` if the model has none.
+    gravity : str
+        Its parameter name (for messages).
+    source : str
+        Model file name for messages.
+
+    Returns
+    -------
+    list of Element
+        The elements, with new objects for the resolved ones.
+    """
+    by_name = {e.name: e for e in elements}
+    neighbours = _neighbours(joints)
+    out = []
+    for w in elements:
+        port = w.hanging_port()
+        if port is None:
+            out.append(w)
+            continue
+        if g is None:
+            raise ModelError(source, f"elements.{w.name}.tension",
+                             f"no tension given and no gravity parameter {gravity!r} to compute it")
+        load = sp.Integer(0)
+        seen = {w.name}
+        stack = list(neighbours.get((w.name, port), []))
+        while stack:
+            el_name, entered = stack.pop()
+            if el_name in seen:
+                continue
+            el = by_name[el_name]
+            nxt = el.load_ports(entered)
+            if nxt is None:
+                raise ModelError(source, f"elements.{w.name}.tension",
+                                 f"the load below wire {w.name!r} is also held by {el_name!r}: "
+                                 "statically indeterminate, give the tension explicitly")
+            seen.add(el_name)
+            load = load + el.mass()
+            for p in nxt:
+                stack.extend(neighbours.get((el_name, p), []))
+        if load == 0:
+            raise ModelError(source, f"elements.{w.name}.tension",
+                             "nothing hangs below this wire, so its tension cannot be computed: give it")
+        out.append(w.with_hanging_weight(g * load))
+    return out
 
 
 class _Groups:
@@ -90,21 +166,36 @@ class AuxParameters:
 
     Parameters
     ----------
-    model : Model
-        The model (its elements, joints, parameter symbols and values).
+    elements : sequence of Element
+        The elements (not changed).
+    joints : sequence of Joint
+    symbols : dict
+        ``{name: Symbol}`` of the parameters.
+    values : dict
+        ``{name: value}`` of the parameters (SI), used to choose the wire
+        frames and to validate the statics.
+    g : sympy.Symbol or None
+        Gravitational acceleration (m/s^2).
+    gravity : str
+        Its parameter name.
     derived : dict
         ``{name: sympy expression}`` in the parameters and earlier names.
+    source : str
+        Model file name for messages.
 
     Attributes
     ----------
     symbols : list of sympy.Symbol
-        Derived names followed by the statics tensions, in the order their
-        values are appended to the parameter vector.
+        Derived names followed by the statics tensions and restoring
+        matrices, in the order their values are appended to the parameter
+        vector.
+    elements : list of Element
+        The resolved elements (new objects where the statics set something).
     """
 
-    def __init__(self, model, derived):
-        self.source = model.source
-        self.base = dict(model.symbols)
+    def __init__(self, elements, joints, symbols, values, g, gravity, derived, source):
+        self.source = source
+        self.base = dict(symbols)
         self.derived = {}
         for name, expr in (derived or {}).items():
             if name in self.base:
@@ -119,11 +210,11 @@ class AuxParameters:
                 raise ModelError(self.source, f"derived.{name}", f"unknown name(s) {', '.join(extra)}")
             self._derived_fns.append(sp.lambdify(list(self._known), expr, modules="math"))
             self._known.append(sym)
-        self.wires = [el for el in model.elements if isinstance(el, Wire3D)]
+        self.elements = list(elements)
         self.tension_symbols = {}
         self._statics = None
-        if self.wires:
-            self._setup_statics(model)
+        if any(el.statics_member() is not None for el in self.elements):
+            self._setup_statics(joints, values, g, gravity)
 
     # -- values -------------------------------------------------------------
     def _derived_values(self, base_values):
@@ -170,110 +261,105 @@ class AuxParameters:
 
     # -- statics --------------------------------------------------------------
     def _position(self, el, port, key):
-        if isinstance(el, RigidBody):
-            return el.port_position(port)
-        pos = getattr(el, "position", None)
+        pos = el.port_position(port)
         if pos is None:
             raise ModelError(self.source, f"elements.{el.name}.position",
                              f"needs a position: it is joined to a 3-D wire ({key})")
         return pos
 
-    def _setup_statics(self, model):
+    def _declare(self, name, element):
+        if name in self.base or name in self.derived or any(str(x) == name for x in self.symbols):
+            raise ModelError(self.source, f"elements.{element}", f"the name {name!r} is already taken")
+
+    def _setup_statics(self, joints, values, g, gravity):
         src = self.source
-        by_name = {e.name: e for e in model.elements}
-        if model.gravity not in model.symbols:
-            raise ModelError(src, "model.gravity", f"3-D statics needs the gravity parameter {model.gravity!r}")
-        g = model.symbols[model.gravity]
-        groups = _Groups(model.joints).members()
-        node_of = {}
+        by_name = {e.name: e for e in self.elements}
+        if g is None:
+            raise ModelError(src, "model.gravity", f"3-D statics needs the gravity parameter {gravity!r}")
+        groups = _Groups(joints).members()
+        node_of = {p: root for root, ports in groups.items() for p in ports}
+        members = {el.name: el.statics_member() for el in self.elements if el.statics_member() is not None}
+        # the body (non-member element) and the member ends at every node
+        body_of, member_ends = {}, {}
         for root, ports in groups.items():
-            for p in ports:
-                node_of[p] = root
-        # the body (non-wire element) and the wire ends at every node
-        body_of, wire_ends = {}, {}
-        for root, ports in groups.items():
-            bodies = [p for p in ports if not isinstance(by_name[p[0]], Wire3D)]
+            bodies = [p for p in ports if p[0] not in members]
             if len(bodies) > 1:
                 names = ", ".join(f"{a}.{b}" for a, b in bodies)
                 raise ModelError(src, "model.connect",
                                  f"ports {names} are joined directly: the 3-D statics supports one body per joint")
             body_of[root] = bodies[0] if bodies else None
-            wire_ends[root] = [p for p in ports if isinstance(by_name[p[0]], Wire3D)]
-        # positions of the wire ends
-        base_vals = dict(model.parameter_values)
-        known_vals, _ = self._derived_values(base_vals)
+            member_ends[root] = [p for p in ports if p[0] in members]
+        known_vals, _ = self._derived_values(dict(values))
         num = dict(zip(self._known, known_vals))
 
         def numeric(expr):
             return np.array([float(sp.sympify(c).xreplace(num)) for c in expr], dtype=float)
 
-        for w in self.wires:
+        # members: geometry from the positions of the bodies their ends are joined to; unknown tensions
+        unknown = []
+        for name, (top, bottom) in members.items():
+            w = by_name[name]
             ends = {}
-            for end in ("top", "bottom"):
-                root = node_of.get((w.name, end))
-                body = body_of.get(root)
+            for end in (top, bottom):
+                body = body_of.get(node_of.get((name, end)))
                 if body is None:
-                    raise ModelError(src, f"elements.{w.name}.{end}",
+                    raise ModelError(src, f"elements.{name}.{end}",
                                      "a 3-D wire end must be joined to a body or a displacement source (its position)")
-                ends[end] = self._position(by_name[body[0]], body[1], f"{w.name}.{end}")
-            delta = numeric(ends["bottom"] - ends["top"])
+                ends[end] = self._position(by_name[body[0]], body[1], f"{name}.{end}")
+            delta = numeric(ends[bottom] - ends[top])
             ln = float(np.linalg.norm(delta))
             if not ln > 0:
-                raise ModelError(src, f"elements.{w.name}", "the wire's two ends are at the same position")
-            w.set_geometry(ends["top"], ends["bottom"], numeric_direction=delta / ln)
+                raise ModelError(src, f"elements.{name}", "the wire's two ends are at the same position")
+            w = w.with_geometry(ends[top], ends[bottom], numeric_direction=delta / ln)
             if w.tension is None:
-                name = f"{w.name}_tension"
-                if name in self.base or name in self.derived:
-                    raise ModelError(src, f"elements.{w.name}", f"the name {name!r} of its tension is already taken")
-                sym = sp.Symbol(name, positive=True)
-                self.tension_symbols[w.name] = sym
-                w.tension = sym
+                tname = f"{name}_tension"
+                self._declare(tname, name)
+                sym = sp.Symbol(tname, positive=True)
+                self.tension_symbols[name] = sym
+                w = w.replace(tension=sym)
+                unknown.append(w)
+            by_name[name] = w
         self.symbols = self.symbols + list(self.tension_symbols.values())
 
-        # free bodies and their balance equations
-        unknown = [w for w in self.wires if w.name in self.tension_symbols]
-        bodies = []
-        for el in model.elements:
-            if isinstance(el, (PointMass, RigidBody)) and tuple(el.dofs) == ("x", "y", "z"):
-                bodies.append(el)
-            elif isinstance(el, DisplacementSource) or isinstance(el, Wire3D):
+        # static loads of the members on the bodies they are joined to
+        loads = {}      # body name -> {port: [(GRF position, force)]}
+        for name in members:
+            w = by_name[name]
+            for end, force in w.end_loads(g).items():
+                body = body_of[node_of[(name, end)]]
+                el = by_name[body[0]]
+                pos = self._position(el, body[1], f"{el.name}.{body[1]}")
+                loads.setdefault(el.name, {}).setdefault(body[1], []).append((pos, force))
+        rows = []   # (label, symbolic residual)
+        for el in self.elements:
+            if el.name in members:
                 continue
-            elif tuple(el.dofs) == ("x", "y", "z"):
-                raise ModelError(src, f"elements.{el.name}", f"the 3-D statics does not know a {el.kind!r}")
-        # symbolic static force of every wire end on the body it is joined to
-        end_force = {}
-        for w in self.wires:
-            up = -w.direction
-            end_force[(w.name, "bottom")] = (w.tension * up, w)
-            end_force[(w.name, "top")] = (-w.tension * up + w.mass() * g * _EZ, w)
-        rows = []   # (label, symbolic residual: sum of static forces or torques)
-        for b in bodies:
-            forces = []   # (GRF point, symbolic force) of every wire end on the body
-            for port in b.ports:
-                root = node_of[(b.name, port)]
-                pos = self._position(b, port, f"{b.name}.{port}")
-                forces.extend((pos, end_force[we][0]) for we in wire_ends[root])
-                if isinstance(b, RigidBody):
-                    b.equilibrium_forces[port] = sum((end_force[we][0] for we in wire_ends[root]), sp.zeros(3, 1))
-            total = b.mass() * g * _EZ + sum((fw for _, fw in forces), sp.zeros(3, 1))
-            rows.extend((f"force balance of {b.name!r} ({'xyz'[d]})", total[d]) for d in range(3))
-            if isinstance(b, RigidBody):
-                torque = sum(((pos - b.position).cross(fw) for pos, fw in forces), sp.zeros(3, 1))
-                rows.extend((f"torque balance of {b.name!r} ({'xyz'[d]})", torque[d]) for d in range(3))
+            r = by_name[el.name].statics_rows(g, loads.get(el.name, {}))
+            if r is None:
+                if tuple(el.dofs) == _XYZ:
+                    raise ModelError(src, f"elements.{el.name}", f"the 3-D statics does not know a {el.kind!r}")
+                continue
+            rows.extend(r)
         tsyms = [self.tension_symbols[w.name] for w in unknown]
-        # the restoring-torque matrices of the rigid bodies, as Symbols of their own
+        # quantities the bodies declare (restoring matrices), as Symbols of their own
+        declared = []
+
+        def declarer(owner):
+            def declare(name, expr):
+                self._declare(name, owner)
+                sym = sp.Symbol(name, real=True)
+                declared.append((sym, expr))
+                return sym
+            return declare
+
+        for el in self.elements:
+            if el.name not in members:
+                by_name[el.name] = by_name[el.name].with_statics(loads.get(el.name, {}), declarer(el.name))
+        self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
-        for b in bodies:
-            if not isinstance(b, RigidBody):
-                continue
-            names = [f"{b.name}_D{i + 1}{k + 1}" for i in range(3) for k in range(3)]
-            for n in names:
-                if n in self.base or n in self.derived:
-                    raise ModelError(src, f"elements.{b.name}", f"the name {n!r} of its restoring matrix is already taken")
-            dsyms = [sp.Symbol(n, real=True) for n in names]
-            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, list(b.dead_load_matrix()), modules="numpy"))
-            b.restoring_symbols = sp.Matrix(3, 3, dsyms)
-            self.symbols = self.symbols + dsyms
+        if declared:
+            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, [e for _, e in declared], modules="numpy"))
+            self.symbols = self.symbols + [sym for sym, _ in declared]
         G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
         W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
         args = list(self._known)
@@ -281,7 +367,7 @@ class AuxParameters:
             "labels": [lbl for lbl, _ in rows],
             "G": sp.lambdify(args, sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0), modules="numpy"),
             "W": sp.lambdify(args, sp.Matrix(W), modules="numpy"),
-            "K": sp.lambdify(args, [w.axial_stiffness / w.length for w in unknown], modules="numpy"),
+            "K": sp.lambdify(args, [1 / w.axial_compliance() for w in unknown], modules="numpy"),
             "wires": [w.name for w in unknown],
             "n_rows": len(rows),
         }

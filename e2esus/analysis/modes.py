@@ -52,8 +52,6 @@ from ..errors import ModelError
 __all__ = ["Mode", "ModeTable", "find_modes"]
 
 _GUARD = 1e-11          # relative half-width of the cut around a pole of T's entries
-_DOF_WORDS = {"x": "pendulum/x", "y": "side/y", "z": "vertical/z",
-              "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
 
 
 @dataclass
@@ -166,76 +164,50 @@ def _hyperbolic_arguments(model):
     """Arguments ``z(s)`` of the hyperbolic functions that make T's entries blow up.
 
     Returns a list of ``(element name, kind, expression)`` with kind
-    ``"sinh"`` (poles at ``z = i n pi``: coth, csch, 1/sinh, 1/tanh) or
-    ``"cosh"`` (poles at ``z = i (n + 1/2) pi``: tanh, sech, 1/cosh).
+    ``"sinh"`` (poles at ``z = i n pi``) or ``"cosh"`` (poles at
+    ``z = i (n + 1/2) pi``), as each element reports them
+    (:meth:`~e2esus.elements.base.Element.pole_arguments`).
     """
-    from ..assembly import S
+    asm = model.assembly
 
-    out, seen = [], set()
-    for el in model.elements:
-        if getattr(el, "modes", None) is not None and hasattr(el, "s_prime"):
-            # truncated modal wire: rational poles where (s' l)^2 = -(n pi)^2
-            out.append((el.name, "sinh", el.s_prime(S) * el.length))
-            continue
-        st = _stamp(el)
-        for entry in list(st.Y):
-            for node in sp.preorder_traversal(entry):
-                kind = arg = None
-                if isinstance(node, (sp.coth, sp.csch)):
-                    kind, arg = "sinh", node.args[0]
-                elif isinstance(node, (sp.tanh, sp.sech)):
-                    kind, arg = "cosh", node.args[0]
-                elif isinstance(node, sp.Pow) and node.exp.is_negative:
-                    if isinstance(node.base, (sp.sinh, sp.tanh)):
-                        kind, arg = "sinh", node.base.args[0]
-                    elif isinstance(node.base, sp.cosh):
-                        kind, arg = "cosh", node.base.args[0]
-                if kind is None:
-                    continue
+    def build():
+        out, seen = [], set()
+        for el in model.elements:
+            for kind, arg in el.pole_arguments(asm.s, asm.stamps[el.name]):
                 key = (kind, sp.srepr(arg))
                 if key not in seen:
                     seen.add(key)
                     out.append((el.name, kind, arg))
-    return out
+        return out
+
+    return asm.cached("modes:pole-arguments", build)
 
 
-_STAMPS = {}
 _HYP = (sp.coth, sp.csch, sp.tanh, sp.sech, sp.sinh, sp.cosh)
-
-
-def _stamp(el):
-    """The element's stamp in ``s`` (cached: building a rigid body's is slow)."""
-    from ..assembly import S
-
-    hit = _STAMPS.get(id(el))
-    if hit is None or hit[0] is not el:
-        hit = (el, el.stamp(S))
-        _STAMPS[id(el)] = hit
-    return hit[1]
-
-
-_NUMERIC = {}
+_MODS = [{"coth": lambda z: 1 / np.tanh(z), "csch": lambda z: 1 / np.sinh(z), "sech": lambda z: 1 / np.cosh(z)},
+         "numpy"]
 
 
 def _numeric_stamps(model, pvec):
-    """Element name -> ``Y(s)`` as a numpy function of ``s`` alone, parameters substituted."""
-    from ..assembly import S
+    """Element name -> ``(Y(s) as a numpy function of s alone, rational?)``, parameters substituted.
 
-    key = (id(model.assembly), tuple(float(v) for v in pvec))
-    hit = _NUMERIC.get(key)
-    if hit is not None and hit[0] is model.assembly:
-        return hit[1]
-    sub = {k: sp.Float(float(v)) for k, v in zip(model.assembly.parameters, pvec)}
-    mods = [{"coth": lambda z: 1 / np.tanh(z), "csch": lambda z: 1 / np.sinh(z), "sech": lambda z: 1 / np.cosh(z)},
-            "numpy"]
+    Kept on the assembly, per parameter vector (the last few).
+    """
+    asm = model.assembly
+    cache = asm.cached("modes:numeric-stamps", dict)
+    key = tuple(float(v) for v in pvec)
+    hit = cache.get(key)
+    if hit is not None:
+        return hit
+    sub = {k: sp.Float(float(v)) for k, v in zip(asm.parameters, pvec)}
     out = {}
     for el in model.elements:
-        Y = _stamp(el).Y.xreplace(sub)
+        Y = asm.stamps[el.name].Y.xreplace(sub)
         rational = not any(Y.has(f) for f in _HYP)
-        out[el.name] = (sp.lambdify(S, Y, modules=mods, cse=True), rational and Y.has(S))
-    if len(_NUMERIC) > 32:
-        _NUMERIC.clear()
-    _NUMERIC[key] = (model.assembly, out)
+        out[el.name] = (sp.lambdify(asm.s, Y, modules=_MODS, cse=True), rational and Y.has(asm.s))
+    if len(cache) > 32:
+        cache.clear()
+    cache[key] = out
     return out
 
 
@@ -305,9 +277,7 @@ class _Problem:
         self.model = model
         self.asm = model.assembly
         # the joint-space T (its rows and columns are the reactions the mode shapes are read from)
-        if "numpy-joints" not in model._evaluators:
-            model._evaluators["numpy-joints"] = NumpyEvaluator(model.assembly)
-        self.ev = model._evaluators["numpy-joints"]
+        self.ev = self.asm.cached("evaluator:numpy-joints", lambda: NumpyEvaluator(self.asm))
         # the inertia count uses the conditioned form Q^T T Q (Q real and constant): by Sylvester's
         # law of inertia it has the same number of negative eigenvalues, and near the poles of
         # T's entries (where they reach 1e8 and more) its small eigenvalues keep their signs
@@ -541,7 +511,7 @@ def _damping_parameters(model, damping):
     declared = set()
     for el in model.elements:
         declared |= {str(x) for x in el.damping_symbols()}
-    return [n for n in model.symbols if n in declared or "gamma" in n.lower()]
+    return [n for n in model.symbols if n in declared]
 
 
 def _is_real(prob, w_lo, w_hi):
@@ -564,47 +534,14 @@ def _port_forces(asm, R):
     return out
 
 
-def _profile(G, Rb, sprime, stiffness, length, n=401):
-    """Transverse (or longitudinal) profile ``U(z)`` of a uniform string from its end forces.
-
-    ``G``, ``Rb``: forces on the wire at ``z = 0`` and ``z = l`` (N); solves
-    ``U'' = s'^2 U``, ``-T U'(0) = G``, ``T U'(l) = Rb``.
-    """
-    z = np.linspace(0.0, length, n)
-    c2 = -G / (stiffness * sprime)
-    c1 = (Rb / (stiffness * sprime) + G * np.cosh(sprime * length) / (stiffness * sprime)) / np.sinh(sprime * length)
-    return z, c1 * np.cosh(sprime * z) + c2 * np.sinh(sprime * z)
-
-
-_ROT = ("roll", "pitch", "yaw")
-
-
 class _Shapes:
-    """Per-element kinetic energy of a mode shape (parameters fixed)."""
+    """Per-element kinetic energy of a mode shape (parameters fixed), from each element's own hook."""
 
     def __init__(self, model, pvec):
-        from ..assembly import S
-        from ..elements.wire import Wire
-
         self.model = model
         sub = {k: sp.Float(float(v)) for k, v in zip(model.assembly.parameters, pvec)}
-        self._Y = _numeric_stamps(model, pvec)
-        self._mass, self._wire, self._wire3, self._inertia = {}, {}, {}, {}
-        for el in model.elements:
-            try:
-                self._mass[el.name] = float(sp.sympify(el.mass()).xreplace(sub))
-            except (TypeError, ValueError):
-                self._mass[el.name] = 0.0
-            if isinstance(el, Wire):
-                vals = [el.s_prime(S), el.count * el.tension, el.count * el.rho, el.length]
-                self._wire[el.name] = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
-            elif hasattr(el, "compliances") and getattr(el, "rotation", None) is not None and hasattr(el, "gammas"):
-                stiff = (el.tension, el.tension, el.axial_stiffness)
-                sps = [sp.sqrt((S**2 + g * S) * el.rho / k) for g, k in zip(el.gammas, stiff)]
-                vals = sps + list(stiff) + [el.rho, el.length] + list(el.rotation)
-                self._wire3[el.name] = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
-            elif getattr(el, "inertia", None) is not None:
-                self._inertia[el.name] = [float(sp.sympify(v).xreplace(sub)) for v in el.inertia]
+        Y = _numeric_stamps(model, pvec)
+        self._energy = {el.name: el.mode_energy(sub, Y[el.name][0]) for el in model.elements}
 
     def energies(self, s, R, y):
         """Kinetic energies (common arbitrary scale) per element, and per-element details.
@@ -613,47 +550,10 @@ class _Shapes:
         """
         forces = _port_forces(self.model.assembly, R)
         energy, info = {}, {}
-        w2 = abs(s) ** 2
         for el in self.model.elements:
             F = np.concatenate([np.atleast_1d(forces.get((el.name, p), np.zeros(len(el.dofs))))
                                 for p in el.ports]).astype(complex)
-            if el.name in self._wire:
-                sp_, Ttot, rho, length = (complex(v) for v in self._wire[el.name](s))
-                z, U = _profile(F[0], F[1], sp_, Ttot, length.real)
-                energy[el.name] = w2 * rho.real * float(np.trapezoid(np.abs(U) ** 2, z))
-                info[el.name] = {"z": sp_ * length}
-                continue
-            if el.name in self._wire3:
-                v = [complex(x) for x in self._wire3[el.name](s)]
-                sps, stiff, rho, length = v[0:3], v[3:6], v[6].real, v[7].real
-                Rot = np.array(v[8:17]).reshape(3, 3).real
-                Ft, Fb = Rot @ F[:3], Rot @ F[3:6]
-                parts = []
-                for k in range(3):
-                    z, U = _profile(Ft[k], Fb[k], sps[k], stiff[k], length)
-                    parts.append(w2 * rho * float(np.trapezoid(np.abs(U) ** 2, z)))
-                energy[el.name] = sum(parts)
-                k = int(np.argmax(parts))
-                info[el.name] = {"z": sps[k] * length, "component": ("x'", "y'", "z'")[k], "parts": parts}
-                continue
-            if el.name in self._inertia:
-                M, I = self._mass[el.name], self._inertia[el.name]
-                parts = {}
-                for d in ("x", "y", "z"):
-                    if f"{el.name}.{d}" in y:
-                        parts[d] = M * abs(y[f"{el.name}.{d}"]) ** 2
-                for d, Ik in zip(_ROT, I):
-                    if f"{el.name}.{d}" in y:
-                        parts[d] = Ik * abs(y[f"{el.name}.{d}"]) ** 2
-                if parts:
-                    energy[el.name] = w2 * sum(parts.values())
-                    info[el.name] = {"parts": parts}
-                    continue
-            fun, _ = self._Y[el.name]
-            Y = np.asarray(fun(s), dtype=complex)
-            x = (Y @ F) / s**2 if Y.size else np.zeros(0)
-            energy[el.name] = w2 * self._mass[el.name] * float(np.sum(np.abs(x) ** 2)) / max(len(el.ports), 1)
-            info[el.name] = {"x": x}
+            energy[el.name], info[el.name] = self._energy[el.name](s, F, y)
         return energy, info
 
 
@@ -670,23 +570,8 @@ def _label(model, mode_s, R, shapes, asm, CR):
     frac = {k: v / total for k, v in energy.items() if v > 0}
     dom = max(frac, key=frac.get) if frac else model.elements[0].name
     el = next(e for e in model.elements if e.name == dom)
-    d = info.get(dom, {})
-    if "z" in d:
-        n = max(1, int(round(abs(d["z"]) / math.pi)))
-        comp = d.get("component")
-        if comp == "z'":
-            return f"longitudinal {n} of {dom}", dom, "longitudinal", n, shape, frac
-        return f"violin {n} of {dom}" + (f" ({comp})" if comp else ""), dom, "violin", n, shape, frac
-    if "parts" in d:
-        dof = max(d["parts"], key=d["parts"].get)
-        return _DOF_WORDS.get(dof, dof), dom, dof, None, shape, frac
-    own = [(o, abs(shape.get(o, 0))) for o in asm.outputs if o.startswith(dom + ".")]
-    if own:
-        dof = max(own, key=lambda t: t[1])[0][len(dom) + 1:]
-    else:
-        x = d.get("x", np.zeros(0))
-        dof = el.dofs[int(np.argmax(np.abs(x)))] if len(x) else el.dofs[0]
-    return f"{_DOF_WORDS.get(dof, dof)} ({dom})", dom, dof, None, shape, frac
+    text, dof, n = el.mode_label(info.get(dom, {}), shape)
+    return text, dom, dof, n, shape, frac
 
 
 def _null_vectors(T, mult):

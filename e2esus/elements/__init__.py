@@ -1,9 +1,19 @@
-"""Elements: modules mapping port forces to port accelerations."""
+"""Elements: modules mapping port forces to port accelerations.
 
-from .base import Element, ExtraOutput, Stamp
+Importing this package registers the built-in element types with the
+model-file loader (:func:`register`); a user's own element class registers
+the same way.
+"""
+
+from .base import Element, ExtraOutput, Stamp, element_type, element_types, import_plugin, register
 from .mass import PointMass
+from .measured import MeasuredElement
+from .rigid_body import RigidBody
 from .sources import DisplacementSource
 from .stiff_wire import StiffWire
+from .table import Key, TableContext
 from .wire import Wire
+from .wire3d import Wire3D
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "PointMass", "Wire", "StiffWire", "DisplacementSource"]
+__all__ = ["Element", "Stamp", "ExtraOutput", "Key", "TableContext", "register", "element_types", "element_type", "import_plugin",
+           "PointMass", "Wire", "StiffWire", "DisplacementSource", "Wire3D", "RigidBody", "MeasuredElement"]

@@ -20,15 +20,185 @@ the system it is part of.  It declares
 
 The assembler (:mod:`e2esus.assembly`) stamps every element into the global
 matrices; it has no branch per element type.
+
+Beyond its physics an element class owns everything the rest of the
+package asks about its type, as methods with defaults here:
+
+* **the model file**: :attr:`Element.type_name`, the declared
+  :attr:`Element.keys` (:class:`~e2esus.elements.table.Key`: unit,
+  default, sign assumption) and :meth:`Element.from_table`;
+* **description**: :meth:`Element.info` (``e2esus info``) and
+  :meth:`Element.input_units`;
+* **statics**: the load path of 1-D tensions (:meth:`Element.hanging_port`,
+  :meth:`Element.load_ports`, :meth:`Element.with_hanging_weight`) and the
+  3-D equilibrium (:meth:`Element.port_position`,
+  :meth:`Element.statics_member`, :meth:`Element.statics_rows`,
+  :meth:`Element.with_statics`);
+* **modes**: the poles of its stamp (:meth:`Element.pole_arguments`), its
+  share of a mode's kinetic energy (:meth:`Element.mode_energy`) and the
+  label it gives a mode it dominates (:meth:`Element.mode_label`).
+
+Resolution never changes an element: the statics returns new objects
+(:meth:`Element.replace`), so one element list can serve several models.
+
+Registry
+--------
+:func:`register` makes a class known to the model-file loader under its
+``type_name``; the built-in types register themselves on import.  A user
+element is one class (see the README, "Your own elements")::
+
+    from e2esus.elements import Element, Key, Stamp, register
+
+    @register
+    class Spring(Element):
+        type_name = "spring"
+        keys = (Key("stiffness", "N/m", "stiffness", required=True, sign=">0"),)
+        port_names = ("a", "b")
+        ...
 """
 
 from __future__ import annotations
 
+import copy
+import importlib
+import importlib.util
+import os
+import sys
 from dataclasses import dataclass, field
+from importlib.metadata import entry_points
 
+import numpy as np
 import sympy as sp
 
-__all__ = ["Element", "Stamp", "ExtraOutput"]
+from .table import Key
+
+__all__ = ["Element", "Stamp", "ExtraOutput", "register", "element_types", "element_type", "import_plugin",
+           "DOF_WORDS", "hyperbolic_arguments"]
+
+#: entry-point group under which installed packages declare element classes
+ENTRY_POINT_GROUP = "e2esus.elements"
+
+#: words used in mode labels for the displacement and rotation components
+DOF_WORDS = {"x": "pendulum/x", "y": "side/y", "z": "vertical/z", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+
+_REGISTRY = {}
+_ENTRY_POINTS_LOADED = False
+
+
+def register(cls):
+    """Register an element class under its ``type_name`` for model files (usable as a decorator).
+
+    Parameters
+    ----------
+    cls : type
+        A subclass of :class:`Element` with a ``type_name`` and a
+        ``from_table`` class method.  Registering a second class under the
+        same name replaces the first (a user may override a built-in type).
+
+    Returns
+    -------
+    type
+        ``cls`` itself.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Element)):
+        raise TypeError(f"register() needs an Element subclass, got {cls!r}")
+    name = cls.type_name
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"{cls.__name__} has no type_name")
+    for k in cls.table_keys():
+        if not isinstance(k, Key):
+            raise TypeError(f"{cls.__name__}.keys must hold Key objects, got {k!r}")
+    _REGISTRY[name] = cls
+    return cls
+
+
+def _load_entry_points():
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        cls = ep.load()
+        if cls.type_name not in _REGISTRY:
+            register(cls)
+
+
+def element_types() -> dict:
+    """The registered element types ``{type_name: class}``, in registration order.
+
+    Includes the classes installed packages declare under the entry-point
+    group ``e2esus.elements`` (loaded on first use).
+    """
+    _load_entry_points()
+    return dict(_REGISTRY)
+
+
+def element_type(name):
+    """The class registered under ``name``, or ``None``."""
+    return element_types().get(name)
+
+
+def import_plugin(spec):
+    """Import a module that registers element types.
+
+    Parameters
+    ----------
+    spec : str
+        A path to a Python file (``spring.py``) or an importable module
+        name (``mypackage.elements``).
+
+    Returns
+    -------
+    module
+
+    Raises
+    ------
+    ImportError
+        If the file or module cannot be found.
+    """
+    spec = os.fspath(spec)
+    if spec.endswith(".py") or os.sep in spec:
+        path = os.path.abspath(spec)
+        if not os.path.isfile(path):
+            raise ImportError(f"no such plugin file: {spec}")
+        name = "e2esus_plugin_" + os.path.splitext(os.path.basename(path))[0]
+        if name in sys.modules and getattr(sys.modules[name], "__file__", None) == path:
+            return sys.modules[name]
+        mspec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(mspec)
+        sys.modules[name] = module
+        mspec.loader.exec_module(module)
+        return module
+    return importlib.import_module(spec)
+
+
+def hyperbolic_arguments(Y):
+    """``(kind, z)`` of every hyperbolic function in the entries of ``Y`` that can make them infinite.
+
+    ``kind`` is ``"sinh"`` (poles at ``z = i n pi``: ``coth``, ``csch``,
+    ``1/sinh``, ``1/tanh``) or ``"cosh"`` (poles at ``z = i (n + 1/2) pi``:
+    ``tanh``, ``sech``, ``1/cosh``); each argument once.
+    """
+    out, seen = [], set()
+    for entry in list(Y):
+        for node in sp.preorder_traversal(entry):
+            kind = arg = None
+            if isinstance(node, (sp.coth, sp.csch)):
+                kind, arg = "sinh", node.args[0]
+            elif isinstance(node, (sp.tanh, sp.sech)):
+                kind, arg = "cosh", node.args[0]
+            elif isinstance(node, sp.Pow) and node.exp.is_negative:
+                if isinstance(node.base, (sp.sinh, sp.tanh)):
+                    kind, arg = "sinh", node.base.args[0]
+                elif isinstance(node.base, sp.cosh):
+                    kind, arg = "cosh", node.base.args[0]
+            if kind is None:
+                continue
+            key = (kind, sp.srepr(arg))
+            if key not in seen:
+                seen.add(key)
+                out.append((kind, arg))
+    return out
 
 
 @dataclass
@@ -77,11 +247,55 @@ class Element:
     port_names: tuple = ("p",)
     #: displacement components carried by every port
     dofs: tuple = ("x",)
-    #: short type name used in model files
-    kind: str = "element"
+    #: type name used in model files (``type = "..."``); ``None``: not loadable from files
+    type_name: str | None = None
+    #: the keys of the element's model-file table (:class:`~e2esus.elements.table.Key`)
+    keys: tuple = ()
+    #: equilibrium position in the GRF (m, 3x1 sympy matrix) of a single-point element, if it has one
+    position = None
 
     def __init__(self, name: str):
         self.name = str(name)
+
+    @property
+    def kind(self) -> str:
+        """Short type name (the model-file ``type`` where there is one)."""
+        return self.type_name or type(self).__name__.lower()
+
+    # -- model files ------------------------------------------------------
+    @classmethod
+    def table_keys(cls):
+        """All keys a model-file table of this type accepts (default :attr:`keys`)."""
+        return tuple(cls.keys)
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        """Build the element from its model-file table.
+
+        Parameters
+        ----------
+        ctx : TableContext
+            Reads values (expressions of the parameters, vectors, names) and
+            reports problems as one-line :class:`~e2esus.errors.ModelError`.
+            Unknown and missing required keys have been checked against
+            :attr:`keys` before this is called.
+        name : str
+            Element name.
+        table : dict
+            The table as parsed from TOML (without ``name`` and ``type``).
+
+        Returns
+        -------
+        Element
+        """
+        raise NotImplementedError(f"{cls.__name__} cannot be read from a model file")
+
+    def replace(self, **attrs):
+        """A shallow copy with the given attributes replaced; ``self`` is not changed."""
+        new = copy.copy(self)
+        for k, v in attrs.items():
+            setattr(new, k, v)
+        return new
 
     # -- declarations -------------------------------------------------
     @property
@@ -92,6 +306,10 @@ class Element:
     def inputs(self) -> list:
         """Global names of the input channels this element owns (one per component)."""
         return []
+
+    def input_units(self) -> list:
+        """Unit of every input channel of :meth:`inputs` (``"N"`` for forces, ``"m"`` for displacements)."""
+        return ["N"] * len(self.inputs())
 
     def port_outputs(self) -> dict:
         """Output channels reported by default: ``{channel: (port, dof)}``."""
@@ -113,6 +331,156 @@ class Element:
         """
         return set()
 
+    def info(self, num):
+        """Derived quantities for ``e2esus info`` (SI units), or ``None`` for nothing to report.
+
+        Parameters
+        ----------
+        num : callable
+            Evaluates a sympy expression of the parameters to a float.
+
+        Returns
+        -------
+        dict or None
+        """
+        return None
+
+    # -- statics ----------------------------------------------------------
+    def hanging_port(self):
+        """Port below which hangs the weight that sets this element's tension, or ``None``.
+
+        A 1-D wire without a given tension returns ``"bottom"``; the model
+        then sums the masses reached from that port (:meth:`load_ports`) and
+        calls :meth:`with_hanging_weight`.
+        """
+        return None
+
+    def with_hanging_weight(self, weight):
+        """A resolved copy of this element carrying ``weight`` (N) from :meth:`hanging_port`."""
+        raise NotImplementedError
+
+    def load_ports(self, entered):
+        """Ports through which a hanging load continues when the search enters at port ``entered``.
+
+        Returns a list of port names, or ``None`` if this element holds the
+        load itself (a support, or a wire hanging it from above), which makes
+        a 1-D tension statically indeterminate.  Default: every port (a body
+        carries whatever is attached to it).
+        """
+        return list(self.ports)
+
+    def port_position(self, port):
+        """Equilibrium GRF position (m, 3x1 sympy matrix) of ``port``, or ``None`` if not known."""
+        return self.position
+
+    def statics_member(self):
+        """``(top port, bottom port)`` if this element is a straight tension member of the 3-D statics.
+
+        A member can only pull along itself; its direction and length come
+        from the positions of the ports it is joined to
+        (:meth:`with_geometry`), its static forces from :meth:`end_loads`.
+        Default ``None``.
+        """
+        return None
+
+    def statics_rows(self, g, loads):
+        """Balance equations this element contributes to the 3-D statics.
+
+        Parameters
+        ----------
+        g : sympy.Symbol
+            Gravitational acceleration (m/s^2, along ``+z``).
+        loads : dict
+            ``{port: [(GRF position, static force (N) on this element), ...]}``
+            of the members joined to each port.
+
+        Returns
+        -------
+        list of (str, sympy.Expr) or None
+            ``(label, residual)`` rows that must vanish; ``[]`` for elements
+            that need no balance (supports, members); ``None`` (default) if
+            the element does not take part in the 3-D statics.
+        """
+        return None
+
+    def with_statics(self, loads, declare):
+        """A resolved copy of this element after the 3-D statics (default: ``self``).
+
+        Parameters
+        ----------
+        loads : dict
+            As for :meth:`statics_rows`, with the tensions as Symbols.
+        declare : callable
+            ``declare(name, expr)`` returns a new parameter Symbol whose value
+            the statics computes from ``expr`` (parameters and tensions).
+        """
+        return self
+
+    # -- modes ------------------------------------------------------------
+    def pole_arguments(self, s, stamp):
+        """``(kind, z)`` of the hyperbolic functions whose poles are poles of the stamp entries.
+
+        Default: read from ``stamp.Y`` (:func:`hyperbolic_arguments`).
+        """
+        return hyperbolic_arguments(stamp.Y)
+
+    def mode_energy(self, sub, numeric_Y):
+        """Kinetic energy of this element in a mode, for labelling.
+
+        Parameters
+        ----------
+        sub : dict
+            ``{Symbol: value}`` of all parameters.
+        numeric_Y : callable
+            ``Y(s)`` of the stamp as a numpy function of ``s`` alone.
+
+        Returns
+        -------
+        callable
+            ``energy(s, F, y) -> (E, detail)`` with ``F`` the complex forces
+            on the element at its ports (port-major), ``y`` the mode's output
+            amplitudes ``{channel: complex}``; ``E`` on a common arbitrary
+            scale, ``detail`` passed to :meth:`mode_label`.  Default: the
+            element's mass times the mean squared port displacement.
+        """
+        try:
+            m = float(sp.sympify(self.mass()).xreplace(sub))
+        except (TypeError, ValueError):
+            m = 0.0
+        nports = max(len(self.ports), 1)
+
+        def energy(s, F, y):
+            Y = np.asarray(numeric_Y(s), dtype=complex)
+            x = (Y @ F) / s**2 if Y.size else np.zeros(0)
+            return abs(s) ** 2 * m * float(np.sum(np.abs(x) ** 2)) / nports, {"x": x}
+
+        return energy
+
+    def mode_label(self, detail, shape):
+        """Label of a mode this element dominates.
+
+        Parameters
+        ----------
+        detail : dict
+            What :meth:`mode_energy` returned with the energy.
+        shape : dict
+            ``{output channel: complex amplitude}``, normalised.
+
+        Returns
+        -------
+        (str, str, int or None)
+            Label text, dominant component, and mode order (violin ``n``)
+            where it applies.
+        """
+        own = [(o, abs(v)) for o, v in shape.items() if o.startswith(self.name + ".")]
+        if own:
+            dof = max(own, key=lambda t: t[1])[0][len(self.name) + 1:]
+        else:
+            x = detail.get("x", np.zeros(0))
+            dof = self.dofs[int(np.argmax(np.abs(x)))] if len(x) else self.dofs[0]
+        return f"{DOF_WORDS.get(dof, dof)} ({self.name})", dof, None
+
+    # -- numerics ---------------------------------------------------------
     def conditioned_stamp(self, s):
         """Optional well-conditioned form ``Z = Q^T Y Q`` of the stamp.
 

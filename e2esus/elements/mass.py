@@ -14,9 +14,20 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Element, Stamp
+from .base import Element, Stamp, register
+from .table import Key
 
-__all__ = ["PointMass"]
+__all__ = ["PointMass", "XYZ", "EZ", "force_balance_rows"]
+
+XYZ = ("x", "y", "z")
+#: unit vector of gravity in the GRF (``z`` points down)
+EZ = sp.Matrix([0, 0, 1])
+
+
+def force_balance_rows(name, mass, g, loads):
+    """Force balance ``M g e_z + sum of the static forces = 0`` of a body (three rows, N)."""
+    total = mass * g * EZ + sum((f for pts in loads.values() for _, f in pts), sp.zeros(3, 1))
+    return [(f"force balance of {name!r} ({XYZ[d]})", total[d]) for d in range(3)]
 
 
 class PointMass(Element):
@@ -38,8 +49,22 @@ class PointMass(Element):
         3-D wires (see :mod:`e2esus.statics`).
     """
 
-    kind = "mass"
+    type_name = "mass"
     port_names = ("p",)
+    keys = (
+        Key("mass", "kg", "mass", required=True, sign=">0"),
+        Key("force", "-", "name of the external force: input channels FORCE.x (N)"),
+        Key("position", "m", "equilibrium position [x, y, z] in the GRF: makes the mass three-dimensional"),
+    )
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        force = ctx.identifier(table, "force", "force name")
+        mass = ctx.value(table, "mass")
+        if "position" in table:
+            pos = ctx.vector("position", table["position"], f"position of {name!r}")
+            return cls(name, mass, force=force, dofs=XYZ, position=pos)
+        return cls(name, mass, force=force)
 
     def __init__(self, name, mass, force=None, dofs=("x",), position=None):
         super().__init__(name)
@@ -65,8 +90,19 @@ class PointMass(Element):
     def mass(self):
         return self.m
 
+    def info(self, num):
+        return {"mass": num(self.m)}
+
+    def statics_rows(self, g, loads):
+        if tuple(self.dofs) != XYZ:
+            return None
+        return force_balance_rows(self.name, self.m, g, loads)
+
     def stamp(self, s):
         n = len(self.dofs)
         Y = sp.eye(n) / self.m
         B = sp.eye(n) / self.m if self.force is not None else sp.zeros(n, 0)
         return Stamp(Y=Y, B=B)
+
+
+register(PointMass)

@@ -34,7 +34,8 @@ import numpy as np
 import sympy as sp
 
 from ..errors import E2esusError, ModelError
-from .base import Element, Stamp
+from .base import Element, Stamp, register
+from .table import Key, is_identifier
 
 __all__ = ["MeasuredElement", "read_compliance_table", "tabulate_compliance", "write_compliance_table"]
 
@@ -225,7 +226,23 @@ class MeasuredElement(Element):
         File the table came from (for error messages).
     """
 
-    kind = "measured"
+    type_name = "measured"
+    keys = (
+        Key("file", "-", "CSV table of the port compliances (m/N), relative to the model file", required=True),
+        Key("ports", "-", "list of port names, in the order of the table's columns", required=True),
+        Key("mass", "kg", "static mass that hangs on whatever holds the element", default=0, sign=">=0"),
+    )
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        ports = table["ports"]
+        if (not isinstance(ports, list) or not ports or len(set(ports)) != len(ports)
+                or not all(is_identifier(p) for p in ports)):
+            raise ctx.err("ports", f"must be a list of distinct port names, got {ports!r}")
+        if not isinstance(table["file"], str):
+            raise ctx.err("file", f"must be a file name, got {table['file']!r}")
+        mass = ctx.value(table, "mass") if "mass" in table else 0
+        return cls.from_file(name, table["file"], ports, mass=mass, model_file=ctx.model_file)
 
     def __init__(self, name, ports, f, compliance, mass=0, source="<table>"):
         super().__init__(name)
@@ -266,3 +283,6 @@ class MeasuredElement(Element):
             path = os.path.join(os.path.dirname(os.path.abspath(model_file)), path)
         f, C = read_compliance_table(path, ports)
         return cls(name, ports, f, C, mass=mass, source=path)
+
+
+register(MeasuredElement)

@@ -69,8 +69,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..frames import skew, vector
-from .base import Element, ExtraOutput, Stamp
+from ..frames import kardan, skew, vector
+from .base import DOF_WORDS, Element, ExtraOutput, Stamp, register
+from .mass import force_balance_rows
+from .table import Key
 
 __all__ = ["RigidBody", "cylinder_inertia"]
 
@@ -119,8 +121,44 @@ class RigidBody(Element):
         3x3 rotation from the GRF to the body's space frame ``S`` (default 1).
     """
 
-    kind = "rigid_body"
+    type_name = "rigid_body"
     dofs = _XYZ
+    keys = (
+        Key("mass", "kg", "mass", required=True, sign=">0"),
+        Key("position", "m", "equilibrium position [x, y, z] of the CM in the GRF", required=True),
+        Key("points", "m", "attachment points (ports): table of name = [x, y, z] in the body frame", required=True),
+        Key("inertia", "kg m^2", "principal moments [I1, I2, I3] about the body x, y, z axes", sign=">0"),
+        Key("radius", "m", "radius", sign=">0"),
+        Key("length", "m", "length", sign=">0"),
+        Key("forces", "m", "control-force points: table of name = [x, y, z] in the body frame; inputs NAME.x|y|z (N)"),
+        Key("orientation", "rad", "orientation [roll, pitch, yaw] (Kardan angles) of the body frame"),
+    )
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        mass = ctx.value(table, "mass")
+        if "inertia" in table:
+            if "radius" in table or "length" in table:
+                raise ctx.err("inertia", "give either inertia or a cylinder's radius and length")
+            val = table["inertia"]
+            if not (isinstance(val, list) and len(val) == 3):
+                raise ctx.err("inertia", f"must be the three principal moments [I1, I2, I3] (kg m^2), got {val!r}")
+            inertia = [ctx.expr(f"inertia[{i}]", v, f"principal moment {i + 1} of {name!r}") for i, v in enumerate(val)]
+        else:
+            if "radius" not in table or "length" not in table:
+                raise ctx.err("inertia", "give inertia = [I1, I2, I3] or a cylinder's radius and length")
+            inertia = list(cylinder_inertia(mass, ctx.value(table, "radius"), ctx.value(table, "length")))
+        pos = ctx.vector("position", table["position"], f"position of {name!r}")
+        points = ctx.points("points", table["points"], "attachment point")
+        forces = ctx.points("forces", table["forces"], "force point") if "forces" in table else {}
+        for f in forces:
+            if f in points:
+                raise ctx.err(f"forces.{f}", "a force point cannot have an attachment point's name")
+        rotation = None
+        if "orientation" in table:
+            ang = ctx.vector("orientation", table["orientation"], f"orientation [roll, pitch, yaw] (rad) of {name!r}")
+            rotation = kardan(*ang)
+        return cls(name, mass, inertia, pos, points, forces=forces, rotation=rotation)
 
     def __init__(self, name, mass, inertia, position, points, forces=None, rotation=None):
         super().__init__(name)
@@ -163,6 +201,58 @@ class RigidBody(Element):
     def port_position(self, port):
         """Equilibrium GRF position (m) of an attachment point."""
         return self.position + self.rotation.T * self.points[port]
+
+    # -- statics ------------------------------------------------------------
+    def statics_rows(self, g, loads):
+        rows = force_balance_rows(self.name, self.m, g, loads)
+        torque = sum(((pos - self.position).cross(fw) for pts in loads.values() for pos, fw in pts), sp.zeros(3, 1))
+        rows.extend((f"torque balance of {self.name!r} ({'xyz'[d]})", torque[d]) for d in range(3))
+        return rows
+
+    def with_statics(self, loads, declare):
+        """A copy with the equilibrium forces at its ports and ``D`` as declared Symbols ``NAME_Dik``."""
+        forces = {p: sum((f for _, f in loads.get(p, ())), sp.zeros(3, 1)) for p in self.port_names}
+        new = self.replace(equilibrium_forces=forces, restoring_symbols=None)
+        D = new.dead_load_matrix()
+        new.restoring_symbols = sp.Matrix(3, 3, [declare(f"{self.name}_D{i + 1}{k + 1}", D[i, k])
+                                                 for i in range(3) for k in range(3)])
+        return new
+
+    # -- description ------------------------------------------------------------
+    def info(self, num):
+        D = self.restoring_matrix()
+        return {
+            "mass": num(self.m),
+            "inertia": [num(v) for v in self.inertia],
+            "position": [num(v) for v in self.position],
+            "restoring_matrix": [[num(D[i, k]) for k in range(3)] for i in range(3)],
+        }
+
+    # -- modes ------------------------------------------------------------------
+    def mode_energy(self, sub, numeric_Y):
+        M = float(sp.sympify(self.m).xreplace(sub))
+        inertia = [float(sp.sympify(v).xreplace(sub)) for v in self.inertia]
+        fallback = super().mode_energy(sub, numeric_Y)
+
+        def energy(s, F, y):
+            parts = {}
+            for d in _XYZ:
+                if f"{self.name}.{d}" in y:
+                    parts[d] = M * abs(y[f"{self.name}.{d}"]) ** 2
+            for d, Ik in zip(ANGLES, inertia):
+                if f"{self.name}.{d}" in y:
+                    parts[d] = Ik * abs(y[f"{self.name}.{d}"]) ** 2
+            if not parts:
+                return fallback(s, F, y)
+            return abs(s) ** 2 * sum(parts.values()), {"parts": parts}
+
+        return energy
+
+    def mode_label(self, detail, shape):
+        if "parts" not in detail:
+            return super().mode_label(detail, shape)
+        dof = max(detail["parts"], key=detail["parts"].get)
+        return DOF_WORDS.get(dof, dof), dof, None
 
     # -- physics ------------------------------------------------------------
     def restoring_matrix(self):
@@ -230,3 +320,6 @@ class RigidBody(Element):
             for d in range(3):
                 extras.append(ExtraOutput(f"{fname}.{_XYZ[d]}", pf[d, :], pu[d, :], "m"))
         return Stamp(Y=Y, B=B, extra_outputs=extras)
+
+
+register(RigidBody)

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Element, Stamp
+from .base import Element, Stamp, register
+from .mass import XYZ
+from .table import Key
 
 __all__ = ["DisplacementSource"]
 
@@ -35,8 +37,15 @@ class DisplacementSource(Element):
         from the point (see :mod:`e2esus.statics`).
     """
 
-    kind = "displacement"
+    type_name = "displacement"
     port_names = ("p",)
+    keys = (Key("position", "m", "equilibrium position [x, y, z] in the GRF: makes the point three-dimensional"),)
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        if "position" in table:
+            return cls(name, dofs=XYZ, position=ctx.vector("position", table["position"], f"position of {name!r}"))
+        return cls(name)
 
     def __init__(self, name, dofs=("x",), position=None):
         super().__init__(name)
@@ -46,9 +55,21 @@ class DisplacementSource(Element):
     def inputs(self):
         return [f"{self.name}.{d}" for d in self.dofs]
 
+    def input_units(self):
+        return ["m"] * len(self.dofs)
+
+    def load_ports(self, entered):
+        return None          # a prescribed point holds whatever hangs on it
+
+    def statics_rows(self, g, loads):
+        return []            # held: no balance of its own
+
     def symbols(self):
         return set() if self.position is None else set(self.position.free_symbols)
 
     def stamp(self, s):
         n = len(self.dofs)
         return Stamp(Y=sp.zeros(n, n), B=s**2 * sp.eye(n))
+
+
+register(DisplacementSource)

@@ -119,6 +119,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .table import Key
 from .wire import Wire, string_compliances
 
 __all__ = ["StiffWire", "complex_modulus", "axial_compliances", "END_CONDITIONS"]
@@ -196,7 +197,44 @@ class StiffWire(Wire):
     Ports ``top`` (z = 0) and ``bottom`` (z = l), as for :class:`Wire`.
     """
 
-    kind = "wire"
+    own_keys = (
+        Key("ends", "-", 'boundary condition at both ends: "clamped" (zero slope) or "pinned" (zero moment)',
+            default="clamped"),
+        Key("youngs_modulus", "Pa", "Young's modulus", sign=">0"),
+        Key("second_moment", "m^4", "second moment of area", sign=">0"),
+        Key("loss_angle", "", "loss angle", default=0, sign=">=0"),
+    )
+    own_keys_note = "(the ideal string has no bending stiffness)"
+
+    @classmethod
+    def from_wire_table(cls, ctx, name, table, common):
+        radius = common.pop("radius")
+        ends = ctx.choice(table, "ends", END_CONDITIONS, "clamped")
+        if "youngs_modulus" not in table:
+            raise ctx.err("youngs_modulus", 'missing required key for transverse = "stiff" (Pa)')
+        E = ctx.value(table, "youngs_modulus")
+        if "second_moment" in table:
+            inertia = ctx.value(table, "second_moment")
+        elif radius is not None:
+            inertia = sp.pi * radius**4 / 4
+        else:
+            raise ctx.err("second_moment",
+                          "give second_moment (m^4) or radius/diameter for the bending stiffness of a stiff wire")
+        return cls(name, youngs_modulus=E, second_moment=inertia, loss_angle=ctx.value(table, "loss_angle"),
+                   ends=ends, **common)
+
+    def info(self, num):
+        out = super().info(num)
+        out.update({
+            "ends": self.ends,
+            "youngs_modulus": num(self.youngs_modulus),
+            "second_moment": num(self.second_moment),
+            "loss_angle": num(self.loss_angle),
+            "flexural_length": num(self.flexural_length()),
+            "violin_estimate_hz": [num(self.violin_frequency(n)) for n in (1, 2, 3)],
+            "violin_loss_estimate": [num(self.violin_loss_angle(n)) for n in (1, 2, 3)],
+        })
+        return out
 
     def __init__(self, name, length, linear_density, youngs_modulus, second_moment, loss_angle=0,
                  gamma_over_rho=0, tension=None, count=1, ends="clamped"):
@@ -324,3 +362,6 @@ class StiffWire(Wire):
         same = (sp.coth(l2 * L) / l2 - coth1 / l1) / (n * delta)
         cross = (sp.csch(l2 * L) / l2 - csch1 / l1) / (n * delta)
         return same, cross
+
+
+Wire.transverse_models["stiff"] = StiffWire

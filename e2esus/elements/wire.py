@@ -70,11 +70,52 @@ in error by ``O(x^2/K^3)`` below the ``(K+1)``-th mode.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import sympy as sp
 
-from .base import Element, Stamp
+from .base import Element, Stamp, register
+from .table import Key
 
-__all__ = ["Wire", "string_compliances", "string_conditioned"]
+__all__ = ["Wire", "string_compliances", "string_conditioned", "string_profile", "WIRE_KEYS"]
+
+#: model-file keys shared by the wire-like members
+WIRE_KEYS = (
+    Key("radius", "m", "radius", sign=">0"),
+    Key("diameter", "m", "diameter", sign=">0"),
+    Key("density", "kg/m^3", "density", sign=">0"),
+    Key("linear_density", "kg/m", "linear density", sign=">0"),
+    Key("tension", "N", "tension", sign=">0"),
+)
+
+
+def string_profile(G, Rb, sprime, stiffness, length, n=401):
+    """Profile ``U(z)`` (m) of a uniform string-like member from its end forces.
+
+    Parameters
+    ----------
+    G, Rb : complex
+        Forces on the member at ``z = 0`` and ``z = l`` (N).
+    sprime : complex
+        ``s'`` (1/m).
+    stiffness : complex
+        Tension or axial stiffness (N).
+    length : float
+        Length (m).
+    n : int
+        Number of sample points.
+
+    Returns
+    -------
+    z, U : ndarray
+        Positions (m) and displacements solving ``U'' = s'^2 U``,
+        ``-K U'(0) = G``, ``K U'(l) = Rb``.
+    """
+    z = np.linspace(0.0, length, n)
+    c2 = -G / (stiffness * sprime)
+    c1 = (Rb / (stiffness * sprime) + G * np.cosh(sprime * length) / (stiffness * sprime)) / np.sinh(sprime * length)
+    return z, c1 * np.cosh(sprime * z) + c2 * np.sinh(sprime * z)
 
 
 def string_compliances(s, stiffness, linear_density, gamma_over_rho, length):
@@ -130,8 +171,56 @@ class Wire(Element):
     Ports: ``top`` (z = 0) and ``bottom`` (z = l).
     """
 
-    kind = "wire"
+    type_name = "wire"
     port_names = ("top", "bottom")
+    #: transverse models a wire table can choose (``transverse = "..."``) -> class; others add themselves
+    transverse_models = {}
+    keys = (
+        Key("length", "m", "length", required=True, sign=">0"),
+        *WIRE_KEYS,
+        Key("gamma_over_rho", "1/s", "gamma_over_rho", default=0, sign=">=0"),
+        Key("count", "", "number of identical wires in parallel", default=1),
+        Key("transverse", "-", 'transverse model: "string" (ideal) or "stiff" (bending)', default="string"),
+    )
+
+    @classmethod
+    def table_keys(cls):
+        """The keys of a wire table: the shared ones and those of every transverse model."""
+        out = list(cls.keys)
+        for impl in cls.transverse_models.values():
+            out.extend(k for k in impl.own_keys if k.name not in {x.name for x in out})
+        return tuple(out)
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        length = ctx.value(table, "length")
+        rho, radius = ctx.section(table)
+        common = dict(length=length, linear_density=rho, radius=radius,
+                      gamma_over_rho=ctx.value(table, "gamma_over_rho"),
+                      tension=ctx.value(table, "tension"),
+                      count=ctx.integer(table, "count", default=1, what="count"))
+        model = table.get("transverse", "string")
+        impl = cls.transverse_models.get(model)
+        if impl is None:
+            raise ctx.err("transverse", f"transverse must be one of "
+                          f"{', '.join(repr(k) for k in cls.transverse_models)}, got {model!r}")
+        mine = {k.name for k in impl.own_keys}
+        for other, other_cls in cls.transverse_models.items():
+            for k in other_cls.own_keys:
+                if k.name in table and k.name not in mine:
+                    raise ctx.err(k.name, f'{k.name} needs transverse = "{other}" {other_cls.own_keys_note}')
+        return impl.from_wire_table(ctx, name, table, common)
+
+    #: keys only this transverse model understands, and why (for messages)
+    own_keys = (Key("modes", "", "number of violin modes kept (truncated modal wire); default exact"),)
+    own_keys_note = "(the truncated modal wire is an ideal string)"
+
+    @classmethod
+    def from_wire_table(cls, ctx, name, table, common):
+        """Build a wire of this transverse model from the keys shared by all (``common``)."""
+        modes = ctx.integer(table, "modes", what="modes")
+        common.pop("radius")
+        return cls(name, modes=modes, **common)
 
     def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1, modes=None):
         super().__init__(name)
@@ -151,6 +240,53 @@ class Wire(Element):
 
     def mass(self):
         return self.count * self.rho * self.length
+
+    # -- statics --------------------------------------------------------------
+    def hanging_port(self):
+        return "bottom" if self.tension is None else None
+
+    def with_hanging_weight(self, weight):
+        return self.replace(tension=sp.sympify(weight) / self.count)
+
+    def load_ports(self, entered):
+        # a wire entered at its top end passes the load on below; one entered at its bottom holds it from above
+        return ["bottom"] if entered == "top" else None
+
+    # -- description -------------------------------------------------------------
+    def info(self, num):
+        a = num(self.wave_speed())
+        return {
+            "length": num(self.length),
+            "count": self.count,
+            "tension": num(self.tension),
+            "linear_density": num(self.rho),
+            "wave_speed": a,
+            "gamma_over_rho": num(self.gamma_over_rho),
+            "violin_estimate_hz": [n * a / (2 * num(self.length)) for n in (1, 2, 3)],
+        }
+
+    # -- modes -------------------------------------------------------------------
+    def pole_arguments(self, s, stamp):
+        if self.modes is not None:
+            # truncated modal wire: rational poles where (s' l)^2 = -(n pi)^2
+            return [("sinh", self.s_prime(s) * self.length)]
+        return super().pole_arguments(s, stamp)
+
+    def mode_energy(self, sub, numeric_Y):
+        S = sp.Dummy("s")
+        vals = [self.s_prime(S), self.count * self.tension, self.count * self.rho, self.length]
+        fun = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+
+        def energy(s, F, y):
+            sp_, Ttot, rho, length = (complex(v) for v in fun(s))
+            z, U = string_profile(F[0], F[1], sp_, Ttot, length.real)
+            return abs(s) ** 2 * rho.real * float(np.trapezoid(np.abs(U) ** 2, z)), {"z": sp_ * length}
+
+        return energy
+
+    def mode_label(self, detail, shape):
+        n = max(1, int(round(abs(detail["z"]) / math.pi)))
+        return f"violin {n} of {self.name}", "violin", n
 
     def damping_symbols(self):
         return set(self.gamma_over_rho.free_symbols)
@@ -240,3 +376,7 @@ class Wire(Element):
         same, cross = self.compliances(s)
         Y = s**2 * sp.Matrix([[same, cross], [cross, same]])
         return Stamp(Y=Y, B=sp.zeros(2, 0))
+
+
+Wire.transverse_models["string"] = Wire
+register(Wire)

@@ -51,11 +51,14 @@ clamped at both ends are at ``n a/(2 l)``.
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from ..frames import wire_frame
-from .base import Element, Stamp
-from .wire import string_compliances, string_conditioned
+from .base import Element, Stamp, register
+from .mass import EZ
+from .table import Key
+from .wire import WIRE_KEYS, string_compliances, string_conditioned, string_profile
 
 __all__ = ["Wire3D"]
 
@@ -85,9 +88,34 @@ class Wire3D(Element):
     the model from the positions of the joined ports.
     """
 
-    kind = "wire3d"
+    type_name = "wire3d"
     port_names = ("top", "bottom")
     dofs = ("x", "y", "z")
+    keys = (
+        *WIRE_KEYS,
+        Key("youngs_modulus", "Pa", "Young's modulus", sign=">0"),
+        Key("axial_stiffness", "N", "axial stiffness", sign=">0"),
+        Key("gamma_over_rho", "1/s", "gamma_over_rho (all three components)", default=0, sign=">=0"),
+        Key("gamma_over_rho_x", "1/s", "gamma_over_rho_x", sign=">=0"),
+        Key("gamma_over_rho_y", "1/s", "gamma_over_rho_y", sign=">=0"),
+        Key("gamma_over_rho_z", "1/s", "gamma_over_rho_z (longitudinal)", sign=">=0"),
+    )
+
+    @classmethod
+    def from_table(cls, ctx, name, table):
+        rho, radius = ctx.section(table)
+        area = None if radius is None else sp.pi * radius**2
+        if ("youngs_modulus" in table) == ("axial_stiffness" in table):
+            raise ctx.err("axial_stiffness", "give exactly one of axial_stiffness (E*A, N) or youngs_modulus (Pa)")
+        if "axial_stiffness" in table:
+            Y = ctx.value(table, "axial_stiffness")
+        else:
+            if area is None:
+                raise ctx.err("youngs_modulus", "youngs_modulus needs the wire's radius or diameter")
+            Y = area * ctx.value(table, "youngs_modulus")
+        g0 = table.get("gamma_over_rho", 0)
+        gammas = [ctx.value(table, f"gamma_over_rho_{c}", default=g0) for c in "xyz"]
+        return cls(name, rho, Y, gammas, tension=ctx.value(table, "tension"))
 
     def __init__(self, name, linear_density, axial_stiffness, gamma_over_rho=0, tension=None):
         super().__init__(name)
@@ -104,6 +132,12 @@ class Wire3D(Element):
         self.length = self.rotation = self.direction = None
 
     # -- geometry ---------------------------------------------------------
+    def with_geometry(self, top, bottom, numeric_direction=None):
+        """A copy with its equilibrium end positions set (see :meth:`set_geometry`); ``self`` is unchanged."""
+        new = self.replace()
+        new.set_geometry(top, bottom, numeric_direction)
+        return new
+
     def set_geometry(self, top, bottom, numeric_direction=None):
         """Set the equilibrium end positions (GRF, m, 3x1 sympy matrices).
 
@@ -138,6 +172,71 @@ class Wire3D(Element):
         if self.length is None:
             raise ValueError(f"wire {self.name!r} has no geometry yet")
         return self.rho * self.length
+
+    # -- statics: a tension member ------------------------------------------------
+    def statics_member(self):
+        return ("top", "bottom")
+
+    def statics_rows(self, g, loads):
+        return []
+
+    def end_loads(self, g):
+        """Static forces (N, GRF) of this member on the bodies at its ``top`` and ``bottom`` ports.
+
+        It pulls the bottom body up along itself with its tension ``t``; the
+        top body carries ``t`` plus the member's own weight.
+        """
+        up = -self.direction
+        return {"bottom": self.tension * up, "top": -self.tension * up + self.mass() * g * EZ}
+
+    def axial_compliance(self):
+        """Static stretch compliance ``l / (E A)`` (m/N), for statically indeterminate load sharing."""
+        return self.length / self.axial_stiffness
+
+    # -- description ------------------------------------------------------------------
+    def info(self, num):
+        at, al = (num(v) for v in self.wave_speeds())
+        length = num(self.length)
+        return {
+            "length": length,
+            "direction": [num(c) for c in self.direction],
+            "tension": num(self.tension),
+            "linear_density": num(self.rho),
+            "axial_stiffness": num(self.axial_stiffness),
+            "wave_speed_transverse": at,
+            "wave_speed_longitudinal": al,
+            "gamma_over_rho": [num(g) for g in self.gammas],
+            "violin_estimate_hz": [n * at / (2 * length) for n in (1, 2, 3)],
+        }
+
+    # -- modes --------------------------------------------------------------------------
+    def mode_energy(self, sub, numeric_Y):
+        S = sp.Dummy("s")
+        stiff = (self.tension, self.tension, self.axial_stiffness)
+        sps = [sp.sqrt((S**2 + g * S) * self.rho / k) for g, k in zip(self.gammas, stiff)]
+        vals = sps + list(stiff) + [self.rho, self.length] + list(self.rotation)
+        fun = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+
+        def energy(s, F, y):
+            v = [complex(x) for x in fun(s)]
+            sps, stiff, rho, length = v[0:3], v[3:6], v[6].real, v[7].real
+            Rot = np.array(v[8:17]).reshape(3, 3).real
+            Ft, Fb = Rot @ F[:3], Rot @ F[3:6]
+            parts = []
+            for k in range(3):
+                z, U = string_profile(Ft[k], Fb[k], sps[k], stiff[k], length)
+                parts.append(abs(s) ** 2 * rho * float(np.trapezoid(np.abs(U) ** 2, z)))
+            k = int(np.argmax(parts))
+            return sum(parts), {"z": sps[k] * length, "component": ("x'", "y'", "z'")[k], "parts": parts}
+
+        return energy
+
+    def mode_label(self, detail, shape):
+        n = max(1, int(round(abs(detail["z"]) / np.pi)))
+        comp = detail["component"]
+        if comp == "z'":
+            return f"longitudinal {n} of {self.name}", "longitudinal", n
+        return f"violin {n} of {self.name} ({comp})", "violin", n
 
     def wave_speeds(self):
         """``(a_transverse, a_longitudinal)`` in m/s."""
@@ -197,3 +296,6 @@ class Wire3D(Element):
         Ys, Yc = self._grf(same), self._grf(cross)
         Y = s**2 * sp.Matrix(sp.BlockMatrix([[Ys, Yc], [Yc, Ys]]))
         return Stamp(Y=Y, B=sp.zeros(6, 0))
+
+
+register(Wire3D)

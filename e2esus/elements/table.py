@@ -1,0 +1,285 @@
+"""Reading one model-file table: typed keys, expressions, vectors, one-line errors.
+
+An element class declares the keys its ``[[elements]]`` table accepts as a
+tuple of :class:`Key` (name, unit, whether it is required, its default, its
+sign assumption and a short description).  The model-file loader checks
+every table against those declarations (unknown keys, missing required
+keys) and then calls the class's ``from_table(ctx, name, table)``, which
+reads the values through the :class:`TableContext` ``ctx``:
+
+* :meth:`TableContext.expr` parses a number or an expression of the
+  model's parameters into a sympy expression and records the sign
+  constraint it must satisfy (checked for every parameter set);
+* :meth:`TableContext.value` does the same for a declared key, taking the
+  description, default and sign from the :class:`Key`;
+* :meth:`TableContext.vector`, :meth:`TableContext.points`,
+  :meth:`TableContext.identifier`, :meth:`TableContext.integer` read the
+  other value types;
+* :meth:`TableContext.err` builds a :class:`~e2esus.errors.ModelError`
+  naming the file and the dotted key.
+
+Every problem is one line: ``FILE: elements.NAME.KEY: message with the value``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ..errors import ModelError, ParameterError
+
+__all__ = ["Key", "TableContext", "IDENTIFIER", "is_identifier", "SIGNS"]
+
+#: what model files accept as a name (parameters, elements, ports, points, channels)
+IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+#: sign assumptions a key may declare: ``">0"`` (positive), ``">=0"`` (non-negative), ``None`` (any real)
+SIGNS = (">0", ">=0", None)
+
+_EXPR_OK = re.compile(r"^[A-Za-z0-9_+\-*/(). \t]*$")
+_FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.tan,
+          "acos": sp.acos, "asin": sp.asin, "atan": sp.atan, "exp": sp.exp}
+_NO_DEFAULT = object()
+
+
+def is_identifier(text) -> bool:
+    """True if ``text`` is a string usable as a name in a model file."""
+    return isinstance(text, str) and bool(IDENTIFIER.match(text))
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of an element's model-file table.
+
+    Parameters
+    ----------
+    name : str
+        The key as written in the table.
+    unit : str
+        SI unit of the value (``""`` for dimensionless, ``"-"`` for a
+        non-numeric value such as a name or a choice).
+    doc : str
+        What the value is, e.g. ``"length"``; error messages say
+        ``"<doc> of '<element>'"``.
+    required : bool
+        The table must give it.
+    default : object, optional
+        Value used when the key is absent (documentation and
+        :meth:`TableContext.value`).
+    sign : {">0", ">=0", None}
+        Constraint on the value for every parameter set; a parameter used
+        directly as the value inherits it as a sympy assumption
+        (``positive`` or ``nonnegative``), which keeps closed forms tidy.
+    """
+
+    name: str
+    unit: str = ""
+    doc: str = ""
+    required: bool = False
+    default: object = None
+    sign: str | None = None
+
+    def __post_init__(self):
+        if self.sign not in SIGNS:
+            raise ValueError(f"key {self.name!r}: sign must be one of {SIGNS}, got {self.sign!r}")
+
+
+class TableContext:
+    """What an element's ``from_table`` reads its values through.
+
+    Parameters
+    ----------
+    source : str
+        The model file (for error messages).
+    symbols : dict
+        ``{name: sympy.Symbol}`` of the parameters and derived quantities
+        an expression may use.
+    model_file : str, optional
+        Path of the model file, for elements that read files relative to it.
+
+    Attributes
+    ----------
+    constraints : list of (str, str, sympy.Expr, str)
+        ``(key, what, expression, relation)`` sign checks collected while
+        reading; the model checks them for every parameter set.
+    """
+
+    def __init__(self, source, symbols, model_file=None):
+        self.source = source
+        self.symbols = symbols
+        self.model_file = source if model_file is None else model_file
+        self.constraints = []
+        self._table_key = ""
+        self._keys = {}
+        self._name = ""
+
+    # -- scoping ------------------------------------------------------------
+    def scoped(self, name, keys):
+        """Return a context for the table of element ``name`` declaring ``keys`` (shares the constraints)."""
+        sub = TableContext.__new__(TableContext)
+        sub.__dict__.update(self.__dict__)
+        sub._table_key = f"elements.{name}"
+        sub._keys = {k.name: k for k in keys}
+        sub._name = name
+        return sub
+
+    def key(self, k):
+        """Dotted key ``elements.<name>.<k>`` of this table's key ``k``."""
+        return f"{self._table_key}.{k}" if self._table_key else k
+
+    def err(self, key, msg):
+        """A :class:`ModelError` for the dotted ``key`` (relative keys are put under this table)."""
+        if self._table_key and not key.startswith(("elements.", "model.", "parameters.", "derived.")):
+            key = self.key(key)
+        return ModelError(self.source, key, msg)
+
+    # -- values ---------------------------------------------------------------
+    def expr(self, key, value, what, rel=">0"):
+        """Parse a number or a string expression of parameters into a sympy expression.
+
+        Parameters
+        ----------
+        key : str
+            Dotted key for error messages (relative to this table, or absolute).
+        value : int, float or str
+            The value as written in the file.
+        what : str
+            Description used in messages.
+        rel : {">0", ">=0", None}
+            Sign constraint to record.
+
+        Returns
+        -------
+        sympy.Expr
+        """
+        if self._table_key and not key.startswith(("elements.", "model.", "parameters.", "derived.")):
+            key = self.key(key)
+        if isinstance(value, bool):
+            raise ModelError(self.source, key, f"{what} must be a number or an expression of parameters, got {value!r}")
+        if isinstance(value, (int, float)):
+            if not math.isfinite(value):
+                raise ModelError(self.source, key, f"{what} must be finite, got {value!r}")
+            e = sp.Float(value) if isinstance(value, float) else sp.Integer(value)
+        elif isinstance(value, str):
+            text = value.strip()
+            if not text or not _EXPR_OK.match(text) or "__" in text:
+                raise ModelError(self.source, key, f"{what}: cannot read {value!r} as an expression of parameters")
+            try:
+                e = sp.sympify(text, locals={**_FUNCS, **self.symbols})
+            except (sp.SympifyError, SyntaxError, TypeError, ValueError, AttributeError):
+                raise ModelError(self.source, key,
+                                 f"{what}: cannot read {value!r} as an expression of parameters") from None
+            if not isinstance(e, sp.Expr):
+                raise ModelError(self.source, key, f"{what}: {value!r} is not a numeric expression")
+            unknown = sorted(str(x) for x in e.free_symbols if str(x) not in self.symbols)
+            if unknown:
+                raise ParameterError(self.source, key, f"unknown parameter {', '.join(repr(u) for u in unknown)} "
+                                     f"in {value!r} (declared: {', '.join(self.symbols) or 'none'})")
+        else:
+            raise ModelError(self.source, key, f"{what} must be a number or an expression of parameters, got {value!r}")
+        if rel:
+            ckey = f"parameters.{e}" if isinstance(e, sp.Symbol) else key
+            self.constraints.append((ckey, what, e, rel))
+        return e
+
+    def _spec(self, k):
+        try:
+            return self._keys[k]
+        except KeyError:
+            raise KeyError(f"element table {self._name!r}: key {k!r} is not declared") from None
+
+    def what(self, k):
+        """Description of declared key ``k`` in messages: ``"<doc> of '<element>'"``."""
+        spec = self._spec(k)
+        return f"{spec.doc or spec.name} of {self._name!r}"
+
+    def value(self, table, k, default=_NO_DEFAULT):
+        """The expression of declared key ``k`` of ``table`` (its default if absent), with the key's sign check.
+
+        Returns ``None`` if the key is absent and has neither a declared nor
+        a given default.
+        """
+        spec = self._spec(k)
+        if k in table:
+            raw = table[k]
+        else:
+            raw = spec.default if default is _NO_DEFAULT else default
+            if raw is None:
+                return None
+        return self.expr(k, raw, self.what(k), rel=spec.sign)
+
+    def vector(self, key, value, what):
+        """A list of three numbers or expressions ``[x, y, z]`` (m); no sign constraint."""
+        if not (isinstance(value, list) and len(value) == 3):
+            raise self.err(key, f"{what} must be a list of three numbers or expressions [x, y, z] (m), got {value!r}")
+        return [self.expr(f"{key}[{i}]", v, f"{what} ({'xyz'[i]})", rel=None) for i, v in enumerate(value)]
+
+    def points(self, key, value, what):
+        """A table ``{name: [x, y, z]}`` of named points (m, body frame)."""
+        if not isinstance(value, dict) or not value:
+            raise self.err(key, f"{what} must be a table of name = [x, y, z] (m, body frame), got {value!r}")
+        out = {}
+        for k, v in value.items():
+            if not is_identifier(k):
+                raise self.err(f"{key}.{k}", f"point names must be identifiers, got {k!r}")
+            out[k] = self.vector(f"{key}.{k}", v, f"{what} {k!r}")
+        return out
+
+    def identifier(self, table, k, what="name"):
+        """The identifier value of key ``k`` (``None`` if absent)."""
+        v = table.get(k)
+        if v is not None and not is_identifier(v):
+            raise self.err(k, f"{what} must be an identifier, got {v!r}")
+        return v
+
+    def integer(self, table, k, default=None, minimum=1, what=None):
+        """A positive integer value of key ``k`` (``default`` if absent)."""
+        v = table.get(k, default)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            raise self.err(k, f"{what or k} must be a positive integer, got {v!r}")
+        return v
+
+    def choice(self, table, k, options, default):
+        """One of ``options`` (strings) for key ``k``."""
+        v = table.get(k, default)
+        if v not in options:
+            raise self.err(k, f"{k} must be one of {', '.join(repr(o) for o in options)}, got {v!r}")
+        return v
+
+    def section(self, table, linear_density="linear_density"):
+        """Linear density and cross-section of a wire-like member.
+
+        Accepts either ``linear_density`` (kg/m) or ``density`` (kg/m^3) with
+        ``radius`` or ``diameter`` (m).
+
+        Returns
+        -------
+        rho : sympy.Expr
+            Mass per unit length, kg/m.
+        radius : sympy.Expr or None
+            Radius in m when given (directly or as half the diameter).
+        """
+        if "radius" in table and "diameter" in table:
+            raise self.err("radius", "give exactly one of radius or diameter (or linear_density)")
+        radius = None
+        if "radius" in table:
+            radius = self.value(table, "radius")
+        elif "diameter" in table:
+            radius = self.value(table, "diameter") / 2
+        if linear_density in table:
+            if "density" in table:
+                raise self.err(linear_density, "give either linear_density or radius/diameter and density")
+            return self.value(table, linear_density), radius
+        if "density" not in table:
+            if radius is None:
+                raise self.err("density", "missing: give density (kg/m^3) with radius or diameter, "
+                                          "or linear_density (kg/m)")
+            raise self.err("density", "missing required key (material density, kg/m^3)")
+        if radius is None:
+            raise self.err("radius", "give exactly one of radius or diameter (or linear_density)")
+        return sp.pi * radius**2 * self.value(table, "density"), radius
