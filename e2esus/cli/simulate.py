@@ -1,27 +1,52 @@
-"""The ``e2esus simulate`` command: time-domain responses through fitted digital filters."""
+"""The ``e2esus simulate`` subcommand: time-domain responses through fitted digital filters."""
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 
 import numpy as np
 
-from .errors import ModelError
-from .response import atomic_write
+from ..analysis.statespace import fit_statespace, read_series, seismic_demo
+from ..errors import ModelError
+from ..response import atomic_write
+from .common import add_model_args, load_model_arg, output_directory
 
-__all__ = ["register_cli", "cmd_simulate"]
+__all__ = ["register", "cmd_simulate"]
 
 
 def cmd_simulate(args):
-    """Fit, discretise and filter; write the time series, the filters and a report."""
-    from .analysis.statespace import fit_statespace, read_series, seismic_demo
-    from .cli import _load, _outdir
+    """Run ``e2esus simulate``: fit, discretise and filter; write the time series, the filters and a report.
 
+    Writes ``NAME_simulation.csv`` (time in s, then the input and output
+    series in SI units), ``NAME_filters.json``, ``NAME_statespace.npz`` and
+    ``NAME_fit.json`` into ``--out``.  Prints a warning to stderr when the
+    filters reproduce the model only to worse than 1e-3 (relative).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the ``simulate`` subparser: the sample ``rate``
+        (Hz), the ``input`` series ``CHANNEL=FILE`` or ``seismic_demo``
+        channel with its ``duration`` (s) and ``seed``, the fit band
+        ``fmin``/``fmax`` (Hz), ``tol``, the ``output`` channels, the
+        ``backend``, the ``out`` directory and ``quiet``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        Invalid rate, band, channel, input series or model file.
+    """
     fs = float(args.rate)
     if not fs > 0:
         raise ModelError(args.model, "--rate", f"must be > 0, got {args.rate}")
-    model = _load(args)
+    model = load_model_arg(args)
     series = {}
     for item in args.input or []:
         if "=" not in item:
@@ -54,7 +79,7 @@ def cmd_simulate(args):
                          backend=args.backend)
     dig = fit.discretize(fs, fmax=fmax)
     ys = dig.simulate(series)
-    out = _outdir(args.out)
+    out = output_directory(args.out)
     stem = os.path.join(out, model.name)
     n = lengths.pop()
     t = np.arange(n) / fs
@@ -72,8 +97,6 @@ def cmd_simulate(args):
               "sections": int(sum(len(v) for v in dig.sections.values()))}
     atomic_write(stem + "_fit.json", lambda fh: json.dump(report, fh, indent=1))
     if max(fit.error, dig.error) > 1e-3:
-        import sys
-
         print(f"e2esus: warning: the filters reproduce the model only to {max(fit.error, dig.error):.1e} "
               f"(relative) over {fit.band[0]:g}-{dig.band[1]:g} Hz: the response spans too many decades for a "
               "sum of sections in double precision; narrow the band (--fmin/--fmax) or choose fewer outputs",
@@ -88,12 +111,16 @@ def cmd_simulate(args):
     return 0
 
 
-def register_cli(sub):
-    """Add the ``simulate`` subcommand to an ``argparse`` subparsers object."""
-    from .cli import _add_model_args
+def register(subparsers):
+    """Add the ``simulate`` subcommand.
 
-    p = sub.add_parser("simulate", help="time-domain response through fitted digital filters")
-    _add_model_args(p)
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    p = subparsers.add_parser("simulate", help="time-domain response through fitted digital filters")
+    add_model_args(p)
     p.add_argument("--input", action="append", metavar="CHANNEL=FILE",
                    help="input time series (one value per line, or t,value), sampled at --rate; repeatable")
     p.add_argument("--seismic-demo", metavar="CHANNEL", nargs="?", const="auto",

@@ -1,0 +1,78 @@
+"""The ``e2esus`` command.
+
+Subcommands, one module each: ``sweep``, ``tf``, ``info``, ``modes``,
+``figures``, ``codegen`` and ``simulate``.  Each module exposes
+``register(subparsers)`` and its ``cmd_*`` function and imports only
+:mod:`e2esus.cli.common` and the rest of :mod:`e2esus`; this package imports
+the subcommand modules, never the other way round, and nothing outside
+:mod:`e2esus.cli` imports it.
+
+A problem with the input prints one line to stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from threadpoolctl import threadpool_limits
+
+from ..errors import E2esusError
+from . import codegen, figures, info, modes, simulate, sweep, tf
+
+__all__ = ["main", "build_parser"]
+
+#: Subcommand modules in the order of ``e2esus --help``.
+SUBCOMMANDS = (sweep, tf, info, modes, figures, codegen, simulate)
+
+
+def build_parser():
+    """Return the ``argparse`` parser of the ``e2esus`` command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser with the subcommands ``sweep``, ``tf``, ``info``,
+        ``modes``, ``figures``, ``codegen`` and ``simulate``, in that order;
+        the parsed arguments carry the subcommand's function as ``func``.
+    """
+    p = argparse.ArgumentParser(prog="e2esus", description="Frequency-domain mechanics of suspensions.")
+    sub = p.add_subparsers(dest="command", required=True)
+    for command in SUBCOMMANDS:
+        command.register(sub)
+    return p
+
+
+def main(argv=None):
+    """Entry point of the ``e2esus`` command.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 for an :class:`e2esus.errors.E2esusError`
+        (printed as one line to stderr; ``argparse`` also exits with 2 for bad
+        options), 130 when interrupted.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        # e2esus's linear algebra is many small problems: BLAS threads only contend
+        with threadpool_limits(limits=1, user_api="blas"):
+            return int(args.func(args) or 0)
+    except E2esusError as exc:
+        print(f"e2esus: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("e2esus: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader went away (e2esus modes ... | head): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0

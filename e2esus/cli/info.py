@@ -1,0 +1,90 @@
+"""The ``e2esus info`` subcommand: parameters, channels and derived quantities."""
+
+from __future__ import annotations
+
+import json
+
+from .common import add_model_args, load_model_arg
+
+__all__ = ["register", "cmd_info"]
+
+
+def _fmt_list(v):
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt_list(x) for x in v) + "]"
+    return f"{v:.4g}"
+
+
+def cmd_info(args):
+    """Run ``e2esus info``: print parameters, channels and derived quantities (SI units).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the ``info`` subparser; ``json`` prints one JSON
+        object instead of the text summary.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        Invalid model file or parameter override.
+    """
+    model = load_model_arg(args)
+    info = {
+        "name": model.name,
+        "description": model.description,
+        "file": model.source,
+        "parameters": model.parameter_values,
+        "inputs": model.inputs,
+        "outputs": model.outputs,
+        "reactions": list(model.assembly.unknowns),
+        "derived": model.derived(),
+        "elements": model.element_data(),
+        "drives": model.drives,
+    }
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{model.name}: {model.description}")
+    print(f"file: {model.source}")
+    print("parameters:")
+    for k, v in model.parameter_values.items():
+        print(f"  {k} = {v:g}")
+    print("inputs:  " + ", ".join(model.inputs))
+    print("outputs: " + ", ".join(model.outputs))
+    print(f"T is {len(model.assembly.unknowns)} x {len(model.assembly.unknowns)}")
+    if info["derived"]:
+        print("derived: " + ", ".join(f"{k}={v:.6g}" for k, v in info["derived"].items()))
+    if model.drives:
+        print("drives:  " + ", ".join(model.drives))
+    print("elements:")
+    for el, d in info["elements"].items():
+        items = []
+        for k, v in d.items():
+            if isinstance(v, list):
+                items.append(f"{k}={_fmt_list(v)}")
+            elif isinstance(v, float):
+                items.append(f"{k}={v:.6g}")
+            else:
+                items.append(f"{k}={v}")
+        print(f"  {el}: " + ", ".join(items))
+    return 0
+
+
+def register(subparsers):
+    """Add the ``info`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    inf = subparsers.add_parser("info", help="parameters, channels and derived quantities")
+    add_model_args(inf)
+    inf.add_argument("--json", action="store_true", help="print JSON")
+    inf.set_defaults(func=cmd_info)

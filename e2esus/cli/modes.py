@@ -1,0 +1,64 @@
+"""The ``e2esus modes`` subcommand: the resonance table of a model."""
+
+from __future__ import annotations
+
+from ..errors import ModelError
+from ..progress import Reporter
+from .common import add_model_args, load_model_arg
+
+__all__ = ["register", "cmd_modes"]
+
+
+def cmd_modes(args):
+    """Run ``e2esus modes``: print the resonance table (frequency in Hz, Q, label).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the ``modes`` subparser: the search band
+        ``fmin``/``fmax`` (Hz), the ``damping`` parameters set to zero for the
+        undamped starting search (``None``: the loss parameters the elements
+        declare), ``json`` and ``quiet``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        Invalid band, model file or damping parameter name.
+    """
+    if not (args.fmin > 0 and args.fmax > args.fmin):
+        raise ModelError(args.model, "--fmin/--fmax", f"need 0 < fmin < fmax, got {args.fmin:g}, {args.fmax:g}")
+    rep = Reporter(quiet=args.quiet or args.json)
+    model = load_model_arg(args)
+    with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
+        table = model.modes(args.fmin, args.fmax, damping=args.damping)
+    if args.json:
+        print(table.to_json())
+    else:
+        print(f"{model.name}: {len(table)} resonance(s) in {args.fmin:g}-{args.fmax:g} Hz")
+        print(table.format())
+    return 0
+
+
+def register(subparsers):
+    """Add the ``modes`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    md = subparsers.add_parser("modes", help="resonance frequencies, Q and dominant degree of freedom")
+    add_model_args(md)
+    md.add_argument("--fmin", type=float, default=0.1, help="lowest frequency, Hz (default 0.1)")
+    md.add_argument("--fmax", type=float, default=1000.0, help="highest frequency, Hz (default 1000)")
+    md.add_argument("--damping", action="append", metavar="NAME",
+                    help="damping parameter set to zero for the starting undamped search (repeatable; "
+                         "default: the loss parameters the elements declare: damping rates, loss angles)")
+    md.add_argument("--json", action="store_true", help="print JSON")
+    md.add_argument("--quiet", action="store_true", help="no progress display")
+    md.set_defaults(func=cmd_modes)
