@@ -32,7 +32,7 @@ import sympy as sp
 
 from .errors import ChannelError, ModelError
 
-__all__ = ["Assembly", "Joint", "assemble", "S"]
+__all__ = ["Assembly", "Joint", "assemble", "check_ports", "S"]
 
 #: The Laplace variable (rad/s) used by every element and matrix.
 S = sp.Symbol("s")
@@ -98,6 +98,23 @@ class Assembly:
     #: the same system in better-conditioned coordinates for numeric backends
     #: (see :func:`_conditioned`), or ``None``
     conditioned: "Assembly | None" = None
+    #: every element's :class:`~e2esus.elements.base.Stamp` in :attr:`s`, by element name
+    stamps: dict = field(default_factory=dict, repr=False, compare=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def cached(self, key, build):
+        """``build()`` once per ``key``, kept on this assembly (evaluators, numeric stamps, ...).
+
+        Everything derived from the assembled matrices (compiled evaluators,
+        the mode finder's numeric stamps) lives here, so it is shared by
+        every :class:`~e2esus.model.Model` built on this assembly (e.g. by
+        ``with_params``) and dropped with it.
+        """
+        try:
+            return self._cache[key]
+        except KeyError:
+            value = self._cache[key] = build()
+            return value
 
     def for_numerics(self) -> "Assembly":
         """The form numeric backends should evaluate: :attr:`conditioned` if there is one.
@@ -117,7 +134,22 @@ class Assembly:
         return out
 
     def check_symbols(self, source="<model>"):
-        """Raise :class:`ModelError` naming any symbol that is neither ``s`` nor a parameter."""
+        """Raise :class:`ModelError` naming any symbol that is neither ``s`` nor a parameter.
+
+        The numeric backends call this before translating ``T``, ``A``,
+        ``C_R`` and ``C_X``.
+
+        Parameters
+        ----------
+        source : str
+            Model file name for the error message.
+
+        Raises
+        ------
+        ModelError
+            Some free symbol of the matrices is neither :attr:`s` (rad/s)
+            nor one of :attr:`parameters`; all of them are named.
+        """
         allowed = set(self.parameters) | {self.s}
         extra = sorted(str(x) for x in self.free_symbols - allowed)
         if extra:
@@ -134,7 +166,39 @@ class Assembly:
             blocks=self.blocks, output_units=self.output_units, input_units=self.input_units,
             functions=self.functions,
             conditioned=None if self.conditioned is None else self.conditioned.subs(values),
+            stamps=self.stamps,
         )
+
+
+def check_ports(elements, joints, source="<model>"):
+    """Check that every joint joins two existing, compatible ports and that every port is joined.
+
+    Raises
+    ------
+    ModelError
+        Naming the joint (``connect``) or the unconnected port
+        (``elements.NAME.PORT``).
+    """
+    by_name = {el.name: el for el in elements}
+    used = set()
+    for j in joints:
+        for end in (j.a, j.b):
+            if end[0] not in by_name:
+                raise ModelError(source, "connect", f"unknown element {end[0]!r} in joint {j.label}")
+            if end[1] not in by_name[end[0]].ports:
+                raise ModelError(source, "connect",
+                                 f"element {end[0]!r} has no port {end[1]!r} (ports: {', '.join(by_name[end[0]].ports)})")
+        ea, eb = by_name[j.a[0]], by_name[j.b[0]]
+        if tuple(ea.dofs) != tuple(eb.dofs):
+            raise ModelError(source, "connect", f"joint {j.label} joins ports with components {ea.dofs} and {eb.dofs}")
+        if j.a == j.b:
+            raise ModelError(source, "connect", f"joint {j.label} joins a port to itself")
+        used.add(j.a)
+        used.add(j.b)
+    for el in elements:
+        for p in el.ports:
+            if (el.name, p) not in used:
+                raise ModelError(source, f"elements.{el.name}.{p}", "port is not connected to anything")
 
 
 def _add(d, key, value):
@@ -252,21 +316,11 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                 n_rows += 1
 
     # -- reactions (unknowns) and signed incidence P -------------------
+    check_ports(elements, joints, source)
     unknowns, blocks = [], []
     P = {}           # row -> list of (unknown, sign)
-    used_ports = set()
     for j in joints:
-        for end in (j.a, j.b):
-            if end[0] not in by_name:
-                raise ModelError(source, "connect", f"unknown element {end[0]!r} in joint {j.label}")
-            if end[1] not in by_name[end[0]].ports:
-                raise ModelError(source, "connect",
-                                 f"element {end[0]!r} has no port {end[1]!r} (ports: {', '.join(by_name[end[0]].ports)})")
-        ea, eb = by_name[j.a[0]], by_name[j.b[0]]
-        if tuple(ea.dofs) != tuple(eb.dofs):
-            raise ModelError(source, "connect", f"joint {j.label} joins ports with components {ea.dofs} and {eb.dofs}")
-        if j.a == j.b:
-            raise ModelError(source, "connect", f"joint {j.label} joins a port to itself")
+        ea = by_name[j.a[0]]
         first = len(unknowns)
         for d in ea.dofs:
             u = len(unknowns)
@@ -274,22 +328,19 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             P.setdefault(row_of[(j.a[0], j.a[1], d)], []).append((u, 1))
             P.setdefault(row_of[(j.b[0], j.b[1], d)], []).append((u, -1))
         blocks.append((j.label, first, len(ea.dofs)))
-        used_ports.add(j.a)
-        used_ports.add(j.b)
-    for el in elements:
-        for p in el.ports:
-            if (el.name, p) not in used_ports:
-                raise ModelError(source, f"elements.{el.name}.{p}", "port is not connected to anything")
 
     # -- inputs ----------------------------------------------------------
     inputs, input_units, owner = [], [], {}
     for el in elements:
-        for name in el.inputs():
+        names, units = el.inputs(), el.input_units()
+        if len(units) != len(names):
+            raise ModelError(source, f"elements.{el.name}", f"{len(names)} inputs but {len(units)} input units")
+        for name, unit in zip(names, units):
             if name in owner:
                 raise ModelError(source, f"elements.{el.name}", f"input channel {name!r} is also defined by {owner[name]!r}")
             owner[name] = el.name
             inputs.append(name)
-            input_units.append("m" if el.kind == "displacement" else "N")
+            input_units.append(unit)
     col_of = {name: k for k, name in enumerate(inputs)}
 
     n, m = len(unknowns), len(inputs)
@@ -377,7 +428,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
 
     extra = dict(s=s, parameters=tuple(parameters), inputs=tuple(inputs), outputs=tuple(outputs),
                  output_units=tuple(available[o][5] for o in outputs), input_units=tuple(input_units),
-                 functions={k: v for el in elements for k, v in el.numeric_functions().items()})
+                 functions={k: v for el in elements for k, v in el.numeric_functions().items()},
+                 stamps=dict(stamps))
     cond = None
     if numeric is not None:
         (Tn, An, CRn, CXn), names = numeric
