@@ -15,7 +15,6 @@ models.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import sympy as sp

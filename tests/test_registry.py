@@ -162,3 +162,25 @@ def test_one_3d_element_list_two_models():
     tb = b.element_data()["w0"]["tension"]
     # two vertical wires symmetric about the CM: each carries half the body's weight at its bottom end
     assert ta == pytest.approx(2.0 * 9.81 / 2, rel=1e-12) and tb == pytest.approx(2.0 * 3.0 / 2, rel=1e-12)
+
+
+def test_core_never_branches_on_element_type():
+    """model, modelfile, statics, assembly and the mode finder ask elements, never test their type."""
+    import ast
+
+    import e2esus.elements as E
+
+    classes = {n for n in dir(E) if isinstance(getattr(E, n), type) and issubclass(getattr(E, n), E.Element)}
+    pkg = ROOT / "e2esus"
+    for rel in ("model.py", "modelfile.py", "statics.py", "assembly.py", "analysis/modes.py"):
+        tree = ast.parse((pkg / rel).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = {a.name.split(".")[-1] for a in node.names}
+                assert not (names & classes), f"{rel}:{node.lineno} imports element class(es) {names & classes}"
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("isinstance", "hasattr", "type"):
+                text = ast.unparse(node)
+                assert not any(c in text for c in classes), f"{rel}:{node.lineno} tests an element type: {text}"
+                assert not text.startswith("hasattr(el"), f"{rel}:{node.lineno} duck-types an element: {text}"
+            if isinstance(node, ast.Compare) and isinstance(node.left, ast.Attribute) and node.left.attr == "kind":
+                raise AssertionError(f"{rel}:{node.lineno} compares an element's kind: {ast.unparse(node)}")

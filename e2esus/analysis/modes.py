@@ -288,7 +288,6 @@ class _Problem:
         self._zfun = sp.lambdify(syms, [a for _, _, a in self.args], modules="numpy") if self.args else None
         self.ranks = [1] * len(self.args)
         self.n = len(self.asm.unknowns)
-        self.rational_ranks = {}
 
     def with_pvec(self, pvec):
         new = object.__new__(_Problem)
@@ -575,7 +574,7 @@ def _label(model, mode_s, R, shapes, asm, CR):
 
 
 def _null_vectors(T, mult):
-    _, sv, vh = np.linalg.svd(T)
+    vh = np.linalg.svd(T)[2]
     return [vh[-1 - j].conj() for j in range(mult)]
 
 
@@ -623,8 +622,6 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         roots = [(1j * w, m) for w, m in _undamped(prob, w_lo, w_hi, n_grid)]
     else:
         names = _damping_parameters(model, damping)
-        vals = dict(model.parameter_values)
-        vals.update(params or {})
         p0 = model.parameter_vector({**(params or {}), **{n: 0.0 for n in names}})
         prob0 = prob.with_pvec(p0)
         if not names or not _is_real(prob0, w_lo, w_hi):
@@ -658,8 +655,9 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
     for s, mult in roots:
         M = prob.matrices([s])
         T, CR = M["T"][0], M["C_R"][0]
-        if np.isrealobj(s) or s.real == 0:
-            s = complex(0.0, abs(s.imag)) if isinstance(s, complex) else complex(s)
+        s = complex(s)
+        if s.real == 0:
+            s = complex(0.0, abs(s.imag))
         q = abs(s) / (-2 * s.real) if s.real < 0 else math.inf
         if sh is not None:
             R = _null_vectors(T, mult)[0]
