@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
+from importlib.resources import files
 
 import sympy as sp
 
@@ -20,7 +21,7 @@ from .elements import element_types
 from .elements.table import TableContext, is_identifier
 from .errors import ModelError, ParameterError
 
-__all__ = ["load_model", "build_from_dict"]
+__all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
 
 _TOP_KEYS = {"model", "parameters", "derived", "elements", "drives"}
 _MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity"}
@@ -31,7 +32,10 @@ def _read(path):
         with open(path, "rb") as fh:
             raw = fh.read()
     except FileNotFoundError:
-        raise ModelError(path, "file", "no such file") from None
+        hint = ""
+        if os.sep not in path:
+            hint = f" (and no shipped model of that name; shipped: {', '.join(shipped_models()) or 'none'})"
+        raise ModelError(path, "file", f"no such file{hint}") from None
     except IsADirectoryError:
         raise ModelError(path, "file", "is a directory, not a model file") from None
     except OSError as exc:
@@ -214,13 +218,66 @@ def build_from_dict(data, source="<model>", params=None):
     return m
 
 
-def load_model(path, params=None):
-    """Load a model file.
+def _models_dir():
+    return files("e2esus") / "models"
+
+
+def shipped_models():
+    """The models installed with the package.
+
+    Returns
+    -------
+    dict
+        ``{name: (path, one-line description)}``, sorted by name; ``name`` is
+        what :func:`load_model` and every command accept instead of a path.
+    """
+    out = {}
+    d = _models_dir()
+    for entry in sorted(d.iterdir(), key=lambda e: e.name):
+        if not entry.name.endswith(".toml"):
+            continue
+        name = entry.name[:-5]
+        try:
+            desc = tomllib.loads(entry.read_text(encoding="utf-8")).get("model", {}).get("description", "")
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+            desc = ""
+        out[name] = (str(entry), " ".join(str(desc).split()))
+    return out
+
+
+def resolve_model_path(path):
+    """The file behind a model argument: an existing path, or the name of a shipped model.
 
     Parameters
     ----------
     path : str or Path
-        TOML model file (format in the README).
+        A TOML file, or a shipped model's name (``"aligo_quad"``, also with
+        ``.toml``) when no such file exists.
+
+    Returns
+    -------
+    str
+        The path to read.
+    """
+    path = os.fspath(path)
+    if os.path.exists(path) or os.sep in path or (os.altsep and os.altsep in path):
+        return path
+    name = path[:-5] if path.endswith(".toml") else path
+    shipped = _models_dir() / f"{name}.toml"
+    if shipped.is_file():
+        return str(shipped)
+    return path
+
+
+def load_model(path, params=None):
+    """Load a model file, or a model shipped with the package by name.
+
+    Parameters
+    ----------
+    path : str or Path
+        TOML model file (format in the README), or the name of a shipped
+        model (:func:`shipped_models`; ``e2esus models`` lists them) when no
+        file of that name exists.
     params : dict, optional
         Parameter overrides ``{name: value}`` in SI units.
 
@@ -233,7 +290,7 @@ def load_model(path, params=None):
     ModelError
         For any problem with the file, naming the file, key and value.
     """
-    path = os.fspath(path)
+    path = resolve_model_path(path)
     data = _read(path)
     m = build_from_dict(data, source=path, params=params)
     _ = m.assembly  # validate the topology now (unconnected ports, channels)

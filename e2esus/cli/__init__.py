@@ -19,12 +19,12 @@ import sys
 from threadpoolctl import threadpool_limits
 
 from ..errors import E2esusError
-from . import codegen, figures, info, modes, simulate, sweep, tf
+from . import codegen, figures, info, models, modes, simulate, sweep, tf
 
 __all__ = ["main", "build_parser"]
 
 #: Subcommand modules in the order of ``e2esus --help``.
-SUBCOMMANDS = (sweep, tf, info, modes, figures, codegen, simulate)
+SUBCOMMANDS = (sweep, tf, info, modes, figures, codegen, simulate, models)
 
 
 def build_parser():
@@ -34,7 +34,7 @@ def build_parser():
     -------
     argparse.ArgumentParser
         The parser with the subcommands ``sweep``, ``tf``, ``info``,
-        ``modes``, ``figures``, ``codegen`` and ``simulate``, in that order;
+        ``modes``, ``figures``, ``codegen``, ``simulate`` and ``models``, in that order;
         the parsed arguments carry the subcommand's function as ``func``.
     """
     p = argparse.ArgumentParser(prog="e2esus", description="Frequency-domain mechanics of suspensions.")

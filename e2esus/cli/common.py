@@ -112,7 +112,7 @@ def add_model_args(parser: argparse.ArgumentParser):
     parser : argparse.ArgumentParser
         The parser of one subcommand; modified in place.
     """
-    parser.add_argument("model", help="model file (TOML)")
+    parser.add_argument("model", help="model file (TOML), or the name of a shipped model (see e2esus models)")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",
                         help="override a parameter (SI units); repeatable")
     parser.add_argument("--plugin", action="append", metavar="FILE_OR_MODULE",

@@ -49,7 +49,7 @@ def register(subparsers):
     fg = subparsers.add_parser("figures", help="recompute the seed's figures (PNG) and write index.html")
     fg.add_argument("--out", required=True, help="output directory")
     fg.add_argument("--only", action="append", metavar="N", help="figure number (repeatable; default all)")
-    fg.add_argument("--models", default=None, help="directory of the model files (default: ./models)")
+    fg.add_argument("--models", default=None, help="directory of the model files (default: the shipped models)")
     fg.add_argument("--backend", default="compiled", choices=["compiled", "casadi", "numpy"])
     fg.add_argument("--quiet", action="store_true", help="print nothing on success")
     fg.set_defaults(func=cmd_figures)
