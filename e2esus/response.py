@@ -12,8 +12,19 @@ import numpy as np
 __all__ = ["FrequencyResponse", "atomic_write"]
 
 
+def _umask():
+    """The process umask (read without changing it for longer than the call)."""
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
 def atomic_write(path, writer, mode="w", **open_kw):
     """Write a file through a temporary name in the same directory, then rename.
+
+    The file gets the permissions any other tool would give it: those of
+    the file it replaces, or ``0666`` minus the umask for a new file (the
+    temporary file's private ``0600`` is not kept).
 
     Parameters
     ----------
@@ -30,6 +41,11 @@ def atomic_write(path, writer, mode="w", **open_kw):
     try:
         with os.fdopen(fd, mode, **open_kw) as fh:
             writer(fh)
+        try:
+            perm = os.stat(path).st_mode & 0o7777
+        except FileNotFoundError:
+            perm = 0o666 & ~_umask()
+        os.chmod(tmp, perm)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
