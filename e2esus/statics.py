@@ -61,6 +61,8 @@ resolved element is a new object.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import sympy as sp
 
@@ -393,8 +395,31 @@ class AuxParameters:
         if abs(res[bad]) > 1e-8 * scale:
             raise ParameterError(self.source, "statics",
                                  f"the geometry is not an equilibrium: {st['labels'][bad]} is off by {res[bad]:.3g}")
-        for name, tv in zip(st["wires"], t):
+        for i, (name, tv) in enumerate(zip(st["wires"], t)):
             if not tv > 0:
-                raise ParameterError(self.source, f"elements.{name}",
-                                     f"the wire would have to push (tension {tv:.3g} N) in this geometry")
+                raise ParameterError(self.source, f"elements.{name}", self._push_message(name, tv, i, G, t, W, scale))
         return [float(v) for v in t]
+
+    def _push_message(self, name, tv, i, G, t, W, scale):
+        """Why wire ``name`` cannot hold: the net force and torque on the body it holds with the wire slack."""
+        slack = t.copy()
+        slack[i] = 0.0
+        res = G @ slack - W
+        net = {}
+        for label, r in zip(self._statics["labels"], res):
+            m = re.match(r"(force|torque) balance of '(.+)' \((.)\)", label)
+            if m:
+                net.setdefault(m.group(2), {"force": [0.0] * 3, "torque": [0.0] * 3})[m.group(1)]["xyz".index(m.group(3))] = r
+        held = [b for b in net if any(abs(G[k, i]) > 0 for k, lbl in enumerate(self._statics["labels"])
+                                      if f"'{b}'" in lbl)]
+        if not held:
+            return f"the wire would have to push (tension {tv:.3g} N) in this geometry"
+        body = max(held, key=lambda b: max(map(abs, net[b]["force"] + net[b]["torque"])))
+        f, n = net[body]["force"], net[body]["torque"]
+        fmt = ", ".join
+        if max(map(abs, f + n)) <= 1e-8 * scale:
+            return (f"carries no load in this geometry (tension {tv:.3g} N): {body!r} is balanced without it, "
+                    "and a slack wire cannot hold it; move the wire's ends or give its tension")
+        return (f"{body!r} is not in equilibrium: with this wire slack the net static force on it is "
+                f"[{fmt(f'{v:.3g}' for v in f)}] N and the torque [{fmt(f'{v:.3g}' for v in n)}] N m, "
+                f"which the wire could only balance by pushing (tension {tv:.3g} N)")

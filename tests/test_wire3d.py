@@ -119,3 +119,13 @@ def test_non_equilibrium_geometry_is_reported():
         _hang([0.2, 0, 1.0], [[0, 0, 0]])
     with pytest.raises(ParameterError, match="push"):
         _hang([0, 0, -1.0], [[0, 0, 0]])
+
+
+def test_slack_wire_and_unbalanced_body_are_named():
+    # the mass hangs right under the second top: the first wire would carry nothing (tension ~1e-13)
+    with pytest.raises(ParameterError, match=r"elements\.w0: carries no load.*'bob' is balanced without it"):
+        _hang([0.3, 0, 1.0], [[0, 0, 0], [0.3, 0, 0]])
+    # above its support: not in equilibrium, with the net force on it (its weight, 2 kg x 9.8 m/s^2 along +z)
+    with pytest.raises(ParameterError, match=r"'bob' is not in equilibrium: .*net static force on it is "
+                                             r"\[0, 0, 19.6\] N.*pushing \(tension -19.6 N\)"):
+        _hang([0, 0, -1.0], [[0, 0, 0]])
