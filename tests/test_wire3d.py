@@ -129,3 +129,20 @@ def test_slack_wire_and_unbalanced_body_are_named():
     with pytest.raises(ParameterError, match=r"'bob' is not in equilibrium: .*net static force on it is "
                                              r"\[0, 0, 19.6\] N.*pushing \(tension -19.6 N\)"):
         _hang([0, 0, -1.0], [[0, 0, 0]])
+
+
+def test_wire3d_count_is_a_bundle_of_identical_wires(models_dir, tmp_path):
+    """count = 2 wires of half the cross-section (radius / sqrt 2) are the same member as one wire."""
+    text = (models_dir / "double_pendulum_3d.toml").read_text()
+    one = load_model(models_dir / "double_pendulum_3d.toml")
+    bundle_text = text.replace('name = "wire1"\ntype = "wire3d"\nradius = "wire_radius"',
+                               'name = "wire1"\ntype = "wire3d"\ncount = 2\nradius = "wire_radius/sqrt(2)"')
+    assert bundle_text != text
+    (tmp_path / "bundle.toml").write_text(bundle_text)
+    two = load_model(tmp_path / "bundle.toml")
+    f = np.geomspace(0.1, 300.0, 400)
+    H1, H2 = (m.frequency_response(f, backend="numpy") for m in (one, two))
+    assert np.max(np.abs(H1 - H2)) <= 1e-12 * np.max(np.abs(H1))
+    d1, d2 = one.element_data()["wire1"], two.element_data()["wire1"]
+    assert d2["count"] == 2 and d2["tension"] == pytest.approx(d1["tension"] / 2, rel=1e-13)
+    assert d2["wave_speed_transverse"] == pytest.approx(d1["wave_speed_transverse"], rel=1e-13)

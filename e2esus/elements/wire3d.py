@@ -47,6 +47,24 @@ statics of the whole model unless given.  Checks: for ``gamma = 0`` every
 compliance is real on ``s = i omega``; the static stretch stiffness is
 ``Y/l`` and the transverse one ``T/l``; the transverse violin modes of a wire
 clamped at both ends are at ``n a/(2 l)``.
+
+Length and axial stiffness
+--------------------------
+``l`` is the distance between the wire's two end positions in the
+equilibrium geometry, i.e. the *stretched* length under the static tension:
+the model gives positions at equilibrium, and the linearised dynamics is
+about that state.  The longitudinal compliance uses ``Y = E A`` with the
+cross-section as given (unstrained), so the static stretch stiffness is
+``E A / l``.  Referring it to the unstretched length ``l_0 = l/(1 + t/(E A))``
+instead would change it by the static strain ``t/(E A)`` (1e-3 for the LOS
+wire, 3e-3 for a silica fibre), an effect of second order in the
+linearisation, like the change of ``A`` under strain; the code keeps the
+first-order, consistent convention.
+
+``count`` identical wires in parallel (a bundle at one attachment) act as
+one member with ``count`` times the tension, linear density and axial
+stiffness; wave speeds are unchanged, and :attr:`tension` stays the
+tension of one wire.
 """
 
 from __future__ import annotations
@@ -79,7 +97,9 @@ class Wire3D(Element):
         (transverse) and ``z'`` (longitudinal) components; one value is used
         for all three.
     tension : sympy expression, optional
-        Tension in N; default: from the statics of the model.
+        Tension of one wire in N; default: from the statics of the model.
+    count : int
+        Number of identical wires in parallel.
 
     Notes
     -----
@@ -95,6 +115,7 @@ class Wire3D(Element):
         *WIRE_KEYS,
         Key("youngs_modulus", "Pa", "Young's modulus", sign=">0"),
         Key("axial_stiffness", "N", "axial stiffness", sign=">0"),
+        Key("count", "", "number of identical wires in parallel", default=1),
         Key("gamma_over_rho", "1/s", "gamma_over_rho (all three components)", default=0, sign=">=0"),
         Key("gamma_over_rho_x", "1/s", "gamma_over_rho_x", sign=">=0"),
         Key("gamma_over_rho_y", "1/s", "gamma_over_rho_y", sign=">=0"),
@@ -115,10 +136,14 @@ class Wire3D(Element):
             Y = area * ctx.value(table, "youngs_modulus")
         g0 = table.get("gamma_over_rho", 0)
         gammas = [ctx.value(table, f"gamma_over_rho_{c}", default=g0) for c in "xyz"]
-        return cls(name, rho, Y, gammas, tension=ctx.value(table, "tension"))
+        return cls(name, rho, Y, gammas, tension=ctx.value(table, "tension"),
+                   count=ctx.integer(table, "count", default=1, what="count"))
 
-    def __init__(self, name, linear_density, axial_stiffness, gamma_over_rho=0, tension=None):
+    def __init__(self, name, linear_density, axial_stiffness, gamma_over_rho=0, tension=None, count=1):
         super().__init__(name)
+        if isinstance(count, bool) or int(count) != count or count < 1:
+            raise ValueError(f"count must be a positive integer, got {count!r}")
+        self.count = int(count)
         self.rho = sp.sympify(linear_density)
         self.axial_stiffness = sp.sympify(axial_stiffness)
         if isinstance(gamma_over_rho, (list, tuple)):
@@ -171,7 +196,7 @@ class Wire3D(Element):
     def mass(self):
         if self.length is None:
             raise ValueError(f"wire {self.name!r} has no geometry yet")
-        return self.rho * self.length
+        return self.count * self.rho * self.length
 
     # -- statics: a tension member ------------------------------------------------
     def statics_member(self):
@@ -187,11 +212,12 @@ class Wire3D(Element):
         top body carries ``t`` plus the member's own weight.
         """
         up = -self.direction
-        return {"bottom": self.tension * up, "top": -self.tension * up + self.mass() * g * EZ}
+        t = self.count * self.tension
+        return {"bottom": t * up, "top": -t * up + self.mass() * g * EZ}
 
     def axial_compliance(self):
         """Static stretch compliance ``l / (E A)`` (m/N), for statically indeterminate load sharing."""
-        return self.length / self.axial_stiffness
+        return self.length / (self.count * self.axial_stiffness)
 
     # -- description ------------------------------------------------------------------
     def info(self, num):
@@ -199,6 +225,7 @@ class Wire3D(Element):
         length = num(self.length)
         return {
             "length": length,
+            "count": self.count,
             "direction": [num(c) for c in self.direction],
             "tension": num(self.tension),
             "linear_density": num(self.rho),
@@ -212,9 +239,10 @@ class Wire3D(Element):
     # -- modes --------------------------------------------------------------------------
     def mode_energy(self, sub, numeric_Y):
         S = sp.Dummy("s")
-        stiff = (self.tension, self.tension, self.axial_stiffness)
-        sps = [sp.sqrt((S**2 + g * S) * self.rho / k) for g, k in zip(self.gammas, stiff)]
-        vals = sps + list(stiff) + [self.rho, self.length] + list(self.rotation)
+        n = self.count
+        stiff = (n * self.tension, n * self.tension, n * self.axial_stiffness)
+        sps = [sp.sqrt((S**2 + g * S) * n * self.rho / k) for g, k in zip(self.gammas, stiff)]
+        vals = sps + list(stiff) + [n * self.rho, self.length] + list(self.rotation)
         fun = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
 
         def energy(s, F, y):
@@ -257,8 +285,9 @@ class Wire3D(Element):
         """``pair(s, K, rho, gamma/rho, l)`` for the axes ``x', y'`` (``K = T``) and ``z'`` (``K = E A``):
         the two lists of its two results."""
         self._need()
-        stiff = (self.tension, self.tension, self.axial_stiffness)
-        first, second = zip(*(pair(s, stiff[k], self.rho, self.gammas[k], self.length) for k in range(3)))
+        n = self.count
+        stiff = (n * self.tension, n * self.tension, n * self.axial_stiffness)
+        first, second = zip(*(pair(s, stiff[k], n * self.rho, self.gammas[k], self.length) for k in range(3)))
         return list(first), list(second)
 
     def conditioned_stamp(self, s):
