@@ -336,8 +336,27 @@ class Model:
             return H[:, oi, :][:, :, ii]
         return self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
 
-    def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
-        """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names."""
+    def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1, grid="exact"):
+        """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies, Hz.
+        outputs, inputs, backend, params, threads
+            As for :meth:`frequency_response`.
+        grid : {"exact", "resonances"}
+            ``"exact"``: evaluate at ``f``; ``"resonances"``: also at points
+            around every resonance inside ``f``'s range (found by the mode
+            finder, :func:`e2esus.analysis.grid.refine_around_resonances`),
+            marked in :attr:`FrequencyResponse.added`, so that sharp peaks
+            are resolved.
+
+        Returns
+        -------
+        FrequencyResponse
+        """
+        f, added = self._grid(f, grid, params)
         H = self.frequency_response(f, outputs, inputs, backend=backend, params=params, threads=threads)
         outs = [self.outputs[i] for i in self._index(outputs, "output")]
         ins = [self.inputs[i] for i in self._index(inputs, "input")]
@@ -346,8 +365,18 @@ class Model:
             f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=ins,
             output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],
             input_units=[asm.input_units[asm.inputs.index(i)] for i in ins],
-            parameters=self._merged(params), model=self.name,
+            parameters=self._merged(params), model=self.name, added=added,
         )
+
+    def _grid(self, f, grid, params):
+        if grid == "exact":
+            return f, None
+        if grid != "resonances":
+            raise ValueError(f"grid must be 'exact' or 'resonances', got {grid!r}")
+        from .analysis.grid import refine_around_resonances
+
+        f, added, _ = refine_around_resonances(self, f, params=params)
+        return f, added
 
     def modes(self, fmin=0.1, fmax=1000.0, params=None, damping=None, shapes=True):
         """Resonances between ``fmin`` and ``fmax`` (Hz): zeros of ``det T(s)``.
@@ -428,9 +457,13 @@ class Model:
         out = H @ Wm
         return out[:, :, 0] if single else out
 
-    def drive_sweep(self, f, drives, outputs=None, backend="compiled", params=None, threads=1):
-        """Like :meth:`drive_response` but returns a :class:`FrequencyResponse` whose inputs are the drives."""
+    def drive_sweep(self, f, drives, outputs=None, backend="compiled", params=None, threads=1, grid="exact"):
+        """Like :meth:`drive_response` but returns a :class:`FrequencyResponse` whose inputs are the drives.
+
+        ``grid`` as for :meth:`sweep`.
+        """
         names = [drives] if isinstance(drives, str) else list(drives)
+        f, added = self._grid(f, grid, params)
         H = self.drive_response(f, names, outputs, backend=backend, params=params, threads=threads)
         outs = [self.outputs[i] for i in self._index(outputs, "output")]
         asm = self.assembly
@@ -441,7 +474,7 @@ class Model:
         return FrequencyResponse(
             f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=names,
             output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],
-            input_units=units, parameters=self._merged(params), model=self.name,
+            input_units=units, parameters=self._merged(params), model=self.name, added=added,
         )
 
     def __repr__(self):

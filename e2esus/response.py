@@ -81,6 +81,8 @@ class FrequencyResponse:
     input_units: list = field(default_factory=list)
     parameters: dict = field(default_factory=dict)
     model: str = ""
+    #: True for frequencies added to the user's grid around resonances (``None``: all the user's)
+    added: np.ndarray | None = None
 
     def __getitem__(self, key):
         """``resp[output, input]`` -> complex array over frequency."""
@@ -112,24 +114,30 @@ class FrequencyResponse:
     def to_csv(self, path):
         """Write a long-format CSV.
 
-        Columns: ``f_hz, output, input, unit, magnitude, phase_deg, real, imag``;
-        one row per frequency and channel pair.
+        Columns: ``f_hz, output, input, unit, magnitude, phase_deg, real, imag, added``;
+        one row per frequency and channel pair.  ``added`` is 1 on rows at
+        frequencies added around resonances (:attr:`added`), 0 on the
+        user's grid.
         """
+        added = np.zeros(len(self.f), dtype=bool) if self.added is None else np.asarray(self.added, dtype=bool)
+
         def w(fh):
             wr = csv.writer(fh)
-            wr.writerow(["f_hz", "output", "input", "unit", "magnitude", "phase_deg", "real", "imag"])
+            wr.writerow(["f_hz", "output", "input", "unit", "magnitude", "phase_deg", "real", "imag", "added"])
             for oi, o in enumerate(self.outputs):
                 for ii, i in enumerate(self.inputs):
                     h = self.H[:, oi, ii]
                     u = self.unit(o, i)
-                    for fk, hk in zip(self.f, h):
+                    for fk, hk, ak in zip(self.f, h, added):
                         wr.writerow([repr(float(fk)), o, i, u, repr(float(abs(hk))),
-                                     repr(float(np.degrees(np.angle(hk)))), repr(float(hk.real)), repr(float(hk.imag))])
+                                     repr(float(np.degrees(np.angle(hk)))), repr(float(hk.real)), repr(float(hk.imag)),
+                                     int(ak)])
         atomic_write(path, w, newline="")
 
     def to_npz(self, path):
         """Write ``f``, ``H``, ``outputs``, ``inputs`` and units to a ``.npz`` file."""
         def w(fh):
+            added = np.zeros(len(self.f), dtype=bool) if self.added is None else np.asarray(self.added, dtype=bool)
             np.savez(fh, f=self.f, H=self.H, outputs=np.array(self.outputs), inputs=np.array(self.inputs),
-                     output_units=np.array(self.output_units), input_units=np.array(self.input_units))
+                     output_units=np.array(self.output_units), input_units=np.array(self.input_units), added=added)
         atomic_write(path, w, mode="wb")
