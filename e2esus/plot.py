@@ -14,8 +14,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["BodePlot", "SignedPlot", "ErrorPlot", "StructurePlot", "bode_plot", "signed_plot", "error_plot",
-           "structure_plot", "mark_modes", "save_figure"]
+__all__ = [
+    "ZERO_FLOOR",
+    "ZERO_PEAK_FLOOR",
+    "BodePlot",
+    "ErrorPlot",
+    "SignedPlot",
+    "StructurePlot",
+    "bode_phase",
+    "bode_plot",
+    "error_plot",
+    "mark_modes",
+    "rounding_zeros",
+    "save_figure",
+    "signed_plot",
+    "structure_plot",
+]
 
 
 def _pyplot():
@@ -28,6 +42,22 @@ def _pyplot():
     return plt
 
 
+#: Default rounding floor of :func:`bode_plot` (relative, dimensionless); see :func:`rounding_zeros`.
+ZERO_FLOOR = 1e-12
+#: A response zero to rounding also peaks at most this fraction of the largest peak (see :func:`rounding_zeros`).
+ZERO_PEAK_FLOOR = 1e-6
+
+#: A wrapped phase within this many degrees above -180 is drawn at +180: a real negative response whose
+#: imaginary part is rounding noise (|Im H / Re H| ~ 1e-14 is ~1e-12 deg) must not flicker between -180 and +180;
+#: 1e-9 deg is |Im H / Re H| = 1.7e-11, far below the phase a physical damping leaves (the damped double
+#: pendulum's driving point sits 4e-7...1e-5 deg above -180 at high frequency: it stays at -180).
+PHASE_SNAP_DEG = 1e-9
+
+_QUANTITY = {"m": "displacement", "rad": "rotation", "N": "force"}
+#: output units that compare with one another in :func:`rounding_zeros` (1 rad counted as 1 m)
+_COMMENSURATE = {"m": "motion", "rad": "motion"}
+
+
 @dataclass
 class BodePlot:
     """Result of :func:`bode_plot`.
@@ -36,14 +66,45 @@ class BodePlot:
     ----------
     figure : matplotlib.figure.Figure
     axes : tuple of Axes
-        ``(magnitude_axes, phase_axes)``.
+        ``(magnitude, phase)`` axes of every unit group in turn:
+        ``(mag_0, phase_0, mag_1, phase_1, ...)``.  With one unit group this is
+        ``(magnitude_axes, phase_axes)`` as before.
     lines : dict
-        ``{(output, input): (magnitude_line, phase_line)}``.
+        ``{(output, input): (magnitude_line, phase_line)}`` of the drawn pairs.
+    groups : dict
+        ``{unit: (magnitude_axes, phase_axes)}``, one entry per unit group
+        (e.g. ``"m/m"``, ``"m/N"``, ``"rad/m"``), in drawing order.
+    zero : list of (str, str)
+        ``(output, input)`` pairs found zero to rounding (not drawn), in the
+        order of ``pairs``; see :func:`rounding_zeros`.
+    phase : dict
+        ``{(output, input): ndarray}`` phase in degrees at ``resp.f`` as drawn
+        (wrapped or unwrapped; NaN where ``H = 0``).  The phase lines hold the
+        same values with NaN breaks inserted at the wrap jumps.
+    note : matplotlib.text.Text or None
+        The "zero to rounding" note, if any pair was zero.
+    zero_floor : float or None
+        The rounding floor used.
     """
 
     figure: object
     axes: tuple
     lines: dict = field(default_factory=dict)
+    groups: dict = field(default_factory=dict)
+    zero: list = field(default_factory=list)
+    phase: dict = field(default_factory=dict)
+    note: object = None
+    zero_floor: object = None
+
+    @property
+    def magnitude_axes(self):
+        """Magnitude axes, one per unit group (list)."""
+        return [g[0] for g in self.groups.values()]
+
+    @property
+    def phase_axes(self):
+        """Phase axes, one per unit group (list)."""
+        return [g[1] for g in self.groups.values()]
 
 
 def _unit_label(units):
@@ -51,62 +112,378 @@ def _unit_label(units):
     return units[0] if len(units) == 1 else ", ".join(units)
 
 
-def bode_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {input}", xscale="log"):
-    """Bode plot: log-log magnitude and phase (degrees) against frequency (Hz).
+def _output_unit(resp, output):
+    return resp.output_units[resp.outputs.index(output)] if resp.output_units else "m"
+
+
+def rounding_zeros(resp, zero_floor=ZERO_FLOOR, pairs=None):
+    """Channel pairs whose response is zero to rounding.
+
+    A pair ``(output, input)`` is compared with the largest ``|H|`` of the
+    same input among all outputs of the same unit (``m/m`` with ``m/m``,
+    ``rad/N`` with ``rad/N``, ...).  It is zero when both
+
+    * at half the frequencies or more its ratio to that largest response
+      *at the same frequency* is at most ``zero_floor`` (the median ratio),
+    * and its peak over the sweep is at most :data:`ZERO_PEAK_FLOOR` (1e-6)
+      of the largest peak.
+
+    A whole unit group is zero by the same test against the largest response
+    of the same input in a commensurate unit (rotations and displacements,
+    1 rad counted as 1 m): e.g. every rotation of a mirror driven along z,
+    whose only nonzero responses are displacements.  Exact zeros are zero for
+    any floor.
+
+    Why two conditions: rounding grows near an undamped pole -- on a grid
+    refined to 1e-6 (relative) around the LOS mirror's undamped modes, the
+    outputs that vanish by symmetry reach 1e-2 of the largest response at a
+    few samples (peak ratio up to 1e-7), so "the whole response below the
+    floor" would miss them; their median ratio stays below 2e-15.  A deep
+    isolation chain, on the other hand, is genuinely 1e-18 of its top stage
+    over most of the band (the nine-stage chain's bottom mass has median
+    ratio 7e-18) but peaks as high as the top stage at its resonances: the
+    peak condition keeps it.
 
     Parameters
     ----------
     resp : FrequencyResponse
-        The computed response.
+        The computed response.  Every output of it enters the reference, not
+        only the pairs asked for: a sweep of the symmetric outputs alone has
+        nothing to compare them with.
+    zero_floor : float or None
+        Relative floor (dimensionless).  The default ``1e-12`` is ~4500 times
+        the double-precision epsilon (2.2e-16): the median ratios of the LOS
+        mirror's symmetric zeros are 1e-18...2e-15, i.e. rounding amplified
+        by the solve's condition number, leaving 2.5 decades of margin, while
+        genuine cross-couplings there are above 1e-3.  ``None`` or ``0`` finds
+        exact zeros only.
+    pairs : list of (str, str), optional
+        Pairs to classify; default all.
+
+    Returns
+    -------
+    list of (str, str)
+        The zero pairs, in the order of ``pairs``.
+    """
+    if pairs is None:
+        pairs = list(resp.pairs())
+    floor = float(zero_floor) if zero_floor else 0.0
+    with np.errstate(invalid="ignore", over="ignore"):
+        mag = np.abs(resp.H)
+    units = [_output_unit(resp, o) for o in resp.outputs]
+    kinds = [_COMMENSURATE.get(u, u) for u in units]
+    zero, cache = [], {}
+
+    def small(a, ref):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(ref > 0, a / ref, 0.0)
+        return np.median(ratio) <= floor and a.max() <= ZERO_PEAK_FLOOR * ref.max()
+
+    for out, inp in pairs:
+        oi, ii = resp.outputs.index(out), resp.inputs.index(inp)
+        col = mag[:, :, ii]
+        a = col[:, oi]
+        if not np.any(a[np.isfinite(a)] > 0):
+            zero.append((out, inp))               # exactly zero (or no finite sample)
+            continue
+        if floor == 0.0:
+            continue
+        if ii not in cache:
+            keep = np.all(np.isfinite(col), axis=1)  # a sample on a pole says nothing about rounding
+            cache[ii] = col[keep]
+        c = cache[ii]
+        if not len(c):
+            continue
+        by_unit = c[:, [k for k, u in enumerate(units) if u == units[oi]]].max(axis=1)
+        by_kind = c[:, [k for k, q in enumerate(kinds) if q == kinds[oi]]].max(axis=1)
+        if small(c[:, oi], by_unit) or small(by_unit, by_kind):
+            zero.append((out, inp))
+    return zero
+
+
+def _wrap_deg(deg, start=-180.0):
+    """Degrees into ``(start, start + 360]``, values within :data:`PHASE_SNAP_DEG` of ``start`` moved to the top."""
+    top = start + 360.0
+    w = top - np.mod(top - deg, 360.0)
+    return np.where(w < start + PHASE_SNAP_DEG, top, w)
+
+
+def _wrap_arg(wrap_phase):
+    """``wrap_phase`` as ``True``, ``False`` or a float (degrees); anything else is a ``ValueError``."""
+    if isinstance(wrap_phase, (bool, np.bool_)):
+        return bool(wrap_phase)
+    if isinstance(wrap_phase, (int, float, np.integer, np.floating)):
+        return float(wrap_phase)
+    raise ValueError(f"wrap_phase must be a bool or a float (degrees), got {wrap_phase!r}")
+
+
+def bode_phase(h, wrap_phase=True):
+    """Phase of a response in degrees, wrapped or unwrapped.
+
+    Parameters
+    ----------
+    h : array_like of complex
+        Response over increasing frequency.
+    wrap_phase : bool or float
+        ``True``: wrapped to (-180, 180]; a real negative ``H`` (rounding-level
+        ``Im H``) is +180.  ``False``: unwrapped, continuous, starting from the
+        wrapped value of the first sample.  A float ``w``: unwrapped, then
+        every value below ``w`` raised by multiples of 360 (as
+        ``control.bode_plot(wrap_phase=w)``).
+
+    Returns
+    -------
+    ndarray
+        Degrees; NaN where ``H`` is zero or not finite.
+
+    Notes
+    -----
+    An undamped response is real: its phase jumps by 180 degrees at every
+    sign change, and whether the jump goes up or down is set by rounding
+    noise in ``Im H`` -- ``np.unwrap`` then random-walks (to +1800 degrees
+    over the violin modes of a pendulum, as if non-causal).  Here a jump of
+    180 degrees (within 1e-6 rad) is resolved from the magnitude around it,
+    as an infinitesimal damping would: a peak (pole) turns the phase by -180,
+    a dip (zero, taken minimum-phase) by +180.  Other jumps are unwrapped the
+    short way (``np.unwrap``).
+    """
+    wrap_phase = _wrap_arg(wrap_phase)
+    h = np.asarray(h)
+    mag = np.abs(h)
+    ok = np.isfinite(mag) & (mag > 0)
+    out = np.full(h.shape, np.nan)
+    wrapped = _wrap_deg(np.degrees(np.angle(h[ok])))
+    if wrap_phase is True:
+        out[ok] = wrapped
+        return out
+    phi = np.radians(wrapped)
+    if phi.size > 1:
+        d = np.diff(phi)
+        d = np.pi - np.mod(np.pi - d, 2 * np.pi)         # (-pi, pi]
+        logm = np.log(mag[ok])
+        n = phi.size
+        for k in np.nonzero(np.abs(np.abs(d) - np.pi) < 1e-6)[0]:
+            bump = logm[k] + logm[k + 1] - logm[max(k - 1, 0)] - logm[min(k + 2, n - 1)]
+            if bump > 0:
+                d[k] = -np.pi
+            elif bump < 0:
+                d[k] = np.pi
+        phi = phi[0] + np.concatenate(([0.0], np.cumsum(d)))
+    deg = np.degrees(phi)
+    if wrap_phase is not False:
+        deg = deg + 360.0 * np.maximum(0.0, np.ceil((float(wrap_phase) - deg) / 360.0))
+    out[ok] = deg
+    return out
+
+
+def _break_wraps(f, ph):
+    """Insert NaN points where consecutive phases differ by more than 180 degrees (a wrap, not a response)."""
+    with np.errstate(invalid="ignore"):
+        jumps = np.nonzero(np.abs(np.diff(ph)) > 180.0 + 1e-6)[0]   # a sign change (180 + noise) is drawn
+    if not len(jumps):
+        return f, ph
+    fm = np.sqrt(f[jumps] * f[jumps + 1]) if np.all(f > 0) else 0.5 * (f[jumps] + f[jumps + 1])
+    return np.insert(f, jumps + 1, fm), np.insert(ph, jumps + 1, np.nan)
+
+
+def _phase_axis(ax, values, wrap_phase):
+    """Phase limits and ticks (multiples of 45 or 90 degrees)."""
+    from matplotlib.ticker import MultipleLocator
+
+    ax.set_ylabel("phase [deg]")
+    if wrap_phase is True:
+        ax.set_ylim(-195.0, 195.0)
+        ax.yaxis.set_major_locator(MultipleLocator(90.0))
+        ax.yaxis.set_minor_locator(MultipleLocator(45.0))
+        return
+    v = np.concatenate([np.ravel(x) for x in values]) if values else np.zeros(1)
+    v = v[np.isfinite(v)]
+    lo, hi = (float(v.min()), float(v.max())) if v.size else (0.0, 0.0)
+    step = next((s for s in (45.0, 90.0, 180.0, 360.0, 720.0) if (hi - lo) / s <= 6), 90.0 * np.ceil((hi - lo) / 540))
+    lo_t, hi_t = step * np.floor(lo / step + 1e-9), step * np.ceil(hi / step - 1e-9)
+    if hi_t - lo_t < 2 * step:
+        lo_t, hi_t = lo_t - step / 2, hi_t + step / 2
+    pad = 0.04 * (hi_t - lo_t)
+    ax.set_ylim(lo_t - pad, hi_t + pad)
+    ax.yaxis.set_major_locator(MultipleLocator(step))
+    if step >= 90.0:
+        ax.yaxis.set_minor_locator(MultipleLocator(step / 2))
+
+
+def _group_title(unit):
+    o, _, i = unit.partition("/")
+    if o in _QUANTITY and i in _QUANTITY:
+        return f"{unit}: {_QUANTITY[o]} per {_QUANTITY[i]}"
+    return unit
+
+
+def _bode_axes(plt, n):
+    """A new figure with ``n`` (magnitude, phase) column pairs, two columns at most, all frequency axes shared."""
+    ncols = 1 if n <= 1 else 2
+    nrows = max(1, -(-n // ncols))
+    size = (8.0, 6.5) if n <= 1 else (6.2 * ncols, 5.6 * nrows)
+    fig = plt.figure(figsize=size, layout="constrained")
+    gs = fig.add_gridspec(2 * nrows, ncols, height_ratios=[2, 1] * nrows)
+    pairs, first = [], None
+    for g in range(max(n, 1)):
+        r, c = divmod(g, ncols)
+        axm = fig.add_subplot(gs[2 * r, c], sharex=first)
+        first = first or axm
+        axp = fig.add_subplot(gs[2 * r + 1, c], sharex=first)
+        axm.tick_params(labelbottom=False)
+        pairs.append((axm, axp))
+    return fig, pairs
+
+
+def _user_axes(ax, n, units):
+    flat = []
+    for a in ax:
+        flat.extend(a if isinstance(a, (tuple, list, np.ndarray)) else [a])
+    if len(flat) != 2 * max(n, 1):
+        raise ValueError(f"the responses fall into {n} unit group(s) ({', '.join(units)}), which need {2 * n} axes "
+                         f"(a magnitude and a phase axes each), got {len(flat)}; pass ax=[(mag, phase), ...] "
+                         "or choose pairs= of one unit")
+    return [(flat[2 * k], flat[2 * k + 1]) for k in range(max(n, 1))]
+
+
+def _zero_note(zero, pairs, floor, width=130):
+    """``zero to rounding (...): input A: o1, o2; input B: o3`` wrapped to ``width`` characters."""
+    import textwrap
+
+    by_input = {}
+    for o, i in zero:
+        by_input.setdefault(i, []).append(o)
+    head = "zero to rounding"
+    if floor:
+        head += f" (|H| <= {floor:.0e} x largest of the same input and unit)"
+    body = "; ".join(f"input {i}: {', '.join(outs)}" for i, outs in by_input.items())
+    return textwrap.fill(f"{head}, {body}" if len(by_input) == 1 else f"{head}: {body}", width)
+
+
+def bode_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {input}", xscale="log",
+              wrap_phase=True, zero_floor=ZERO_FLOOR):
+    """Bode plot: log-log magnitude and phase (degrees) against frequency (Hz), one axes pair per unit.
+
+    Responses of different units (``m/m``, ``m/N``, ``rad/m``, ``rad/N``)
+    never share an axis: each unit group gets its own magnitude and phase
+    axes (side by side, two columns at most), its magnitude axis labelled
+    with the unit.  Pairs zero to rounding (see :func:`rounding_zeros`) are
+    not drawn; they are listed in a note on the figure and in
+    :attr:`BodePlot.zero`.
+
+    Parameters
+    ----------
+    resp : FrequencyResponse
+        The computed response (nothing is recomputed).
     pairs : list of (str, str), optional
         ``(output, input)`` pairs to draw; default all.
-    ax : (Axes, Axes), optional
-        Magnitude and phase axes to draw into.
+    ax : sequence of Axes, optional
+        Axes to draw into: ``(magnitude, phase)`` for one unit group, or
+        ``[(mag_0, phase_0), (mag_1, phase_1), ...]`` (or the flat sequence)
+        for several, in order of first appearance in ``pairs``.  A mismatch
+        raises ``ValueError``.
     title : str, optional
-        Figure title (default: the model name).
+        Title (default: the model name): of the magnitude axes for one unit
+        group, of the figure for several (each column then titled with its
+        unit).
     label_fmt : str
         Legend label format with ``{output}`` and ``{input}``.
     xscale : {"log", "linear"}
         Frequency axis scale (``"linear"`` for zooms on one resonance).
+    wrap_phase : bool or float
+        ``True`` (default): phase wrapped to (-180, 180], ticks every 90
+        degrees.  ``False``: unwrapped (sign changes of an undamped response
+        turned by -180 at poles, +180 at zeros; see :func:`bode_phase`).  A
+        float: unwrapped, then raised by multiples of 360 to lie at or above
+        it (python-control's convention).
+    zero_floor : float or None
+        Rounding floor relative to the largest response of the same input and
+        unit (default :data:`ZERO_FLOOR` = 1e-12, see
+        :func:`rounding_zeros`); ``None`` or ``0`` draws everything but exact
+        zeros.
 
     Returns
     -------
     BodePlot
     """
     plt = _pyplot()
+    wrap_phase = _wrap_arg(wrap_phase)
     if pairs is None:
         pairs = list(resp.pairs())
-    if ax is None:
-        fig, (axm, axp) = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5),
-                                       gridspec_kw={"height_ratios": [2, 1]}, constrained_layout=True)
+    pairs = [tuple(p) for p in pairs]
+    zero = rounding_zeros(resp, zero_floor, pairs)
+    zset = set(zero)
+    grouped = {}
+    for p in pairs:
+        if p not in zset:
+            grouped.setdefault(resp.unit(*p), []).append(p)
+    units = list(grouped) or ([resp.unit(*pairs[0])] if pairs else ["m/m"])
+    own = ax is None
+    if own:
+        fig, axpairs = _bode_axes(plt, len(units))
     else:
-        axm, axp = ax
-        fig = axm.figure
-    lines = {}
-    units = []
-    for out, inp in pairs:
-        h = resp[out, inp]
-        mag = np.abs(h)
-        ok = mag > 0
-        label = label_fmt.format(output=out, input=inp)
-        (lm,) = axm.plot(resp.f[ok], mag[ok], label=label)
-        ph = np.degrees(np.unwrap(np.angle(h)))
-        (lp,) = axp.plot(resp.f, ph, color=lm.get_color(), label=label)
-        lines[(out, inp)] = (lm, lp)
-        units.append(resp.unit(out, inp))
-    axm.set_yscale("log")
-    axm.set_xscale(xscale)
-    axp.set_xscale(xscale)
-    axm.set_ylabel(f"magnitude [{_unit_label(units)}]")
-    axp.set_ylabel("phase [deg]")
-    axp.set_xlabel("frequency [Hz]")
-    axm.grid(True, which="both", alpha=0.3)
-    axp.grid(True, which="both", alpha=0.3)
-    axm.set_xlim(resp.f.min(), resp.f.max())
-    if len(pairs) <= 12:
-        axm.legend(fontsize="small", ncol=1 if len(pairs) <= 6 else 2)
-    axm.set_title(title if title is not None else resp.model)
-    return BodePlot(figure=fig, axes=(axm, axp), lines=lines)
+        axpairs = _user_axes(ax, len(units), units)
+        fig = axpairs[0][0].figure
+    lines, phases, groups = {}, {}, {}
+    for unit, (axm, axp) in zip(units, axpairs):
+        groups[unit] = (axm, axp)
+        drawn = grouped.get(unit, [])
+        values = []
+        for out, inp in drawn:
+            h = resp[out, inp]
+            mag = np.abs(h)
+            label = label_fmt.format(output=out, input=inp)
+            (lm,) = axm.plot(resp.f, np.where(mag > 0, mag, np.nan), label=label)
+            ph = bode_phase(h, wrap_phase)
+            fb, pb = _break_wraps(resp.f, ph) if wrap_phase is True else (resp.f, ph)
+            (lp,) = axp.plot(fb, pb, color=lm.get_color(), label=label)
+            lines[(out, inp)] = (lm, lp)
+            phases[(out, inp)] = ph
+            values.append(ph)
+        axm.set_yscale("log")
+        axm.set_xscale(xscale)
+        axp.set_xscale(xscale)
+        axm.set_ylabel(f"magnitude [{unit}]")
+        _phase_axis(axp, values, wrap_phase)
+        axp.set_xlabel("frequency [Hz]")
+        axp.tick_params(labelbottom=True)
+        axm.grid(True, which="both", alpha=0.3)
+        axp.grid(True, which="major", alpha=0.3)
+        axp.grid(True, which="minor", alpha=0.12)
+        if len(resp.f):
+            axm.set_xlim(resp.f.min(), resp.f.max())
+        if drawn and len(drawn) <= 12:
+            axm.legend(fontsize="small", ncol=1 if len(drawn) <= 6 else 2)
+        if len(units) > 1:
+            axm.set_title(_group_title(unit), fontsize="medium")
+    name = title if title is not None else resp.model
+    if len(units) == 1:
+        axpairs[0][0].set_title(name)
+    elif own:
+        fig.suptitle(name)
+    else:
+        axpairs[0][0].set_title(f"{name}\n{axpairs[0][0].get_title()}")
+    note = None
+    if zero:
+        text = _zero_note(zero, pairs, zero_floor)
+        if own:
+            nlines = text.count("\n") + 1
+            h = (nlines * 11.0 + 8.0) / (72.0 * fig.get_figheight())
+            fig.get_layout_engine().set(rect=(0.0, h, 1.0, 1.0 - h))
+            note = fig.text(0.01, 0.004, text, fontsize=8, va="bottom", ha="left", color="0.25")
+        else:
+            # the user's layout has no room to spare: the note becomes the title of the first legend, which
+            # matplotlib places clear of the data
+            axm = axpairs[0][0]
+            first = grouped.get(units[0], [])
+            handles = [lines[k][0] for k in first] if len(first) <= 12 else []
+            leg = axm.legend(handles=handles, fontsize="small", title=_zero_note(zero, pairs, zero_floor, 60),
+                             title_fontsize=7, ncol=1 if len(handles) <= 6 else 2)
+            leg.get_title().set_color("0.25")
+            note = leg.get_title()
+    flat = tuple(a for g in axpairs for a in g)
+    return BodePlot(figure=fig, axes=flat, lines=lines, groups=groups, zero=zero, phase=phases, note=note,
+                    zero_floor=zero_floor)
 
 
 #: colour of the segments where a real response is negative (the seed's cyan)
@@ -171,7 +548,9 @@ def signed_plot(resp, pairs=None, ax=None, title=None, phase=False, colors=None,
     title : str, optional
         Axes title (default: the model name).
     phase : bool
-        Add a phase panel (degrees).
+        Add a phase panel (degrees in [-90, 270): 0 where ``H > 0``, 180
+        where ``H < 0`` whatever the rounding noise in ``Im H``; ticks every
+        90 degrees).
     colors : list of str, optional
         Colours of the positive segments, one per pair.
     negative_color : str
@@ -209,7 +588,8 @@ def signed_plot(resp, pairs=None, ax=None, title=None, phase=False, colors=None,
         lines[(out, inp)] = (lp, ln)
         units.append(resp.unit(out, inp))
         if phase:
-            # 0 or 180 degrees for a real response (rounding noise in Im H must not flip +-180)
+            # the sign: 0 or 180 degrees for a real response, whatever the rounding noise in Im H (a real
+            # negative H must not flip between -180 and +180); values in [-90, 270)
             ph = np.mod(np.degrees(np.angle(h)) + 90.0, 360.0) - 90.0
             axes[1].plot(resp.f, ph, color=color, lw=1.0, ls=style)
     axm.set_yscale("log")
@@ -221,10 +601,14 @@ def signed_plot(resp, pairs=None, ax=None, title=None, phase=False, colors=None,
     axm.set_title(title if title is not None else resp.model)
     if phase:
         axp = axes[1]
+        from matplotlib.ticker import MultipleLocator
+
         axp.set_ylabel("phase [deg]")
         axp.set_ylim(-100, 280)
-        axp.set_yticks([-90, 0, 90, 180, 270])
-        axp.grid(True, which="both", alpha=0.3)
+        axp.yaxis.set_major_locator(MultipleLocator(90.0))
+        axp.yaxis.set_minor_locator(MultipleLocator(45.0))
+        axp.grid(True, which="major", alpha=0.3)
+        axp.grid(True, which="minor", alpha=0.12)
     axes[-1].set_xlabel("frequency [Hz]")
     return SignedPlot(figure=fig, axes=axes, lines=lines, sign_changes=changes)
 
