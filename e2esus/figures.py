@@ -20,6 +20,7 @@ import math
 import os
 import pathlib
 from dataclasses import dataclass
+from importlib.resources import files
 
 import numpy as np
 
@@ -29,11 +30,8 @@ __all__ = ["FIGURES", "FigureSpec", "build_figures", "resonance_grid", "default_
 
 
 def default_models_dir():
-    """The ``models`` directory: ``./models`` if present, else the one next to the package."""
-    here = pathlib.Path.cwd() / "models"
-    if (here / "simple_pendulum.toml").exists():
-        return here
-    return pathlib.Path(__file__).resolve().parents[1] / "models"
+    """The directory of the models shipped with the package (``e2esus/models``)."""
+    return pathlib.Path(str(files("e2esus") / "models"))
 
 
 def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6):
@@ -140,6 +138,21 @@ def _annotate_params(ax, text):
             bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
 
 
+def _stacked_bobs(r, bobs, title, decades, suptitle, height):
+    """One signed plot of ``top.x -> mass<bob>.x`` per bob, stacked; ``title`` formats ``{bob}``."""
+    from .plot import signed_plot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(bobs), 1, sharex=True, figsize=(8, height), constrained_layout=True)
+    for a, bob in zip(axes, bobs):
+        signed_plot(r, pairs=[(f"mass{bob}.x", "top.x")], ax=a, title=title.format(bob=bob))
+        _clip_y(a, decades=decades)
+        a.set_xlabel("")
+    axes[-1].set_xlabel("frequency [Hz]")
+    fig.suptitle(suptitle)
+    return fig
+
+
 # -- simple pendulum (seed II A) ------------------------------------------------
 def _fig2(ctx):
     from .plot import bode_plot
@@ -194,18 +207,9 @@ def _dp_bode(ctx, bob, number):
 
 
 def _fig8(ctx):
-    from .plot import signed_plot
-
-    plt = _pyplot()
     r = ctx.sweep("double_pendulum", 0.1, 1000.0, {"gamma_over_rho": 0.0}, ["mass1.x", "mass2.x"], ["top.x"])
-    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 7), constrained_layout=True)
-    for a, bob in zip(axes, (1, 2)):
-        signed_plot(r, pairs=[(f"mass{bob}.x", "top.x")], ax=a, title=f"bob {bob}: x_s -> x_{bob}")
-        _clip_y(a, decades=30)
-        a.set_xlabel("")
-    axes[-1].set_xlabel("frequency [Hz]")
-    fig.suptitle("Fig. 8: two-stage pendulum, gamma = 0 (cyan where H < 0)")
-    return fig
+    return _stacked_bobs(r, (1, 2), "bob {bob}: x_s -> x_{bob}", 30,
+                         "Fig. 8: two-stage pendulum, gamma = 0 (cyan where H < 0)", height=7)
 
 
 def _dp_error(ctx, bob, number):
@@ -246,18 +250,8 @@ def _chain_bob(ctx, bob, number):
 
 
 def _fig17(ctx):
-    from .plot import signed_plot
-
-    plt = _pyplot()
-    r = _chain_resp(ctx)
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
-    for a, bob in zip(axes, (7, 8, 9)):
-        signed_plot(r, pairs=[(f"mass{bob}.x", "top.x")], ax=a, title=f"bob {bob}: top.x -> mass{bob}.x")
-        _clip_y(a, decades=80)
-        a.set_xlabel("")
-    axes[-1].set_xlabel("frequency [Hz]")
-    fig.suptitle("Fig. 17: nine-stage chain, bobs 7, 8 and 9, gamma = 0")
-    return fig
+    return _stacked_bobs(_chain_resp(ctx), (7, 8, 9), "bob {bob}: top.x -> mass{bob}.x", 80,
+                         "Fig. 17: nine-stage chain, bobs 7, 8 and 9, gamma = 0", height=9)
 
 
 def _fig18(ctx):

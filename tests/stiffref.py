@@ -86,10 +86,11 @@ def violin_frequency(n, T, EI, rho, length, ends="clamped", dps=None):
     """n-th fixed-fixed violin frequency (Hz) by root finding on :func:`fixed_fixed_det`."""
     with mpmath.workdps(30):
         a0 = mpmath.sqrt(mpmath.mpf(T) / EI) * length
-    with mpmath.workdps(dps or _digits(a0)):
+    digits = dps or _digits(a0)
+    with mpmath.workdps(digits):
         T, EI, rho, length = (mpmath.mpmathify(x) for x in (T, EI, rho, length))
         d = mpmath.sqrt(EI / T)
         f0 = n / (2 * length) * mpmath.sqrt(T / rho) * (1 + 2 * d / length)
         w = mpmath.findroot(lambda x: fixed_fixed_det(x, T, EI, rho, length, ends), 2 * mpmath.pi * f0,
-                            solver="secant", tol=mpmath.mpf(10) ** (-mpmath.mp.dps + 10))
+                            solver="secant", tol=mpmath.mpf(10) ** (10 - digits))
         return w / (2 * mpmath.pi)

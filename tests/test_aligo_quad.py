@@ -108,15 +108,16 @@ def _agree(quad, backend):
     f = np.logspace(-1, 3, 400)
     H0 = quad.frequency_response(f, backend="numpy")
     H1 = quad.frequency_response(f, backend=backend)
-    # Below a few Hz every wire's C_same - C_cross ~ (omega l/a)^2 C_same is a
-    # difference (as for ideal strings), so rounding grows like (a/omega l)^2 ~ 1e6
-    # at 0.1 Hz and is amplified near the Q ~ 1e6 pendulum resonances and the
-    # antiresonances; above 10 Hz the backends agree to rounding (times the violin Q near those).
-    scale = np.max(np.abs(H0), axis=1, keepdims=True)
-    assert np.max(np.abs(H1 - H0) / np.abs(H0)) < 1e-6
-    assert np.max(np.abs(H1 - H0) / scale) < 1e-8
-    hi = f > 10
-    assert np.max(np.abs(H1 - H0)[hi] / scale[hi]) < 1e-11
+    # Both evaluate the conditioned form (Assembly.for_numerics), in which every wire's
+    # end-to-end difference C_same - C_cross is an entry of its own, so the low-frequency
+    # cancellation of the joint form (rounding amplified by ~(a/omega l)^2 ~ 1e6 at 0.1 Hz)
+    # does not occur.  Measured normwise: 6e-14 below 10 Hz (at the pendulum resonances),
+    # 4.6e-12 overall, at 362 Hz below the top wires' first violin mode (371 Hz); there the
+    # CasADi evaluator is 4.6e-12 from 40 digits and numpy 1.3e-14, while rounding the
+    # matrix entries to double alone moves H by 6e-13.  The tolerances are ~10x those.
+    err = np.linalg.norm(H1 - H0, axis=(1, 2)) / np.linalg.norm(H0, axis=(1, 2))
+    assert err.max() < 5e-11
+    assert err[f < 10].max() < 6e-13
 
 
 def test_backends_agree_casadi(quad):

@@ -7,11 +7,18 @@ import mpmath
 import pytest
 import sympy as sp
 
+from e2esus.assembly import Assembly
 from e2esus.backends import casadi_complex as cc
-from e2esus.backends.translate import Translator, check_symbols
+from e2esus.backends.compiled import build_point_function
+from e2esus.backends.translate import Translator
 from e2esus.errors import BackendError, ModelError
 
-mpmath.mp.dps = 40
+
+@pytest.fixture(autouse=True)
+def _forty_digits():
+    """The mpmath references of this module at 40 digits, without changing the global precision."""
+    with mpmath.workdps(40):
+        yield
 
 
 def _unary(fn):
@@ -197,8 +204,13 @@ def test_translator_names_undeclared_symbol():
     with pytest.raises(ModelError, match="undeclared_D") as info:
         _translate(S * D + A, [A], 1.0, [1.0])
     assert info.value.key == "parameters"
-    with pytest.raises(ModelError, match="undeclared_D"):
-        check_symbols([sp.Matrix([[S * D, A]])], S, [A], source="m.toml")
+    asm = Assembly(T=sp.Matrix([[S * D]]), A=sp.Matrix([[A]]), C_R=sp.Matrix([[1]]), C_X=sp.Matrix([[0]]), s=S,
+                   parameters=(A,), unknowns=("r",), inputs=("u",), outputs=("y",))
+    with pytest.raises(ModelError, match="undeclared_D") as info:
+        asm.check_symbols(source="m.toml")
+    assert info.value.key == "parameters" and "m.toml" in str(info.value)
+    with pytest.raises(ModelError, match="undeclared_D"):     # the backends check before translating
+        build_point_function(asm, source="m.toml")
 
 
 def test_translator_shares_subexpressions():

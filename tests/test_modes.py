@@ -9,6 +9,7 @@ import pytest
 
 import e2esus
 import lumped
+import pendref
 from chainmodels import CELLA_MASSES
 from e2esus.cli import main
 
@@ -17,26 +18,11 @@ CHAIN = "models/cella_chain.toml"
 LOS = "models/los_mirror.toml"
 
 
-def _pendulum_refs(v, n_max):
-    """Undamped roots of 1 + m s^2 tanh(l s')/(T s') = 0 on s = i w, as cos x - c x sin x = 0 (x = w l/a)."""
-    rho = v["wire_density"] * math.pi * v["wire_radius"] ** 2
-    T = v["mass"] * v["g"]
-    a = math.sqrt(T / rho)
-    c = v["mass"] * a**2 / (T * v["length"])
-    mpmath.mp.dps = 30
-    out = []
-    for n in range(n_max + 1):
-        x0 = 0.05 if n == 0 else n * math.pi + 1 / (c * n * math.pi)
-        x = float(mpmath.findroot(lambda x: mpmath.cos(x) - c * x * mpmath.sin(x), x0))
-        out.append(x * a / v["length"] / (2 * math.pi))
-    return out, a
-
-
 def test_simple_pendulum_table_matches_closed_forms():
     m = e2esus.load_model(PEND, params={"gamma_over_rho": 0.0})
     v = m.parameter_values
     table = m.modes(0.05, 300.0)
-    refs, a = _pendulum_refs(v, 4)
+    refs, a = pendref.undamped_frequencies(v, 4)
     assert len(table) == 5
     for mode, ref in zip(table, refs):
         assert mode.frequency == pytest.approx(ref, rel=1e-10)
@@ -55,20 +41,13 @@ def test_simple_pendulum_table_matches_closed_forms():
 def test_damped_pendulum_roots_match_mpmath():
     m = e2esus.load_model(PEND, params={"gamma_over_rho": 1.0})
     v = m.parameter_values
-    rho = v["wire_density"] * mpmath.pi * v["wire_radius"] ** 2
-    T = v["mass"] * v["g"]
-    a = mpmath.sqrt(T / rho)
-    mpmath.mp.dps = 30
-
-    def char(s):
-        sp_ = mpmath.sqrt(s**2 + v["gamma_over_rho"] * s) / a
-        return 1 + v["mass"] * s**2 * mpmath.tanh(v["length"] * sp_) / (T * sp_)
-
-    undamped, _ = _pendulum_refs(dict(v, gamma_over_rho=0.0), 3)
+    undamped, _ = pendref.undamped_frequencies(dict(v, gamma_over_rho=0.0), 3)
     table = m.modes(0.05, 230.0)
     assert len(table) == 4
     for mode, f_u in zip(table, undamped):
-        ref = complex(mpmath.findroot(char, mpmath.mpc(-0.5 if f_u > 1 else -1e-4, 2 * math.pi * f_u)))
+        with mpmath.workdps(30):
+            ref = complex(mpmath.findroot(lambda s: pendref.characteristic(s, **v),
+                                          mpmath.mpc(-0.5 if f_u > 1 else -1e-4, 2 * math.pi * f_u)))
         assert abs(mode.s - ref) < 1e-9 * abs(ref)
         assert mode.q == pytest.approx(abs(ref) / (-2 * ref.real), rel=1e-6)
 
@@ -80,7 +59,7 @@ def test_violin_pole_zero_pairs_are_not_missed_on_a_coarse_grid():
 
     m = e2esus.load_model(PEND, params={"gamma_over_rho": 0.0, "mass": 2.0e3})
     v = m.parameter_values
-    refs, a = _pendulum_refs(v, 8)
+    refs, a = pendref.undamped_frequencies(v, 8)
     ff = a / (2 * v["length"])
     fmax = 8.5 * ff
     table = find_modes(m, 0.05, fmax, n_grid=12)

@@ -1,4 +1,4 @@
-"""Simple pendulum: the seed's closed forms eqs. (21)-(22), written here independently."""
+"""Simple pendulum against the seed's closed forms eqs. (21)-(22), written independently in pendref.py."""
 
 import random
 
@@ -8,27 +8,11 @@ import pytest
 import sympy as sp
 
 import e2esus
+import pendref
 
 MODEL = "models/simple_pendulum.toml"
-
-
-def eq21_numpy(s, mass, length, wire_radius, wire_density, gamma_over_rho, g):
-    """Eq. (21) with s'^2 = (s^2 + (gamma/rho) s)/a^2 (the PDE's factor), numpy."""
-    rho = wire_density * np.pi * wire_radius**2
-    T = mass * g
-    a = np.sqrt(T / rho)
-    sp_ = np.sqrt(s**2 + gamma_over_rho * s) / a
-    den = 1 + mass * s**2 * np.tanh(length * sp_) / (T * sp_)
-    return 1 / np.cosh(sp_ * length) / den, np.tanh(length * sp_) / (T * sp_) / den
-
-
-def eq21_mpmath(s, mass, length, wire_radius, wire_density, gamma_over_rho, g):
-    rho = wire_density * mpmath.pi * wire_radius**2
-    T = mass * g
-    a = mpmath.sqrt(T / rho)
-    sp_ = mpmath.sqrt(s**2 + gamma_over_rho * s) / a
-    den = 1 + mass * s**2 * mpmath.tanh(length * sp_) / (T * sp_)
-    return mpmath.sech(sp_ * length) / den, mpmath.tanh(length * sp_) / (T * sp_) / den
+#: the model's parameters, by name, as pendref takes them
+NAMES = ["mass", "length", "wire_radius", "wire_density", "gamma_over_rho", "g"]
 
 
 @pytest.fixture(scope="module")
@@ -44,30 +28,24 @@ def symbolic_tfs(model):
 def test_symbolic_equals_eq21_at_random_points(model, symbolic_tfs):
     """Both transfer functions equal eq. (21) with symbolic parameters: 30-digit check at random points."""
     rng = random.Random(7)
-    names = ["mass", "length", "wire_radius", "wire_density", "gamma_over_rho", "g"]
-    syms = {n: model.symbols[n] for n in names}
-    mpmath.mp.dps = 30
+    syms = {n: model.symbols[n] for n in NAMES}
     for _ in range(12):
         vals = {"mass": rng.uniform(1, 500), "length": rng.uniform(0.2, 3), "wire_radius": rng.uniform(1e-4, 3e-3),
                 "wire_density": rng.uniform(2e3, 9e3), "gamma_over_rho": rng.uniform(0, 3), "g": rng.uniform(1, 20)}
-        s = mpmath.mpc(rng.uniform(-2, 2), rng.uniform(-3000, 3000))
-        ref = eq21_mpmath(s, *[mpmath.mpf(vals[n]) for n in names])
-        sub = {syms[n]: sp.Float(vals[n], 30) for n in names}
-        sub[model.assembly.s] = sp.Float(str(s.real), 30) + sp.I * sp.Float(str(s.imag), 30)
+        with mpmath.workdps(30):
+            s = mpmath.mpc(rng.uniform(-2, 2), rng.uniform(-3000, 3000))
+            ref = [complex(r) for r in pendref.eq21(s, **{n: mpmath.mpf(vals[n]) for n in NAMES}, lib=mpmath)]
+            s_str = (str(s.real), str(s.imag))
+        sub = {syms[n]: sp.Float(vals[n], 30) for n in NAMES}
+        sub[model.assembly.s] = sp.Float(s_str[0], 30) + sp.I * sp.Float(s_str[1], 30)
         for inp, r in zip(("top.x", "force1.x"), ref):
             got = complex(symbolic_tfs[inp].evalf(30, subs=sub))
-            assert abs(got - complex(r)) <= 1e-20 * abs(complex(r)) + 1e-300
+            assert abs(got - r) <= 1e-20 * abs(r) + 1e-300
 
 
 def test_symbolic_difference_simplifies_to_zero(model, symbolic_tfs):
     """The symbolic drive response minus eq. (21) simplifies to zero exactly."""
-    p = model.symbols
-    s = model.assembly.s
-    rho = p["wire_density"] * sp.pi * p["wire_radius"] ** 2
-    T = p["mass"] * p["g"]
-    spr = sp.sqrt((s**2 + p["gamma_over_rho"] * s) * rho / T)
-    den = 1 + p["mass"] * s**2 * sp.tanh(p["length"] * spr) / (T * spr)
-    ref = 1 / sp.cosh(spr * p["length"]) / den
+    ref, _ = pendref.eq21(model.assembly.s, **{n: model.symbols[n] for n in NAMES}, lib=sp)
     diff = sp.simplify((symbolic_tfs["top.x"] - ref).rewrite(sp.exp))
     assert diff == 0
 
@@ -77,7 +55,7 @@ def test_numeric_matches_eq21(model, gamma):
     f = np.logspace(-2, np.log10(3000), 800)
     vals = dict(model.parameter_values, gamma_over_rho=gamma)
     H = model.frequency_response(f, backend="numpy", params={"gamma_over_rho": gamma})
-    ref_x, ref_f = eq21_numpy(2j * np.pi * f, **vals)
+    ref_x, ref_f = pendref.eq21(2j * np.pi * f, **vals)
     for got, ref in ((H[:, 0, 0], ref_x), (H[:, 0, 1], ref_f)):
         err = np.abs(got - ref) / np.abs(ref)
         assert np.median(err) < 1e-12
@@ -118,21 +96,13 @@ def test_violin_modes_are_roots_of_characteristic_equation():
     """Poles of the undamped pendulum = roots of 1 + m s^2 tanh(l s')/(T s') = 0, s = i w."""
     m = e2esus.load_model(MODEL, params={"gamma_over_rho": 0.0})
     v = m.parameter_values
-    rho = v["wire_density"] * np.pi * v["wire_radius"] ** 2
-    T = v["mass"] * v["g"]
-    a = np.sqrt(T / rho)
-    mpmath.mp.dps = 30
-    # s = i w: 1 - (m w a / T) tan(w l / a) = 0; root n lies in (n pi, n pi + pi/2) of w l/a
-    # written as cos(x) - (m a^2 x/(T l)) sin(x) = 0 with x = w l/a (no poles)
-    c = v["mass"] * a**2 / (T * v["length"])
     from scipy.optimize import brentq
 
     inv = lambda f: (1 / m.frequency_response([f], backend="numpy")[0, 0, 0]).real
-    for n in range(0, 4):
+    roots, a = pendref.undamped_roots(v, 3)
+    for n, x in enumerate(roots):
+        # root n of cos x - c x sin x (x = w l/a) lies in (n pi, n pi + pi/2)
         lo, hi = (1e-6, np.pi / 2) if n == 0 else (n * np.pi + 1e-12, n * np.pi + np.pi / 2)
-        x = mpmath.findroot(lambda x: mpmath.cos(x) - c * x * mpmath.sin(x), (lo + hi) / 2 if n else 0.05,
-                            solver="secant")
-        x = float(x)
         assert lo < x < hi
         f_ref = x * a / v["length"] / (2 * np.pi)
         f_model = brentq(inv, f_ref * (1 - 1e-3), f_ref * (1 + 1e-3), xtol=1e-12)

@@ -33,8 +33,6 @@ the ``SX`` constant zero, and CasADi's own simplification of ``0 * x`` and
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 
 __all__ = [
@@ -488,5 +486,3 @@ def tan(z: CSX) -> CSX:
         return CSX(ca.tan(z.re), 0.0)
     return _times_minus_i(tanh(_times_i(z)))
 
-
-PI = math.pi

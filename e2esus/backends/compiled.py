@@ -56,11 +56,11 @@ import numpy as np
 from ..errors import BackendError, ParameterError
 from . import casadi_complex as cc
 from . import lanes
-from .csolve import embedded_solve, lu_solve, pivot_order
-from .translate import Translator, check_symbols
+from .csolve import dense_parts, embedded_solve, lu_solve, pivot_order
+from .translate import Translator
 
 __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
-           "cache_directory", "write_standalone_c", "register_cli", "COMPILE_FLAGS"]
+           "cache_directory", "COMPILE_FLAGS"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -205,8 +205,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     casadi.Function or PointFunctions
         ``(f [Hz], p) -> H``.
     """
-    check_symbols([assembly.T, assembly.A, assembly.C_R, assembly.C_X], assembly.s,
-                  assembly.parameters, source)
+    assembly.check_symbols(source)
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
     n = assembly.T.rows
@@ -295,8 +294,8 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
 
 def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
     M, rhs = embedded_solve(T, n, A, k, linsol=plugin)
-    CRr, CRi = _parts(CR, (pout, n))
-    CXr, CXi = _parts(CX, (pout, k))
+    CRr, CRi = dense_parts(CR, (pout, n))
+    CXr, CXi = dense_parts(CX, (pout, k))
     g = ca.Function("entries", [f, p], [M, rhs, CRr, CRi, CXr, CXi])
     fm = ca.MX.sym("f")
     pm = ca.MX.sym("c", p.numel())
@@ -310,15 +309,6 @@ def _embedded_mx_function(T, n, A, k, CR, CX, pout, f, p, plugin, name, split):
                            ["f", "c"], ["H_re", "H_im"])
     inter = ca.reshape(ca.vertcat(ca.reshape(hr.T, 1, -1), ca.reshape(hi.T, 1, -1)), -1, 1)
     return ca.Function(name, [fm, pm], [ca.densify(inter)], ["f", "c"], ["H"])
-
-
-def _parts(entries, shape):
-    re = ca.SX(*shape)
-    im = ca.SX(*shape)
-    for (i, j), v in entries.items():
-        re[i, j] = v.re
-        im[i, j] = v.im
-    return re, im
 
 
 # ----------------------------------------------------------------------------
@@ -366,6 +356,14 @@ def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
             raise BackendError(f"compiling the evaluator failed ({' '.join(err.cmd)}):\n{err.stderr}") from err
         os.replace(out, lib)  # atomic within the cache directory
     return lib, True
+
+
+def _c_ident(name):
+    """``name`` made a C identifier (other characters become ``_``; ``m_`` before a leading digit)."""
+    out = "".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in str(name))
+    if not out or out[0].isdigit():
+        out = "m_" + out
+    return out
 
 
 def _generate_code(fns, lockstep=()):
@@ -652,229 +650,3 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     ev.freshly_compiled = fresh
     return ev
 
-
-# ----------------------------------------------------------------------------
-# standalone C
-# ----------------------------------------------------------------------------
-def _c_ident(name):
-    out = "".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in str(name))
-    if not out or out[0].isdigit():
-        out = "m_" + out
-    return out
-
-
-def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None, outputs=None,
-                       defaults=None):
-    """Write a standalone C evaluator ``<name>.c`` and ``<name>.h``.
-
-    The files need only a C99 compiler and the math library
-    (``cc -O2 -c name.c``; link with ``-lm``): no Python, no CasADi.
-
-    Parameters
-    ----------
-    assembly : Assembly
-        Assembled model.
-    out_dir : str or path
-        Output directory (created if missing).
-    name : str
-        Base name of the files and prefix of the C symbols (made a C identifier).
-    source : str
-        Model file name for error messages and the header comment.
-    inputs, outputs : sequence of str or int, optional
-        Input columns and output rows; default all.
-    defaults : sequence of float, optional
-        Parameter values (SI units, order of ``assembly.parameters``) written
-        as ``<name>_default_params``.
-
-    Returns
-    -------
-    (pathlib.Path, pathlib.Path)
-        Paths of the ``.c`` and ``.h`` files.
-    """
-    name = _c_ident(name)
-    in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
-    out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
-    parts = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
-                                 name=f"{name}_point", split=True, parts=True, fast=True)
-    safe = build_point_function(assembly, source=source, inputs=in_idx, outputs=out_idx,
-                                name=f"{name}_point_safe", split=True, parts=True).point
-    prep, point = parts.prep, parts.point
-    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "verbose": False,
-                                         "with_export": False})
-    cg.add(prep)
-    cg.add(point)
-    cg.add(safe)
-    core = cg.dump()
-    n_c = prep.numel_out(0)
-    fns = (prep, point, safe)
-    sz_arg = max(max(fn.sz_arg() for fn in fns), 3)
-    sz_res = max(max(fn.sz_res() for fn in fns), 3)
-    sz_iw = max(max(fn.sz_iw() for fn in fns), 1)
-    sz_w = max(max(fn.sz_w() for fn in fns), 1)
-    pout, k = len(out_idx), len(in_idx)
-    up = name.upper()
-    params = [str(s) for s in assembly.parameters]
-    ins = [assembly.inputs[i] for i in in_idx]
-    outs = [assembly.outputs[i] for i in out_idx]
-
-    def c_str_list(xs):
-        return ", ".join('"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"' for x in xs) or "0"
-
-    header = f"""/* {name}.h: frequency response of the model {source}.
- *
- * Generated by e2esus.  Build: cc -O2 -c {name}.c   (C99, link with -lm).
- *
- *   H(f) = C_R T(s)^-1 A(s) + C_X(s),   s = 2 pi i f
- *
- * Calling convention
- *   f_hz     frequency in Hz;
- *   params   {len(params)} parameter values, in the order of {name}_parameter_names (SI units):
- *            {", ".join(params) if params else "(none)"};
- *   h_re, h_im  arrays of {up}_N_OUTPUTS * {up}_N_INPUTS doubles receiving Re and Im of H,
- *            row-major (output, input): H[i][j] = h_re[i*{up}_N_INPUTS + j] + i h_im[...],
- *            the response of output i to input j.
- *   Outputs (rows): {", ".join(outs)}
- *   Inputs (columns): {", ".join(ins)}
- * Return value: 0 on success, nonzero on failure.
- * The functions are reentrant (all work memory is on the stack).
- */
-#ifndef {up}_H
-#define {up}_H
-
-#ifdef __cplusplus
-extern "C" {{
-#endif
-
-#define {up}_N_PARAMS {len(params)}
-#define {up}_N_OUTPUTS {pout}
-#define {up}_N_INPUTS {k}
-
-extern const char *const {name}_parameter_names[];
-extern const char *const {name}_output_names[];
-extern const char *const {name}_input_names[];
-{"/* the model file's parameter values (SI units) */" if defaults is not None else ""}
-{f"extern const double {name}_default_params[{up}_N_PARAMS > 0 ? {up}_N_PARAMS : 1];" if defaults is not None else ""}
-
-/* H at one frequency f_hz (Hz). */
-int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im);
-
-/* H at n frequencies f_hz[0..n-1]; point k is written to
-   h_re[k*N_OUTPUTS*N_INPUTS ...] and h_im[k*N_OUTPUTS*N_INPUTS ...]. */
-int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re, double *h_im);
-
-#ifdef __cplusplus
-}}
-#endif
-#endif
-"""
-    default_block = ""
-    if defaults is not None:
-        dv = [float(v) for v in defaults]
-        if len(dv) != len(params):
-            raise ParameterError(source, "parameters", f"expected {len(params)} default values, got {len(dv)}")
-        body = ", ".join(repr(v) for v in dv) or "0.0"
-        default_block = f"const double {name}_default_params[{up}_N_PARAMS > 0 ? {up}_N_PARAMS : 1] = {{{body}}};\n"
-    wrapper = f"""
-/* ---- e2esus wrapper ---------------------------------------------------- */
-#include "{name}.h"
-
-const char *const {name}_parameter_names[] = {{{c_str_list(params)}}};
-const char *const {name}_output_names[] = {{{c_str_list(outs)}}};
-const char *const {name}_input_names[] = {{{c_str_list(ins)}}};
-{default_block}
-/* the parameter-only part: c[] from params[] */
-static int {name}_prepare(const double *params, double *c) {{
-  const casadi_real *arg[{sz_arg}];
-  casadi_real *res[{sz_res}];
-  casadi_int iw[{sz_iw}];
-  casadi_real w[{sz_w}];
-  arg[0] = params;
-  res[0] = c;
-  return {name}_point_prep(arg, res, iw, w, 0);
-}}
-
-/* one point: the fast elimination, redone with Smith's divisions if a pivot left the safe range */
-static int {name}_at(double f_hz, const double *c, double *h_re, double *h_im) {{
-  const casadi_real *arg[{sz_arg}];
-  casadi_real *res[{sz_res}];
-  casadi_int iw[{sz_iw}];
-  casadi_real w[{sz_w}];
-  double bad = 0.0;
-  int flag;
-  arg[0] = &f_hz;
-  arg[1] = c;
-  res[0] = h_re;
-  res[1] = h_im;
-  res[2] = &bad;
-  flag = {name}_point(arg, res, iw, w, 0);
-  if (flag || bad == 0.0) return flag;
-  return {name}_point_safe(arg, res, iw, w, 0);
-}}
-
-int {name}_eval(double f_hz, const double *params, double *h_re, double *h_im) {{
-  double c[{max(n_c, 1)}];
-  int flag = {name}_prepare(params, c);
-  if (flag) return flag;
-  return {name}_at(f_hz, c, h_re, h_im);
-}}
-
-int {name}_sweep(long n, const double *f_hz, const double *params, double *h_re, double *h_im) {{
-  long i;
-  const long stride = (long){up}_N_OUTPUTS * (long){up}_N_INPUTS;
-  double c[{max(n_c, 1)}];
-  int flag = {name}_prepare(params, c);
-  if (flag) return flag;
-  for (i = 0; i < n; ++i) {{
-    flag = {name}_at(f_hz[i], c, h_re + i * stride, h_im + i * stride);
-    if (flag) return flag;
-  }}
-  return 0;
-}}
-"""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    c_path, h_path = out_dir / f"{name}.c", out_dir / f"{name}.h"
-    for path, text in ((h_path, header), (c_path, core + wrapper)):
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{path.name}.")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    return c_path, h_path
-
-
-# ----------------------------------------------------------------------------
-# command line: e2esus codegen MODEL --out DIR
-# ----------------------------------------------------------------------------
-def _cmd_codegen(args):
-    from ..cli import _load, _outdir
-
-    model = _load(args)
-    out = _outdir(args.out)
-    name = args.name or getattr(model, "name", None) or Path(args.model).stem
-    c_path, h_path = write_standalone_c(
-        model.assembly, out, name, source=args.model, inputs=args.input, outputs=args.output,
-        defaults=model.parameter_vector())
-    if not args.quiet:
-        print(c_path)
-        print(h_path)
-    return 0
-
-
-def register_cli(sub):
-    """Add the ``codegen`` subcommand to the ``e2esus`` argument parser.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The sub-command registry of :func:`e2esus.cli.build_parser`.
-    """
-    from ..cli import _add_model_args
-
-    cg = sub.add_parser("codegen", help="write a standalone C evaluator (.c and .h) of the frequency response")
-    _add_model_args(cg)
-    cg.add_argument("--out", required=True, help="output directory")
-    cg.add_argument("--name", help="base name of the files and prefix of the C symbols (default: model name)")
-    cg.add_argument("--output", action="append", help="output channel (repeatable; default all)")
-    cg.add_argument("--input", action="append", help="input channel (repeatable; default all)")
-    cg.add_argument("--quiet", action="store_true", help="print nothing on success")
-    cg.set_defaults(func=_cmd_codegen)

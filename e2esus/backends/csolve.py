@@ -28,7 +28,7 @@ import casadi as ca
 from ..errors import BackendError
 from . import casadi_complex as cc
 
-__all__ = ["pivot_order", "lu_solve", "embedded_solve"]
+__all__ = ["pivot_order", "lu_solve", "embedded_solve", "dense_parts"]
 
 
 def pivot_order(pattern, n):
@@ -166,9 +166,24 @@ def lu_solve(T, n, B, ncols, order=None, flags=None):
     return X
 
 
-def _dense_parts(entries, shape, sym_type=ca.SX):
-    re = sym_type(*shape)
-    im = sym_type(*shape)
+def dense_parts(entries, shape):
+    """Real and imaginary parts of a sparse complex-pair matrix as ``SX`` matrices.
+
+    Parameters
+    ----------
+    entries : dict {(i, j): CSX}
+        Structurally nonzero entries (dimensionless indices; the values keep
+        whatever unit the matrix has).
+    shape : (int, int)
+        ``(rows, cols)`` of the matrix.
+
+    Returns
+    -------
+    (casadi.SX, casadi.SX)
+        ``(Re, Im)``, each of ``shape``; absent entries are structural zeros.
+    """
+    re = ca.SX(*shape)
+    im = ca.SX(*shape)
     for (i, j), v in entries.items():
         re[i, j] = v.re
         im[i, j] = v.im
@@ -193,8 +208,8 @@ def embedded_solve(T, n, B, ncols, linsol=None):
         For ``linsol=None`` the entries of ``X``; otherwise a function of the
         entries returning ``MX`` parts ``(Xr, Xi)`` (see the caller).
     """
-    Tr, Ti = _dense_parts(T, (n, n))
-    Br, Bi = _dense_parts(B, (n, ncols))
+    Tr, Ti = dense_parts(T, (n, n))
+    Br, Bi = dense_parts(B, (n, ncols))
     M = ca.vertcat(ca.horzcat(Tr, -Ti), ca.horzcat(Ti, Tr))
     rhs = ca.vertcat(Br, Bi)
     if linsol is None:

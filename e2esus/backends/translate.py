@@ -27,30 +27,7 @@ from sympy.core.function import AppliedUndef
 from ..errors import BackendError, ModelError
 from . import casadi_complex as cc
 
-__all__ = ["Translator", "check_symbols"]
-
-
-def check_symbols(exprs, s, parameters, source="<model>"):
-    """Raise :class:`ModelError` naming every free symbol that is neither ``s`` nor a parameter.
-
-    Parameters
-    ----------
-    exprs : iterable of sympy expressions or matrices
-    s : sympy.Symbol
-        The Laplace variable (rad/s).
-    parameters : sequence of sympy.Symbol
-        Declared parameters.
-    source : str
-        Model file name for the error message.
-    """
-    allowed = set(parameters) | {s}
-    free = set()
-    for e in exprs:
-        free |= sp.sympify(e).free_symbols
-    extra = sorted(str(x) for x in free - allowed)
-    if extra:
-        raise ModelError(source, "parameters",
-                         f"undeclared symbol(s) {', '.join(extra)} in the assembled matrices")
+__all__ = ["Translator"]
 
 
 def _known_nonnegative_real(e) -> bool:
@@ -334,23 +311,6 @@ def _rprod(xs):
     for x in xs[1:]:
         out = out * x
     return out
-
-
-def _product(factors):
-    """Product with the real factors multiplied first (real arithmetic)."""
-    if not factors:
-        return cc.CSX(1.0)
-    real = [x.re for x in factors if x.is_real]
-    cplx = [x for x in factors if not x.is_real]
-    acc = None
-    if real:
-        r = real[0]
-        for x in real[1:]:
-            r = r * x
-        acc = cc.CSX(r, 0.0)
-    for z in cplx:
-        acc = z if acc is None else cc.mul(acc, z)
-    return acc
 
 
 def _hyp(fn):
