@@ -17,7 +17,7 @@ def run(args, cwd):
 
 def test_sweep_writes_csv_npz_png(tmp_path, models_dir):
     out = tmp_path / "out"
-    r = run(["sweep", str(models_dir / "double_pendulum.toml"), "--out", str(out), "--points", "150",
+    r = run(["sweep", str(models_dir / "double_pendulum.toml"), "--out", str(out), "--points", "150", "--grid", "exact",
              "--fmin", "0.2", "--fmax", "500", "--backend", "numpy", "--set", "gamma_over_rho=0.3"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     names = sorted(p.name for p in out.iterdir())

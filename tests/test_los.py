@@ -154,7 +154,7 @@ def test_force_reciprocity(los):
 def test_cli_sweep_drive(models_dir, tmp_path):
     out = tmp_path / "out"
     assert main(["sweep", str(models_dir / "los_mirror.toml"), "--drive", "common_x", "--drive", "common_z",
-                 "--points", "5", "--backend", "numpy", "--out", str(out), "--quiet"]) == 0
+                 "--points", "5", "--grid", "exact", "--backend", "numpy", "--out", str(out), "--quiet"]) == 0
     assert (out / "los_mirror_drives.npz").exists() and (out / "los_mirror_bode_common_x.png").exists()
     z = np.load(out / "los_mirror_drives.npz")
     assert z["H"].shape == (5, 6, 2)

@@ -140,7 +140,9 @@ def test_los_violin_modes_near_a_over_2l(los):
     f1 = d["violin_estimate_hz"][0] if d else 350.2
     table = los.modes(0.9 * f1, 1.1 * f1)
     assert len(table) >= 4        # two wires, two transverse polarisations
-    assert all(md.label.startswith("violin 1 of wire") for md in table)
+    # the two identical wires share every violin mode equally: each is collective
+    assert all(md.label == "violin 1, collective: wire1, wire2" for md in table)
+    assert all(md.energy["wire1"] == pytest.approx(0.5, abs=1e-3) for md in table)
     assert all(abs(md.frequency / f1 - 1) < 1e-3 for md in table)
 
 

@@ -20,6 +20,19 @@ method on the crossing eigenvalue.  A violin mode a few millihertz from its
 wire's fixed-fixed frequency is thus found however coarse the initial grid,
 and exactly degenerate modes are reported with their multiplicity.
 
+**Modes exactly at a pole.**  A wire can vibrate between motionless ends
+at its fixed-fixed frequency; when several identical wires hang one body
+(legs of wire loops), combinations of their modes that exert no net force
+or torque on it leave it still, and those resonances sit exactly at the
+pole of the wire entries, inside the cut.  Near a pole
+``K(w) = K_reg - A A^T/(w - p)`` with a positive semi-definite residue; a
+mode at ``p`` is a null vector of the bordered matrix
+``[[K_reg, A], [A^T, 0]]`` (``q = -A^T R/(w - p)`` finite), and their number
+is ``rank(A)`` minus the rise of the negative count across the cut.  Both
+are measured (the residue from ``K`` at ``p (1 -+ 1e-6)``), the modes are
+reported with that multiplicity at ``p`` and labelled from the bordered null
+vectors.
+
 **Damped models.**  The resonances are complex ``s = -sigma + i omega_d``.
 Every pole of ``T``'s entries is removed by multiplying ``det T`` with
 ``(sinh z / z)^r`` (or ``cosh z``) for every hyperbolic argument ``z(s)`` of
@@ -35,7 +48,13 @@ the masses and the transverse profile ``U(z)`` of every wire; the element
 with the largest kinetic energy dominates: a wire gives ``"violin n of
 wireK"`` (``n`` from ``|s' l| / pi``), a body gives its dominant degree of
 freedom (``pendulum/x``, ``side/y``, ``vertical/z``, ``roll``, ``pitch``,
-``yaw``).
+``yaw``).  Each element computes its own share and label
+(:meth:`~e2esus.elements.base.Element.mode_energy`,
+:meth:`~e2esus.elements.base.Element.mode_label`).  When other elements
+with a mode of the same kind and order hold at least a quarter of the
+dominant one's energy, the mode is collective and the label names them all
+(``"violin 1, collective: leg1, leg2, leg3, leg4"``); degenerate modes are
+labelled from the energies summed over their whole eigenspace.
 """
 
 from __future__ import annotations
@@ -52,6 +71,15 @@ from ..errors import ModelError
 __all__ = ["Mode", "ModeTable", "find_modes"]
 
 _GUARD = 1e-11          # relative half-width of the cut around a pole of T's entries
+#: elements holding at least this fraction of the dominant element's energy, with the same kind and order
+#: of mode, make a mode "collective" (its label lists them all)
+COLLECTIVE_SHARE = 0.25
+
+
+def _dof_word(dof):
+    from ..elements.base import DOF_WORDS
+
+    return DOF_WORDS.get(dof, dof)
 
 
 @dataclass
@@ -394,6 +422,37 @@ class _Problem:
         return poles
 
 
+def _pole_modes(prob, p, jump, gap):
+    """Mode shapes (joint-form reactions) of the modes exactly at the pole ``p`` (rad/s), or ``None``.
+
+    Near the pole ``K(w) = -T(i w)/w^2 = K_reg - A A^T/(w - p)`` with ``A A^T``
+    the (positive semi-definite) residue.  A mode ``K R = 0`` at ``w -> p``
+    needs ``K_reg R + A q = 0`` and ``A^T R = 0`` (``q = -A^T R/(w - p)``):
+    the null space of the bordered matrix ``[[K_reg, A], [A^T, 0]]``.  Its
+    dimension is ``rank(A) - jump``, ``jump`` being the rise of the negative
+    count across the pole; both are measured, and must agree.
+    """
+    delta = min(1e-6 * p, 0.25 * gap)
+    w = np.array([p - delta, p + delta])
+    T = prob.T(1j * w).real
+    K = -T / (w**2)[:, None, None]
+    K = 0.5 * (K + np.swapaxes(K, 1, 2))
+    B = 0.5 * (K[0] - K[1]) * delta
+    Kreg = 0.5 * (K[0] + K[1])
+    lam, U = np.linalg.eigh(0.5 * (B + B.T))
+    big = lam > 1e-8 * max(float(lam.max()), 1e-300)
+    rank = int(np.count_nonzero(big))
+    count = rank - jump
+    if count <= 0:
+        return None
+    A = U[:, big] * np.sqrt(lam[big])
+    A *= np.linalg.norm(Kreg, 2) / max(np.linalg.norm(A, 2), 1e-300)
+    n = Kreg.shape[0]
+    M = np.block([[Kreg, A], [A.T, np.zeros((rank, rank))]])
+    vh = np.linalg.svd(M)[2]
+    return [vh[-1 - j][:n].astype(complex) for j in range(count)]
+
+
 def _undamped(prob, w_lo, w_hi, n_grid):
     """Resonances of an undamped problem: list of ``(omega, multiplicity)``, pole ranks set on ``prob``."""
     from scipy.optimize import brentq
@@ -422,10 +481,20 @@ def _undamped(prob, w_lo, w_hi, n_grid):
         for j, (p, k) in enumerate(poles):
             rank_of.setdefault(k, []).append(int(nc[2 * j + 1] - nc[2 * j]))
     prob.ranks = [max(rank_of[k]) if rank_of.get(k) else 1 for k in range(na)]
-
+    # modes exactly at a pole (a wire vibrating between motionless ends, several wires in a collective
+    # mode): the jump of the count across the pole is the rank of the pole's residue minus their number
+    found = []
+    prob.pole_modes = {}
+    if poles:
+        pw = [p for p, _ in poles]
+        for j, (p, k) in enumerate(poles):
+            others = [abs(q - p) for q in pw if q != p]
+            at = _pole_modes(prob, p, int(nc[2 * j + 1] - nc[2 * j]), min(others) if others else p)
+            if at is not None:
+                prob.pole_modes[p] = at
+                found.append((p, len(at)))
 
     span = math.log(w_hi / w_lo)
-    found = []
 
     def isolate(a, b, na, nb, depth=0):
         c = na - nb
@@ -556,7 +625,13 @@ class _Shapes:
         return energy, info
 
 
-def _label(model, mode_s, R, shapes, asm, CR):
+def _label(model, mode_s, Rs, shapes, asm, CR):
+    """Label of a mode from its shape vectors ``Rs`` (reactions; several for a degenerate mode).
+
+    The energies are summed over the vectors, so a degenerate mode is
+    labelled by its whole eigenspace, whatever basis the null space has.
+    """
+    R = Rs[0]
     y = CR @ R
     ymax = np.max(np.abs(y)) if y.size else 0.0
     shape = {}
@@ -565,11 +640,28 @@ def _label(model, mode_s, R, shapes, asm, CR):
         y = y / y[k]
         shape = {o: complex(v) for o, v in zip(asm.outputs, y)}
     energy, info = shapes.energies(mode_s, R, dict(zip(asm.outputs, CR @ R)))
+    for Rk in Rs[1:]:
+        ek, _ = shapes.energies(mode_s, Rk, dict(zip(asm.outputs, CR @ Rk)))
+        total_k = sum(ek.values()) or 1.0
+        total = sum(energy.values()) or 1.0
+        for name, v in ek.items():       # each vector's energies normalised to the first's total
+            energy[name] = energy.get(name, 0.0) + v * total / total_k
     total = sum(energy.values()) or 1.0
     frac = {k: v / total for k, v in energy.items() if v > 0}
     dom = max(frac, key=frac.get) if frac else model.elements[0].name
-    el = next(e for e in model.elements if e.name == dom)
-    text, dof, n = el.mode_label(info.get(dom, {}), shape)
+    by_name = {e.name: e for e in model.elements}
+    text, dof, n = by_name[dom].mode_label(info.get(dom, {}), shape)
+    # a collective mode: other elements of the same kind and order hold a comparable share of the energy
+    partners = [dom]
+    for name, share in sorted(frac.items(), key=lambda t: -t[1]):
+        if name == dom or share < COLLECTIVE_SHARE * frac[dom]:
+            continue
+        _, d2, n2 = by_name[name].mode_label(info.get(name, {}), shape)
+        if (d2, n2) == (dof, n):
+            partners.append(name)
+    if len(partners) > 1:
+        what = f"{dof} {n}" if n is not None else _dof_word(dof)
+        text = f"{what}, collective: {', '.join(sorted(partners))}"
     return text, dom, dof, n, shape, frac
 
 
@@ -653,15 +745,21 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
     table = []
     sh = _Shapes(model, pvec) if shapes else None
     for s, mult in roots:
-        M = prob.matrices([s])
+        with np.errstate(all="ignore"):
+            M = prob.matrices([s])
         T, CR = M["T"][0], M["C_R"][0]
         s = complex(s)
         if s.real == 0:
             s = complex(0.0, abs(s.imag))
         q = abs(s) / (-2 * s.real) if s.real < 0 else math.inf
-        if sh is not None:
-            R = _null_vectors(T, mult)[0]
-            label, el, dof, order, shape, frac = _label(model, s, R, sh, asm, CR)
+        at_pole = getattr(prob, "pole_modes", {}).get(abs(s.imag)) if s.real == 0 else None
+        if sh is not None and at_pole is not None:
+            # T is infinite at the pole: shapes from the bordered null space, energies just beside it
+            s_off = complex(0.0, abs(s.imag) * (1 + 1e-9))
+            M = prob.matrices([s_off])
+            label, el, dof, order, shape, frac = _label(model, s_off, at_pole, sh, asm, M["C_R"][0])
+        elif sh is not None:
+            label, el, dof, order, shape, frac = _label(model, s, _null_vectors(T, mult), sh, asm, CR)
         else:
             label, el, dof, order, shape, frac = "", "", "", None, {}, {}
         table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
