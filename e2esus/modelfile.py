@@ -18,6 +18,7 @@ from importlib.resources import files
 import sympy as sp
 
 from .elements import element_types
+from .elements.base import Composite
 from .elements.table import TableContext, is_identifier
 from .errors import ModelError, ParameterError
 
@@ -110,6 +111,22 @@ def _derived(path, data, ctx):
     return out
 
 
+def _check_added_ports(path, elements, added):
+    """Every port a composite joins exists (reported under the key that named it)."""
+    by_name = {el.name: el for el in elements}
+    for joint, key in added:
+        for end in joint:
+            el, _, port = end.rpartition(".") if "." in end else (end, "", "")
+            if el not in by_name:
+                raise ModelError(path, key, f"unknown element {el!r} in {end!r}")
+            ports = by_name[el].ports
+            if not port and len(ports) != 1:
+                raise ModelError(path, key, f"element {el!r} has ports {', '.join(ports)}; say which one in {end!r}")
+            if port and port not in ports:
+                raise ModelError(path, key, f"element {el!r} has no port {port!r} in {end!r} "
+                                            f"(ports: {', '.join(ports)})")
+
+
 def build_from_dict(data, source="<model>", params=None):
     """Build a :class:`~e2esus.model.Model` from a parsed model-file dictionary.
 
@@ -150,7 +167,7 @@ def build_from_dict(data, source="<model>", params=None):
     if not isinstance(elements_raw, list) or not elements_raw:
         raise ModelError(path, "elements", "the model has no elements ([[elements]] tables)")
     types = element_types()
-    elements, names = [], set()
+    elements, names, added = [], set(), []     # added: (joint, key) of composites
     for idx, raw in enumerate(elements_raw):
         if not isinstance(raw, dict):
             raise ModelError(path, f"elements[{idx}]", "must be a table")
@@ -175,16 +192,28 @@ def build_from_dict(data, source="<model>", params=None):
             if k.required and k.name not in raw:
                 raise ModelError(path, f"elements.{name}.{k.name}", f"missing required key for a {etype}")
         table = {k: v for k, v in raw.items() if k not in ("name", "type")}
-        elements.append(cls.from_table(ctx.scoped(name, keys), name, table))
+        built = cls.from_table(ctx.scoped(name, keys), name, table)
+        if isinstance(built, Composite):      # several elements and their joints (e.g. a wire loop's legs)
+            for el in built.elements:
+                if el.name in names - {name}:
+                    raise ModelError(path, f"elements.{name}", f"makes an element {el.name!r}, a name already used")
+                names.add(el.name)
+            elements.extend(built.elements)
+            keys_of = list(built.joint_keys) or ["model.connect"] * len(built.joints)
+            added.extend((tuple(j), k) for j, k in zip(built.joints, keys_of))
+        else:
+            elements.append(built)
+    _check_added_ports(path, elements, added)
 
-    connect = model.get("connect")
-    if not isinstance(connect, list) or not connect:
+    connect = model.get("connect", [] if added else None)
+    if not isinstance(connect, list) or not (connect or added):
         raise ModelError(path, "model.connect", "missing or empty list of joints [[a, b], ...]")
     joints = []
     for k, j in enumerate(connect):
         if not (isinstance(j, list) and len(j) == 2 and all(isinstance(x, str) for x in j)):
             raise ModelError(path, f"model.connect[{k}]", f"a joint is a pair of port names, got {j!r}")
         joints.append(tuple(j))
+    joints.extend(j for j, _ in added)
 
     gravity = model.get("gravity", "g")
     if not isinstance(gravity, str):

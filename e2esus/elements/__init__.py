@@ -14,6 +14,8 @@ from .stiff_wire import StiffWire
 from .table import Key, TableContext
 from .wire import Wire
 from .wire3d import Wire3D
+from .wire_loop import WireLoop
 
 __all__ = ["Element", "Stamp", "ExtraOutput", "Key", "TableContext", "register", "element_types", "element_type", "import_plugin",
-           "PointMass", "Wire", "StiffWire", "DisplacementSource", "Wire3D", "RigidBody", "MeasuredElement"]
+           "PointMass", "Wire", "StiffWire", "DisplacementSource", "Wire3D", "RigidBody", "MeasuredElement",
+           "WireLoop"]

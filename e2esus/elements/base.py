@@ -38,6 +38,15 @@ package asks about its type, as methods with defaults here:
   share of a mode's kinetic energy (:meth:`Element.mode_energy`) and the
   label it gives a mode it dominates (:meth:`Element.mode_label`).
 
+Composites
+----------
+A model-file type may stand for several ordinary elements joined in a fixed
+way (a wire loop is two legs, :mod:`e2esus.elements.wire_loop`): its
+``from_table`` then returns a :class:`Composite` instead of one element.
+The loader adds the composite's elements to the model (each under its own
+name) and appends its joints to the model's ``connect`` list; nothing else
+in e2esus sees the composite, only the elements it holds.
+
 Resolution never changes an element: the statics returns new objects
 (:meth:`Element.replace`), so one element list can serve several models.
 
@@ -72,7 +81,7 @@ import sympy as sp
 
 from .table import Key
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "register", "element_types", "element_type", "import_plugin",
+__all__ = ["Element", "Stamp", "ExtraOutput", "Composite", "register", "element_types", "element_type", "import_plugin",
            "DOF_WORDS", "hyperbolic_arguments"]
 
 #: entry-point group under which installed packages declare element classes
@@ -199,6 +208,30 @@ def hyperbolic_arguments(Y):
                 seen.add(key)
                 out.append((kind, arg))
     return out
+
+
+@dataclass
+class Composite:
+    """Several ordinary elements and their joints, returned by a ``from_table`` that expands into them.
+
+    Attributes
+    ----------
+    elements : list of Element
+        The elements, with their own (unique) names.
+    joints : list of (str, str)
+        Joints as in the model's ``connect``: pairs of port names
+        (``"element.port"``, or a bare element name for its single port),
+        between the composite's elements or to ports elsewhere in the model.
+    joint_keys : list of str, optional
+        For every joint, the dotted key that named its ports
+        (``ctx.key("tops")``, i.e. ``"elements.NAME.tops"``), so that a port
+        that does not exist is reported under that key; empty: under
+        ``model.connect``.
+    """
+
+    elements: list
+    joints: list = field(default_factory=list)
+    joint_keys: list = field(default_factory=list)
 
 
 @dataclass
