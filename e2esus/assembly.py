@@ -7,7 +7,7 @@ global signed incidence matrix ``P`` (port components x reactions), the
 block-diagonal element accelerances ``Y`` and input maps ``B``, the port
 forces are ``F = P R`` and the port accelerations ``a = Y P R + B X``.
 Equating the accelerations of the two ports of every joint,
-``P^T a = 0``, gives the seed's eq. (33),
+``P^T a = 0``, gives the note's eq. (33),
 
 .. math::  T\,R = A\,X,\qquad T = P^T Y P,\qquad A = -P^T B .
 

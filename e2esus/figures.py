@@ -1,4 +1,4 @@
-"""The seed's figures, recomputed with the seed's parameters.
+"""The figures of the note LIGO-T990014 ("A formalism for simulating the SEI/SUS system", the E2E formalism e2esus implements), recomputed with the note's parameters.
 
 :func:`build_figures` writes one PNG per figure and an ``index.html`` that
 shows each with its caption.  Every figure is computed first (a
@@ -8,7 +8,7 @@ are log-spaced and refined around every resonance found by the mode finder,
 so that narrow violin resonances and their neighbouring anti-resonances are
 resolved.
 
-Where the seed's captions leave the content open (Figs. 6-10 only say
+Where the note's captions leave the content open (Figs. 6-10 only say
 "transfer function for two stage pendulum"), the choice made is stated in
 the caption written to the index.
 """
@@ -74,7 +74,7 @@ def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6):
 
 @dataclass
 class FigureSpec:
-    """One figure: seed number, caption, and the function drawing it from a :class:`_Context`."""
+    """One figure: note's figure number, caption, and the function drawing it from a :class:`_Context`."""
 
     number: str
     caption: str
@@ -153,7 +153,7 @@ def _stacked_bobs(r, bobs, title, decades, suptitle, height):
     return fig
 
 
-# -- simple pendulum (seed II A) ------------------------------------------------
+# -- simple pendulum (note II A) ------------------------------------------------
 def _fig2(ctx):
     from .plot import bode_plot
 
@@ -195,7 +195,7 @@ def _fig4(ctx):
     return p.figure
 
 
-# -- double pendulum (seed II B) -------------------------------------------------
+# -- double pendulum (note II B) -------------------------------------------------
 def _dp_bode(ctx, bob, number):
     from .plot import bode_plot
 
@@ -231,7 +231,7 @@ def _dp_error(ctx, bob, number):
     return fig
 
 
-# -- nine-stage chain (seed II B) --------------------------------------------------
+# -- nine-stage chain (note II B) --------------------------------------------------
 _CHAIN_BAND = (0.1, 1000.0)
 
 
@@ -320,7 +320,7 @@ FIGURES = [
                lambda c: _dp_error(c, 1, "9")),
     FigureSpec("10", "Transfer function for the second stage of a two-stage chain, gamma = 0 (signed view), and "
                "|Im H / Re H|.", lambda c: _dp_error(c, 2, "10")),
-    *[FigureSpec(str(10 + k), f"Nine-stage chain (seed's table, steel wires), bob {k}: top.x -> mass{k}.x, "
+    *[FigureSpec(str(10 + k), f"Nine-stage chain (note's table, steel wires), bob {k}: top.x -> mass{k}.x, "
                  "gamma = 0. The transfer function is negative in the segments shown in cyan.",
                  (lambda k: (lambda c: _chain_bob(c, k, str(10 + k))))(k)) for k in range(1, 7)],
     FigureSpec("17", "Nine-stage chain, bobs 7, 8 and 9 (gamma = 0, cyan where negative).", _fig17),
@@ -364,7 +364,7 @@ FIGURES = [
 
 
 def build_figures(out, only=None, models_dir=None, backend="compiled", reporter=None, dpi=110):
-    """Draw the seed's figures into ``out`` and write ``out/index.html``.
+    """Draw the note's figures (LIGO-T990014) into ``out`` and write ``out/index.html``.
 
     Parameters
     ----------
@@ -429,9 +429,9 @@ def build_figures(out, only=None, models_dir=None, backend="compiled", reporter=
             rows.append(f'<figure id="fig{number}"><img src="{os.path.basename(path)}" alt="Fig. {number}" '
                         f'width="880"><figcaption><b>Fig. {html.escape(number)}.</b> {html.escape(text)}'
                         "</figcaption></figure>")
-    page = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>e2esus: the seed's figures</title>"
+    page = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>e2esus: figures of LIGO-T990014</title>"
             "<style>body{font-family:sans-serif;max-width:920px;margin:auto}figure{margin:2em 0}"
-            "figcaption{margin-top:.5em}</style></head><body>\n<h1>The seed's figures, recomputed</h1>\n"
+            "figcaption{margin-top:.5em}</style></head><body>\n<h1>The figures of LIGO-T990014, recomputed</h1>\n"
             + "\n".join(rows) + "\n</body></html>\n")
     atomic_write(out / "index.html", lambda fh: fh.write(page))
     return done

@@ -486,7 +486,7 @@ def bode_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {inpu
                     zero_floor=zero_floor)
 
 
-#: colour of the segments where a real response is negative (the seed's cyan)
+#: colour of the segments where a real response is negative (the note's cyan)
 NEGATIVE_COLOR = "#00b5e2"
 _STYLES = ("-", "--", "-.", ":")
 
@@ -533,7 +533,7 @@ def signed_plot(resp, pairs=None, ax=None, title=None, phase=False, colors=None,
     """Signed-magnitude view of a real (undamped) response.
 
     ``|Re H|`` on logarithmic axes; the segments where ``Re H < 0`` are drawn
-    in a second colour (cyan, as in the seed's Figs. 11-18).  For an
+    in a second colour (cyan, as in the note's Figs. 11-18).  For an
     undamped model ``H(i omega)`` is real, so the sign carries the whole
     phase (0 or 180 degrees).
 
@@ -636,7 +636,7 @@ def error_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {inp
 
     For an undamped model (``gamma = 0``) every response is real on the
     imaginary axis; the ratio shows the rounding error actually incurred
-    (the seed's Figs. 6-10).  Exact zeros (ratio 0) are left out of the log
+    (the note's Figs. 6-10).  Exact zeros (ratio 0) are left out of the log
     axis.
 
     Parameters
@@ -718,7 +718,7 @@ def _kind_of(name):
 
 
 def structure_plot(T, blocks=None, ax=None, title="structure of T", unknowns=None, element_kinds=None):
-    """Sparsity pattern of ``T`` with its blocks labelled by joint and element (the seed's Fig. 19).
+    """Sparsity pattern of ``T`` with its blocks labelled by joint and element (the note's Fig. 19).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The ``e2esus figures`` subcommand: recompute the seed's figures."""
+"""The ``e2esus figures`` subcommand: recompute the note's figures (LIGO-T990014)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ __all__ = ["register", "cmd_figures"]
 
 
 def cmd_figures(args):
-    """Run ``e2esus figures``: recompute the seed's figures (PNG) and ``index.html`` into ``--out``.
+    """Run ``e2esus figures``: recompute the note's figures (LIGO-T990014) (PNG) and ``index.html`` into ``--out``.
 
     Parameters
     ----------
@@ -46,7 +46,7 @@ def register(subparsers):
     subparsers : argparse._SubParsersAction
         The subcommand registry of :func:`e2esus.cli.build_parser`.
     """
-    fg = subparsers.add_parser("figures", help="recompute the seed's figures (PNG) and write index.html")
+    fg = subparsers.add_parser("figures", help="recompute the note's figures (LIGO-T990014) (PNG) and write index.html")
     fg.add_argument("--out", required=True, help="output directory")
     fg.add_argument("--only", action="append", metavar="N", help="figure number (repeatable; default all)")
     fg.add_argument("--models", default=None, help="directory of the model files (default: the shipped models)")

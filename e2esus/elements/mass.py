@@ -1,7 +1,7 @@
 """Point mass.
 
 Newton's law for a point mass ``m`` with port forces ``F_k`` (from the joints)
-and an optional external force ``f`` (seed eqs. 9 and 25):
+and an optional external force ``f`` (note eqs. 9 and 25):
 
 .. math::  s^2 X(s) = \\frac{1}{m}\\Big(f(s) + \\sum_k F_k(s)\\Big)
 

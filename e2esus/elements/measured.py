@@ -1,6 +1,6 @@
 r"""Measured modules: an element whose port compliance comes from a table.
 
-The seed's point 4: a measured force-to-displacement transfer function can
+The note's point 4: a measured force-to-displacement transfer function can
 be used as a module.  The element has ``n`` ports (one component each) and
 its driving-point and transfer compliances ``C_ij(f)`` (m/N: displacement
 of port ``i`` per force on port ``j``) are tabulated at frequencies ``f_k``.

@@ -1,13 +1,13 @@
-"""Displacement-driven point (seed eq. 16, generalised).
+"""Displacement-driven point (note eq. 16, generalised).
 
-The seed eliminates the unknown force ``G(s)`` at a wire's suspension point
+The note eliminates the unknown force ``G(s)`` at a wire's suspension point
 with eq. (16) so that the point follows a given displacement ``X_s(s)``.
 Here the same constraint is an element of its own: a point whose
 acceleration is ``s^2 X_s(s)`` whatever force acts on it (an infinitely heavy
 body moved by hand).  Its accelerance is zero and its input map is ``s^2``.
-A joint between it and a wire end then carries exactly the seed's ``G(s)``
+A joint between it and a wire end then carries exactly the note's ``G(s)``
 as an ordinary reaction; solving ``T R = A X`` with that reaction included is
-algebraically identical to eliminating it with eq. (16) (the seed's eq. 37 is
+algebraically identical to eliminating it with eq. (16) (the note's eq. 37 is
 the Schur complement of our ``T`` on the drive row), and it works for any
 element attached to the driven point, not only wires.
 """

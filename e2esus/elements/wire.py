@@ -1,4 +1,4 @@
-r"""Straight wire: one transverse polarisation, viscous damping (seed III A 1).
+r"""Straight wire: one transverse polarisation, viscous damping (note III A 1).
 
 Derivation
 ----------
@@ -17,7 +17,7 @@ top and bottom.  With zero initial conditions the Laplace transform gives
 
 .. math::  s'^2 = \frac{s^2 + (\gamma/\rho)\,s}{a^2},\qquad a^2 = T/\rho .
 
-This is what the PDE gives; the seed's eq. (14) prints
+This is what the PDE gives; the note's eq. (14) prints
 ``s'^2 = (s^2 + 2 s \gamma/\rho)/a^2``, which would correspond to a PDE with
 ``2\gamma`` in place of ``\gamma``.  We follow the PDE, so the parameter
 ``gamma_over_rho`` (1/s) is exactly the coefficient of ``\dot u`` in eq. (1).
@@ -31,7 +31,7 @@ conditions gives the end displacements
     U(l) = \frac{\operatorname{csch}(s'l)}{T s'}\,G + \frac{\coth(s'l)}{T s'}\,R ,
 
 i.e. ``(a^2/T) W(l,l,s) = coth(s'l)/(T s')`` and
-``(a^2/T) W(l,0,s) = csch(s'l)/(T s')``, the seed's eqs. (12)-(13); the
+``(a^2/T) W(l,0,s) = csch(s'l)/(T s')``, the note's eqs. (12)-(13); the
 symmetry ``W(0,l) = W(l,0)`` and ``W(0,0) = W(l,l)`` (eqs. 17-18) is manifest.
 Both compliances are even in ``s'``, so the branch of the square root is
 irrelevant.  Checks: the units are m/N; as ``s -> 0`` (``gamma = 0``) both
@@ -314,7 +314,7 @@ class Wire(Element):
 
         ``C_same = coth(s'l)/(T s')`` relates a force at one end to the
         displacement of the same end, ``C_cross = csch(s'l)/(T s')`` to the
-        other end (seed eqs. 12-13 times ``a^2/T``).
+        other end (note eqs. 12-13 times ``a^2/T``).
         """
         Ttot = self.count * self.tension
         if self.modes is not None:
