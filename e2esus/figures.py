@@ -16,7 +16,6 @@ the caption written to the index.
 from __future__ import annotations
 
 import html
-import math
 import os
 import pathlib
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ from importlib.resources import files
 
 import numpy as np
 
+from .analysis.grid import resonance_grid
 from .errors import BackendError, ModelError
 
 __all__ = ["FIGURES", "FigureSpec", "build_figures", "resonance_grid", "default_models_dir"]
@@ -32,44 +32,6 @@ __all__ = ["FIGURES", "FigureSpec", "build_figures", "resonance_grid", "default_
 def default_models_dir():
     """The directory of the models shipped with the package (``e2esus/models``)."""
     return pathlib.Path(str(files("e2esus") / "models"))
-
-
-def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6):
-    """Log-spaced frequencies refined around resonances.
-
-    Parameters
-    ----------
-    fmin, fmax : float
-        Band, Hz.
-    n : int
-        Points of the base log grid.
-    modes : iterable of Mode
-        Resonances (frequency in Hz, Q); around each, ``n_local`` extra
-        points are spread over ``+-max(30/Q, 3e-4)`` relative, denser
-        towards the resonance (down to ``rel_min`` relative for undamped
-        modes, which would otherwise be infinitely sharp).
-    n_local : int
-    rel_min : float
-
-    Returns
-    -------
-    ndarray
-        Sorted unique frequencies, Hz.
-    """
-    parts = [np.geomspace(fmin, fmax, n)]
-    for m in modes:
-        f0 = m.frequency
-        if not (fmin < f0 < fmax):
-            continue
-        width = max(30.0 / m.q, 3e-4) if math.isfinite(m.q) else 3e-4
-        inner = max(min(0.05 / m.q, width / 10), rel_min) if math.isfinite(m.q) else rel_min
-        off = np.geomspace(inner, width, n_local // 2)
-        parts.append(f0 * (1 + off))
-        parts.append(f0 * (1 - off))
-        if math.isfinite(m.q):
-            parts.append(f0 * (1 + np.linspace(-3 / m.q, 3 / m.q, n_local // 2)))
-    f = np.unique(np.concatenate(parts))
-    return f[(f >= fmin) & (f <= fmax)]
 
 
 @dataclass
@@ -160,7 +122,8 @@ def _fig2(ctx):
     r = ctx.sweep("simple_pendulum", 0.1, 1000.0, {"gamma_over_rho": 1.0}, ["mass1.x"], ["top.x"])
     p = bode_plot(r, title="Fig. 2: simple pendulum, X_s -> X_b, gamma/rho = 1.0 1/s",
                   label_fmt="{output} / {input}")
-    _clip_y(p.axes[0])
+    for ax in p.magnitude_axes:
+        _clip_y(ax)
     _annotate_params(p.axes[0], "m = 223 kg, l = 1 m, r = 2 mm, wire density 8000 kg/m^3")
     return p.figure
 
@@ -201,7 +164,8 @@ def _dp_bode(ctx, bob, number):
 
     r = ctx.sweep("double_pendulum", 0.1, 1000.0, {"gamma_over_rho": 1.0}, [f"mass{bob}.x"], ["top.x"])
     p = bode_plot(r, title=f"Fig. {number}: two-stage pendulum, bob {bob}, x_s -> x_{bob}, gamma/rho = 1.0 1/s")
-    _clip_y(p.axes[0])
+    for ax in p.magnitude_axes:
+        _clip_y(ax)
     _annotate_params(p.axes[0], "m1 = 142 kg, m2 = 898 kg, l1 = l2 = 1 m, r = 1.75 mm")
     return p.figure
 
@@ -290,7 +254,8 @@ def _los_drive(ctx, number, outputs, weights, title, band=(0.1, 1000.0)):
     resp = FrequencyResponse(f=r.f, H=H, outputs=r.outputs, inputs=[name], output_units=r.output_units,
                              input_units=["m"], parameters=r.parameters, model=m.name)
     p = bode_plot(resp, title=f"Fig. {number}: {title}")
-    _clip_y(p.axes[0])
+    for ax in p.magnitude_axes:
+        _clip_y(ax)
     return p.figure
 
 

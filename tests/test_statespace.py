@@ -76,6 +76,108 @@ def test_exact_wire_state_space_within_reported_error():
     assert err.max() <= 2 * fit.error
 
 
+def _realised_response(fit, f):
+    """``C (sI - A)^-1 B + D`` of the delivered matrices (independent of the fit's own evaluation)."""
+    A, B, C, D = fit.matrices()
+    n = A.shape[0]
+    return np.array([C @ np.linalg.solve(2j * np.pi * fk * np.eye(n) - A, B) + D for fk in f])
+
+
+def _check_grid(modes, fmin, fmax, seed, n=4000):
+    """Random log-uniform frequencies plus every mode's peak and flanks (from the model's mode finder)."""
+    rng = np.random.default_rng(seed)
+    f = [10 ** rng.uniform(np.log10(fmin), np.log10(fmax), n)]
+    f += [md.frequency * (1 + np.array([-4.0, -1.0, -0.3, 0.0, 0.3, 1.0, 4.0]) / (2 * md.q)) for md in modes]
+    f = np.sort(np.concatenate(f))
+    return f[(f >= fmin) & (f <= fmax)]
+
+
+def _in_band_poles(A, fmin, fmax):
+    lam = np.linalg.eigvals(A)
+    lam = lam[lam.imag > 0]
+    return lam[(np.abs(lam) >= 2 * np.pi * fmin) & (np.abs(lam) <= 2 * np.pi * fmax)]
+
+
+@pytest.fixture(scope="module")
+def simple_fit():
+    m = e2esus.load_model(SIMPLE)
+    return m, m.modes(0.05, 400), fit_statespace(m, 0.05, 400, tol=1e-6)
+
+
+def test_simple_pendulum_state_space_has_two_states_per_mode(simple_fit):
+    """User report: 52-56 states and poles at no resonance for the simple pendulum over 0.05-400 Hz."""
+    m, modes, fit = simple_fit
+    assert len(modes) == 6                       # pendulum and violin modes 1-5 (the 6th is at 442 Hz)
+    A, B, C, _ = fit.matrices()
+    assert A.shape == (fit.order, fit.order) and B.shape == (fit.order, 2) and C.shape == (1, fit.order)
+    # 2 states per mode in the band, plus a few for the violin modes above it (442, 516 Hz) and the tail
+    assert fit.order <= 2 * len(modes) + 8, fit
+    # every in-band eigenvalue of A is a physical mode (the mode finder's root of det T), one each
+    lam = _in_band_poles(A, 0.05, 400)
+    ms = np.array([md.s for md in modes])
+    assert len(lam) == len(modes), np.sort(np.abs(lam)) / (2 * np.pi)
+    dist = np.abs(lam[:, None] - ms[None, :]) / np.abs(ms)[None, :]
+    assert np.all(dist.min(axis=1) < 1e-9), dist.min(axis=1)
+    assert sorted(dist.argmin(axis=1)) == list(range(len(modes)))
+
+
+def test_simple_pendulum_state_space_error_on_independent_grid(simple_fit):
+    m, modes, fit = simple_fit
+    f = _check_grid(modes, 0.05, 400, seed=4)
+    H = m.frequency_response(f, backend="numpy")
+    Hss = _realised_response(fit, f)
+    rel = np.abs(Hss - H) / np.abs(H)
+    assert rel.max() <= fit.tol == 1e-6
+    # the reported errors are what holds, and are shown
+    assert fit.error <= fit.check_error <= fit.tol and fit.fit_error <= fit.tol
+    assert rel.max() <= 1.5 * max(fit.fit_error, fit.check_error)
+    assert fit.check_points > 2 * 1500
+    text = repr(fit)
+    assert f"{fit.order} states" in text and f"{fit.check_error:.2e}" in text and f"{fit.fit_error:.2e}" in text
+
+
+def test_shared_poles_give_one_realisation_for_all_channels():
+    """Two outputs seeing the same modes: one set of states, not one per channel pair."""
+    m = e2esus.load_model("models/double_pendulum.toml", params={"gamma_over_rho": 0.3})
+    modes = m.modes(0.05, 600)
+    joint = fit_statespace(m, 0.05, 600, inputs=["top.x"], tol=1e-6)
+    singles = [fit_statespace(m, 0.05, 600, inputs=["top.x"], outputs=[o], tol=1e-6) for o in m.outputs]
+    assert joint.order < sum(s.order for s in singles)
+    assert joint.order <= max(s.order for s in singles) + 4, (joint, singles)
+    A, B, C, _ = joint.matrices()
+    assert B.shape == (joint.order, 1) and C.shape == (2, joint.order)
+    lam = _in_band_poles(A, 0.05, 600)                   # each mode once, seen by both outputs
+    ms = np.array([md.s for md in modes])
+    assert len(lam) == len(modes) == 8
+    assert np.all((np.abs(lam[:, None] - ms[None, :]) / np.abs(ms)).min(axis=1) < 1e-9)
+    f = _check_grid(modes, 0.05, 600, seed=5, n=2000)
+    H = m.frequency_response(f, inputs=["top.x"], backend="numpy")
+    rel = np.abs(_realised_response(joint, f) - H) / np.abs(H)
+    assert rel.max() <= 1e-6
+
+
+def test_mimo_modes_cost_two_states_for_six_channels():
+    """2 outputs x 3 inputs: a mode's residue matrix is (mode shape) x (participation), rank one.
+
+    (Fitting the six entries separately takes 68 states; stacked as before, 130.)
+    """
+    m = e2esus.load_model("models/double_pendulum.toml", params={"gamma_over_rho": 0.3})
+    modes = m.modes(0.05, 300)
+    fit = fit_statespace(m, 0.05, 300, tol=1e-6)
+    in_band = np.abs(fit.poles) <= 2 * np.pi * 300
+    assert np.all(fit.ranks[in_band] == 1), fit.ranks
+    assert fit.order <= 2 * len(modes) + 16, fit        # rank-two poles above the band stand for the violin tail
+    A, B, C, _ = fit.matrices()
+    assert B.shape == (fit.order, 3) and C.shape == (2, fit.order)
+    lam = _in_band_poles(A, 0.05, 300)
+    ms = np.array([md.s for md in modes])
+    assert len(lam) == len(modes) == 4
+    assert np.all((np.abs(lam[:, None] - ms[None, :]) / np.abs(ms)).min(axis=1) < 1e-9)
+    f = _check_grid(modes, 0.05, 300, seed=6, n=2000)
+    H = m.frequency_response(f, backend="numpy")
+    assert np.max(np.abs(_realised_response(fit, f) - H) / np.abs(H)) <= 1e-6
+
+
 @pytest.fixture(scope="module")
 def pendulum_filter():
     m = e2esus.load_model("models/double_pendulum.toml", params={"gamma_over_rho": 0.3})
