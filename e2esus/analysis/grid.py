@@ -6,8 +6,8 @@ A log grid of 2000 points from 0.1 Hz to 1 kHz has a relative spacing of
 fraction of its height, or nothing.  :func:`resonance_grid` adds points
 around each resonance found by the mode finder: spread over
 ``+-max(30/Q, 3e-4)`` relative, denser towards the peak, with a linear
-cluster over ``+-3/Q`` for damped modes and the resonance frequency
-``|s|/(2 pi)`` itself (the peak of a mode with ``Q >> 1``); undamped modes
+cluster over ``+-3/Q`` and the resonance frequency ``|s|/(2 pi)`` itself
+(the peak of a mode with ``Q >> 1``) for damped modes; undamped modes
 (infinitely sharp) get points down to ``rel_min`` relative of the resonance
 frequency.
 """
@@ -58,7 +58,8 @@ def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6, base=None
         width = max(30.0 / m.q, 3e-4) if math.isfinite(m.q) else 3e-4
         inner = max(min(0.05 / m.q, width / 10), rel_min) if math.isfinite(m.q) else rel_min
         off = np.geomspace(inner, width, n_local // 2)
-        parts.append(np.array([f0]))
+        if math.isfinite(m.q):
+            parts.append(np.array([f0]))       # the peak itself (an undamped one would be infinite)
         parts.append(f0 * (1 + off))
         parts.append(f0 * (1 - off))
         if math.isfinite(m.q):
