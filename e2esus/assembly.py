@@ -180,8 +180,8 @@ def check_ports(elements, joints, source="<model>"):
         (``elements.NAME.PORT``).
     """
     by_name = {el.name: el for el in elements}
-    used = set()
-    for j in joints:
+    used, pairs = set(), {}
+    for k, j in enumerate(joints):
         for end in (j.a, j.b):
             if end[0] not in by_name:
                 raise ModelError(source, "connect", f"unknown element {end[0]!r} in joint {j.label}")
@@ -193,6 +193,13 @@ def check_ports(elements, joints, source="<model>"):
             raise ModelError(source, "connect", f"joint {j.label} joins ports with components {ea.dofs} and {eb.dofs}")
         if j.a == j.b:
             raise ModelError(source, "connect", f"joint {j.label} joins a port to itself")
+        if j.a[0] == j.b[0]:
+            raise ModelError(source, f"connect[{k}]", f"joint {j.label} joins element {j.a[0]!r} to itself")
+        pair = frozenset((j.a, j.b))
+        if pair in pairs:
+            raise ModelError(source, f"connect[{k}]", f"joint {j.label} is the same as joint {pairs[pair]} "
+                             "(each pair of ports is joined once)")
+        pairs[pair] = k
         used.add(j.a)
         used.add(j.b)
     for el in elements:

@@ -7,7 +7,22 @@ so that the command line can print it as a single line.
 
 from __future__ import annotations
 
-__all__ = ["E2esusError", "ModelError", "ChannelError", "ParameterError", "BackendError"]
+__all__ = ["E2esusError", "ModelError", "ChannelError", "ParameterError", "BackendError", "FrequencyError",
+           "NumericalError", "shorten"]
+
+#: longest message part (file, key or message) printed; longer values are cut in the middle
+MAX_PART = 240
+#: longest error line (file: key: message)
+MAX_LINE = 300
+
+
+def shorten(text, limit=MAX_PART):
+    """``text`` as one line of at most ``limit`` characters (the middle of longer ones elided)."""
+    text = " ".join(str(text).split())
+    if len(text) <= limit:
+        return text
+    keep = (limit - 5) // 2
+    return f"{text[:keep]} ... {text[-keep:]}"
 
 
 class E2esusError(Exception):
@@ -28,9 +43,10 @@ class ModelError(E2esusError, ValueError):
     """
 
     def __init__(self, source: str, key: str, message: str):
-        self.source = str(source)
-        self.key = str(key)
-        self.message = str(message)
+        self.source = shorten(source, 160)
+        self.key = shorten(key, 120)
+        # the whole line stays within MAX_LINE characters (the message gives way first)
+        self.message = shorten(message, max(80, MAX_LINE - len(self.source) - len(self.key) - 4))
         super().__init__(f"{self.source}: {self.key}: {self.message}")
 
 
@@ -47,3 +63,11 @@ class ChannelError(ModelError, KeyError):
 
 class BackendError(E2esusError, RuntimeError):
     """A numeric backend could not be built or evaluated."""
+
+
+class FrequencyError(E2esusError, ValueError):
+    """Frequencies that are not a one-dimensional array of finite, positive real numbers (Hz) in range."""
+
+
+class NumericalError(E2esusError, ArithmeticError):
+    """A computation with finite inputs produced NaN or infinity (overflow, or a point exactly on a pole)."""

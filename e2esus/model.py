@@ -15,18 +15,61 @@ models.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import sympy as sp
 
 from .assembly import S, Joint, assemble, check_ports
-from .errors import BackendError, ChannelError, ModelError, ParameterError
+from .errors import BackendError, ChannelError, FrequencyError, ModelError, NumericalError, ParameterError
 from .response import FrequencyResponse
 from .statics import AuxParameters, hanging_tensions
 
 __all__ = ["Model"]
 
 BACKENDS = ("compiled", "casadi", "numpy")
+
+#: frequencies a response is computed at, Hz: below 1 uHz every suspension is at its static limit to far
+#: better than double precision shows, above 1 GHz no mechanical model here applies (and s^2 overflows far
+#: sooner than the hyperbolic functions would tell)
+FREQUENCY_RANGE_HZ = (1e-6, 1e9)
+
+
+def check_frequencies(f, source="<model>"):
+    """Frequencies as a 1-D float array, or :class:`~e2esus.errors.FrequencyError`.
+
+    Parameters
+    ----------
+    f : array_like
+        Frequencies, Hz: real, finite, within :data:`FREQUENCY_RANGE_HZ`.
+    source : str
+        Model file for the message.
+
+    Returns
+    -------
+    ndarray
+        ``float64``, one-dimensional.
+    """
+    if f is None or isinstance(f, (str, bytes)):
+        raise FrequencyError(f"{source}: f: frequencies must be numbers (Hz), got {type(f).__name__}")
+    try:
+        raw = np.asarray(f)
+        if np.iscomplexobj(raw):
+            raise FrequencyError(f"{source}: f: frequencies must be real (Hz), got complex values")
+        arr = raw.astype(float)
+    except (TypeError, ValueError):
+        raise FrequencyError(f"{source}: f: frequencies must be a one-dimensional array of numbers (Hz)") from None
+    arr = np.atleast_1d(arr)
+    if arr.ndim != 1:
+        raise FrequencyError(f"{source}: f: frequencies must be one-dimensional, got shape {arr.shape}")
+    if arr.size == 0:
+        raise FrequencyError(f"{source}: f: no frequencies given")
+    lo, hi = FREQUENCY_RANGE_HZ
+    bad = ~np.isfinite(arr) | (arr < lo) | (arr > hi)
+    if np.any(bad):
+        v = float(arr[np.argmax(bad)])
+        raise FrequencyError(f"{source}: f: every frequency must be finite and within {lo:g}-{hi:g} Hz, got {v!r}")
+    return arr
 
 #: :meth:`Model.transfer_function` tidies closed forms of systems with at most this many reactions
 #: (beyond, putting the nested solution over one denominator grows without bound)
@@ -106,6 +149,10 @@ class Model:
         check_ports(self.given_elements, self.joints, self.source)
         gsym = self.symbols.get(self.gravity)
         resolved = hanging_tensions(self.given_elements, self.joints, gsym, self.gravity, self.source)
+        # values first (real, finite, signs), with the derived quantities; then the statics
+        self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
+                                  derived, self.source, statics=False)
+        self.check_parameters(self.parameter_values)
         self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
                                   derived, self.source)
         #: the resolved elements (tensions, geometry, restoring matrices): new objects
@@ -161,6 +208,8 @@ class Model:
 
     def _merged(self, params):
         vals = dict(self.parameter_values)
+        if params is not None and not isinstance(params, dict):
+            raise ParameterError(self.source, "params", f"must be a dict {{name: value}}, got {type(params).__name__}")
         if params:
             for k, v in params.items():
                 if k not in self.symbols:
@@ -179,13 +228,23 @@ class Model:
         for k, v in values.items():
             if not math.isfinite(v):
                 raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not finite")
-        sub = {self.symbols[k]: v for k, v in values.items()}
+        sub = {self.symbols[k]: sp.Float(v) for k, v in values.items()}
         if getattr(self, "_aux", None) is not None:
-            sub = self._aux.all_values(values)
+            sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in self._aux.table(values).items()})
         for key, what, expr, rel in self.constraints:
+            v = sp.sympify(expr).xreplace(sub)
+            if v.free_symbols:
+                continue
             try:
-                val = float(sp.sympify(expr).xreplace(sub))
-            except TypeError:
+                c = complex(v)
+            except (TypeError, ValueError):
+                raise ParameterError(self.source, key, f"{what} cannot be evaluated ({v})") from None
+            if not (math.isfinite(c.real) and math.isfinite(c.imag)):
+                raise ParameterError(self.source, key, f"{what} is not finite ({v}) with these parameters")
+            if c.imag != 0 and abs(c.imag) > 1e-12 * abs(c.real):
+                raise ParameterError(self.source, key, f"{what} is not real ({c:.6g}) with these parameters")
+            val = c.real
+            if rel == "real":
                 continue
             bad = (val <= 0) if rel == ">0" else (val < 0)
             if bad:
@@ -225,8 +284,12 @@ class Model:
             return list(range(len(allnames)))
         if isinstance(names, str):
             names = [names]
+        if not isinstance(names, (list, tuple)):
+            raise ChannelError(self.source, f"{kind}s", f"channels are names (str) or lists of names, got {names!r}")
         idx = []
         for n in names:
+            if not isinstance(n, str):
+                raise ChannelError(self.source, f"{kind}s", f"a channel is a name (str), got {n!r}")
             if n not in allnames:
                 raise ChannelError(self.source, f"{kind}s", f"unknown {kind} channel {n!r} (known: {', '.join(allnames)})")
             idx.append(allnames.index(n))
@@ -283,10 +346,14 @@ class Model:
     def _evaluator(self, backend, oi=None, ii=None):
         """Evaluator for one backend and channel selection (built once, then cached).
 
-        The CasADi backends compute only the selected rows and columns, so
-        each selection has its own evaluator; the numpy reference computes
-        everything and is sliced.  Both evaluate the assembly's conditioned
-        form (:meth:`Assembly.for_numerics`), which has the same ``H``.
+        The CasADi backends serve every selection from one evaluator of the
+        whole map per solve direction, generated (and compiled) once per
+        model structure and kept on the assembly
+        (:func:`~e2esus.backends.compiled.selection_evaluator`; the values
+        are those of an evaluator of just the selection, bit for bit); the
+        numpy reference computes everything and is sliced.  Both evaluate
+        the assembly's conditioned form (:meth:`Assembly.for_numerics`),
+        which has the same ``H``.
         """
         if backend not in BACKENDS:
             raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
@@ -294,10 +361,10 @@ class Model:
         if backend == "numpy":
             from .backends.numpy_backend import NumpyEvaluator
             return asm.cached("evaluator:numpy", lambda: NumpyEvaluator(asm))
-        from .backends.compiled import build_evaluator
+        from .backends.compiled import selection_evaluator
         return asm.cached(("evaluator", backend, tuple(oi), tuple(ii)),
-                          lambda: build_evaluator(asm, backend=backend, source=self.source,
-                                                  inputs=list(ii), outputs=list(oi)))
+                          lambda: selection_evaluator(asm, backend=backend, source=self.source,
+                                                      inputs=list(ii), outputs=list(oi)))
 
     def frequency_response(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
         """Complex frequency response ``H(i 2 pi f)``.
@@ -315,26 +382,44 @@ class Model:
         params : dict, optional
             Parameter overrides ``{name: value}`` (SI units); no rebuild.
         threads : int
-            Worker threads for the compiled backends.
+            Worker threads for the compiled backends (at most the number of cores).
 
         Returns
         -------
         ndarray
             Complex array of shape ``(len(f), n_outputs, n_inputs)``: m/m for
             displacement inputs, m/N for force inputs (rad/... for angles).
+
+        Raises
+        ------
+        FrequencyError
+            ``f`` is not a 1-D array of real, finite frequencies within
+            :data:`FREQUENCY_RANGE_HZ`.
+        ChannelError
+            Unknown channel names.
+        NumericalError
+            The response is not finite although its inputs are (parameter
+            values that overflow, or a frequency exactly on an undamped
+            resonance).
         """
-        f = np.atleast_1d(np.asarray(f, dtype=float))
-        if f.ndim != 1:
-            raise ValueError("f must be one-dimensional")
+        f = check_frequencies(f, self.source)
+        threads = max(1, min(int(threads), os.cpu_count() or 1))
         oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
         pvec = self.parameter_vector(params)
         for fn in self.assembly.functions.values():      # tabulated elements: the sweep must stay in band
             if hasattr(fn, "check_band"):
                 fn.check_band(f)
-        if backend == "numpy":
-            H = self._evaluator(backend)(f, pvec)
-            return H[:, oi, :][:, :, ii]
-        return self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
+        with np.errstate(all="ignore"):
+            if backend == "numpy":
+                H = self._evaluator(backend)(f, pvec)[:, oi, :][:, :, ii]
+            else:
+                H = self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
+        if not np.all(np.isfinite(H)):
+            k, o, i = np.argwhere(~np.isfinite(H))[0]
+            raise NumericalError(
+                f"{self.source}: response: not finite at f = {f[k]!r} Hz ({self.outputs[oi[o]]} / {self.inputs[ii[i]]}): "
+                "the parameter values overflow, or f is exactly on an undamped resonance")
+        return H
 
     def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1, grid="exact"):
         """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names.
@@ -369,6 +454,7 @@ class Model:
         )
 
     def _grid(self, f, grid, params):
+        f = check_frequencies(f, self.source)
         if grid == "exact":
             return f, None
         if grid != "resonances":

@@ -19,7 +19,7 @@ import sympy as sp
 
 from .elements import element_types
 from .elements.base import Composite
-from .elements.table import TableContext, is_identifier
+from .elements.table import TableContext, is_identifier, reserved_reason
 from .errors import ModelError, ParameterError
 
 __all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
@@ -57,6 +57,9 @@ def _parameters(path, data):
     for k, v in params.items():
         if not is_identifier(k):
             raise ParameterError(path, f"parameters.{k}", "parameter names must be identifiers")
+        why = reserved_reason(k)
+        if why:
+            raise ParameterError(path, f"parameters.{k}", f"reserved name: {why}; choose another")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ParameterError(path, f"parameters.{k}", f"value {v!r} is not a number")
         if not math.isfinite(v):
@@ -104,6 +107,9 @@ def _derived(path, data, ctx):
     for k, v in raw.items():
         if not is_identifier(k):
             raise ModelError(path, f"derived.{k}", "derived names must be identifiers")
+        why = reserved_reason(k)
+        if why:
+            raise ModelError(path, f"derived.{k}", f"reserved name: {why}; choose another")
         if k in ctx.symbols:
             raise ModelError(path, f"derived.{k}", "already a parameter (or an earlier derived name)")
         out[k] = ctx.expr(f"derived.{k}", v, f"derived quantity {k!r}", rel=None)
@@ -228,13 +234,24 @@ def build_from_dict(data, source="<model>", params=None):
     if not isinstance(drives, dict):
         raise ModelError(path, "drives", "must be a table of name = {input = weight}")
     for dn, combo in drives.items():
+        if not is_identifier(dn):
+            raise ModelError(path, f"drives.{dn}", f"drive names must be identifiers, got {dn!r}")
         if not isinstance(combo, dict) or not combo:
             raise ModelError(path, f"drives.{dn}", "must be a table of input channel = weight")
         for ch, wgt in combo.items():
             if isinstance(wgt, bool) or not isinstance(wgt, (int, float)):
                 raise ModelError(path, f"drives.{dn}.{ch}", f"weight must be a number, got {wgt!r}")
+            if not math.isfinite(wgt):
+                raise ModelError(path, f"drives.{dn}.{ch}", f"weight must be finite, got {wgt!r}")
 
-    name = model.get("name", os.path.splitext(os.path.basename(str(path)))[0])
+    if "name" in model:
+        name = model["name"]
+        if not is_identifier(name):
+            raise ModelError(path, "model.name", f"the model name must be an identifier (it names output files), got {name!r}")
+    else:
+        stem = os.path.splitext(os.path.basename(str(path)))[0]
+        name = "".join(c if c.isalnum() or c == "_" else "_" for c in stem) or "model"
+        name = name if is_identifier(name) else f"m_{name}"
     m = Model(elements, joints, values, symbols=symbols, outputs=outputs, name=str(name),
               description=str(model.get("description", "")), source=path, gravity=gravity,
               constraints=ctx.constraints, drives=drives, derived=derived)
@@ -319,6 +336,12 @@ def load_model(path, params=None):
     ModelError
         For any problem with the file, naming the file, key and value.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ModelError(str(path), "file", f"a model is a file path or a shipped model's name, got {type(path).__name__}")
+    if params is not None and not isinstance(params, dict):
+        raise ParameterError(os.fspath(path), "params", f"must be a dict {{name: value}}, got {type(params).__name__}")
+    if "\x00" in os.fspath(path):
+        raise ModelError(repr(os.fspath(path)), "file", "a file name cannot contain a NUL character")
     path = resolve_model_path(path)
     data = _read(path)
     m = build_from_dict(data, source=path, params=params)

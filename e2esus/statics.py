@@ -66,6 +66,7 @@ import re
 import numpy as np
 import sympy as sp
 
+from .assembly import Joint
 from .errors import ModelError, ParameterError
 
 __all__ = ["AuxParameters", "hanging_tensions"]
@@ -79,6 +80,24 @@ def _neighbours(joints):
         out.setdefault(j.a, []).append(j.b)
         out.setdefault(j.b, []).append(j.a)
     return out
+
+
+def _check_supported(elements, joints, source):
+    """Every connected part with a weight-carrying wire must hang from a support."""
+    groups = _Groups([Joint((j.a[0],), (j.b[0],)) for j in joints]).members()
+    part_of = {name[0]: root for root, names in groups.items() for name in names}
+    needs, held = {}, set()
+    for el in elements:
+        root = part_of.get(el.name, el.name)
+        if el.hanging_port() is not None:
+            needs.setdefault(root, el.name)
+        if el.holds_weight():
+            held.add(root)
+    for root, name in needs.items():
+        if root not in held:
+            raise ModelError(source, f"elements.{name}.tension",
+                             f"nothing holds the weight below wire {name!r}: its part of the model hangs from no "
+                             "support (a displacement source); add one, or give the tensions")
 
 
 def hanging_tensions(elements, joints, g, gravity, source):
@@ -103,6 +122,7 @@ def hanging_tensions(elements, joints, g, gravity, source):
     """
     by_name = {e.name: e for e in elements}
     neighbours = _neighbours(joints)
+    _check_supported(elements, joints, source)
     out = []
     for w in elements:
         port = w.hanging_port()
@@ -184,6 +204,9 @@ class AuxParameters:
         ``{name: sympy expression}`` in the parameters and earlier names.
     source : str
         Model file name for messages.
+    statics : bool
+        Set up the 3-D statics (``False``: derived quantities only, for
+        checking the parameter values first).
 
     Attributes
     ----------
@@ -195,7 +218,7 @@ class AuxParameters:
         The resolved elements (new objects where the statics set something).
     """
 
-    def __init__(self, elements, joints, symbols, values, g, gravity, derived, source):
+    def __init__(self, elements, joints, symbols, values, g, gravity, derived, source, statics=True):
         self.source = source
         self.base = dict(symbols)
         self.derived = {}
@@ -210,12 +233,12 @@ class AuxParameters:
             extra = sorted(str(x) for x in expr.free_symbols - set(self._known))
             if extra:
                 raise ModelError(self.source, f"derived.{name}", f"unknown name(s) {', '.join(extra)}")
-            self._derived_fns.append(sp.lambdify(list(self._known), expr, modules="math"))
+            self._derived_fns.append(sp.lambdify(list(self._known), expr, modules="math", dummify=True))
             self._known.append(sym)
         self.elements = list(elements)
         self.tension_symbols = {}
         self._statics = None
-        if any(el.statics_member() is not None for el in self.elements):
+        if statics and any(el.statics_member() is not None for el in self.elements):
             self._setup_statics(joints, values, g, gravity)
 
     # -- values -------------------------------------------------------------
@@ -360,16 +383,16 @@ class AuxParameters:
         self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
         if declared:
-            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, [e for _, e in declared], modules="numpy"))
+            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, [e for _, e in declared], modules="numpy", dummify=True))
             self.symbols = self.symbols + [sym for sym, _ in declared]
         G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
         W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
         args = list(self._known)
         self._statics = {
             "labels": [lbl for lbl, _ in rows],
-            "G": sp.lambdify(args, sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0), modules="numpy"),
-            "W": sp.lambdify(args, sp.Matrix(W), modules="numpy"),
-            "K": sp.lambdify(args, [1 / w.axial_compliance() for w in unknown], modules="numpy"),
+            "G": sp.lambdify(args, sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0), modules="numpy", dummify=True),
+            "W": sp.lambdify(args, sp.Matrix(W), modules="numpy", dummify=True),
+            "K": sp.lambdify(args, [1 / w.axial_compliance() for w in unknown], modules="numpy", dummify=True),
             "wires": [w.name for w in unknown],
             "n_rows": len(rows),
         }

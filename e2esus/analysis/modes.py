@@ -232,7 +232,7 @@ def _numeric_stamps(model, pvec):
     for el in model.elements:
         Y = asm.stamps[el.name].Y.xreplace(sub)
         rational = not any(Y.has(f) for f in _HYP)
-        out[el.name] = (sp.lambdify(asm.s, Y, modules=_MODS, cse=True), rational and Y.has(asm.s))
+        out[el.name] = (sp.lambdify(asm.s, Y, modules=_MODS, cse=True, dummify=True), rational and Y.has(asm.s))
     if len(cache) > 32:
         cache.clear()
     cache[key] = out
@@ -313,7 +313,7 @@ class _Problem:
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]
-        self._zfun = sp.lambdify(syms, [a for _, _, a in self.args], modules="numpy") if self.args else None
+        self._zfun = sp.lambdify(syms, [a for _, _, a in self.args], modules="numpy", dummify=True) if self.args else None
         self.ranks = [1] * len(self.args)
         self.n = len(self.asm.unknowns)
 
@@ -366,7 +366,7 @@ class _Problem:
 
             asm = self.model.assembly.for_numerics()
             mods = [{"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"]
-            self._mp_T = sp.lambdify([S, *asm.parameters], asm.T, modules=mods)
+            self._mp_T = sp.lambdify([S, *asm.parameters], asm.T, modules=mods, dummify=True)
         with mpmath.workdps(30):
             pm = [mpmath.mpf(float(v)) for v in self.pvec]
             ww = mpmath.mpf(float(w))

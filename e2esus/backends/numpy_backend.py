@@ -90,7 +90,7 @@ class NumpyEvaluator:
                         exprs.append(M[i, k])
         args = [assembly.s, *assembly.parameters]
         modules = [{**getattr(assembly, "functions", {}), **_MODULES[0]}, "numpy"]
-        self._fn = sp.lambdify(args, exprs, modules=modules, cse=True) if exprs else None
+        self._fn = sp.lambdify(args, exprs, modules=modules, cse=True, dummify=True) if exprs else None
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).

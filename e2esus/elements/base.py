@@ -402,6 +402,14 @@ class Element:
         """
         return list(self.ports)
 
+    def holds_weight(self):
+        """True for a support: an element that holds whatever hangs on it (a prescribed point).
+
+        A model with gravity whose tensions come from hanging weights needs
+        one in every connected part, or nothing would hold the weight.
+        """
+        return False
+
     def port_position(self, port):
         """Equilibrium GRF position (m, 3x1 sympy matrix) of ``port``, or ``None`` if not known."""
         return self.position

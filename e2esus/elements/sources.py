@@ -58,6 +58,9 @@ class DisplacementSource(Element):
     def input_units(self):
         return ["m"] * len(self.dofs)
 
+    def holds_weight(self):
+        return True
+
     def load_ports(self, entered):
         return None          # a prescribed point holds whatever hangs on it
 

@@ -23,6 +23,7 @@ Every problem is one line: ``FILE: elements.NAME.KEY: message with the value``.
 
 from __future__ import annotations
 
+import keyword
 import math
 import re
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ import sympy as sp
 
 from ..errors import ModelError, ParameterError
 
-__all__ = ["Key", "TableContext", "IDENTIFIER", "is_identifier", "SIGNS"]
+__all__ = ["Key", "TableContext", "IDENTIFIER", "is_identifier", "SIGNS", "RESERVED", "reserved_reason"]
 
 #: what model files accept as a name (parameters, elements, ports, points, channels)
 IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -43,6 +44,22 @@ _EXPR_OK = re.compile(r"^[A-Za-z0-9_+\-*/(). \t]*$")
 _FUNCS = {"pi": sp.pi, "sqrt": sp.sqrt, "cos": sp.cos, "sin": sp.sin, "tan": sp.tan,
           "acos": sp.acos, "asin": sp.asin, "atan": sp.atan, "exp": sp.exp}
 _NO_DEFAULT = object()
+
+#: names an expression already gives a meaning (the Laplace variable, constants, functions) or Python keeps
+RESERVED = frozenset({"s", "pi", "E", "I", "oo", "zoo", "nan", "inf", *_FUNCS})
+
+
+def reserved_reason(name):
+    """Why ``name`` cannot name a parameter or derived quantity, or ``None`` if it can."""
+    if name in RESERVED:
+        if name == "s":
+            return "'s' is the Laplace variable"
+        if name in _FUNCS and name != "pi":
+            return f"{name!r} is a function of the expression language"
+        return f"{name!r} is a constant of the expression language"
+    if keyword.iskeyword(name):
+        return f"{name!r} is a Python keyword"
+    return None
 
 
 def is_identifier(text) -> bool:
@@ -174,6 +191,10 @@ class TableContext:
                                  f"{what}: cannot read {value!r} as an expression of parameters") from None
             if not isinstance(e, sp.Expr):
                 raise ModelError(self.source, key, f"{what}: {value!r} is not a numeric expression")
+            if e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+                raise ModelError(self.source, key, f"{what} must be finite, got {value!r}")
+            if e.has(sp.I):
+                raise ModelError(self.source, key, f"{what} must be real, got {value!r}")
             unknown = sorted(str(x) for x in e.free_symbols if str(x) not in self.symbols)
             if unknown:
                 raise ParameterError(self.source, key, f"unknown parameter {', '.join(repr(u) for u in unknown)} "
@@ -183,6 +204,9 @@ class TableContext:
         if rel:
             ckey = f"parameters.{e}" if isinstance(e, sp.Symbol) else key
             self.constraints.append((ckey, what, e, rel))
+        elif e.free_symbols or not e.is_Number:
+            # every value must be real and finite for every parameter set (sqrt(l1 - 5), acos(2), 1/x at x = 0)
+            self.constraints.append((key, what, e, "real"))
         return e
 
     def _spec(self, k):

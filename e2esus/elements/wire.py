@@ -78,7 +78,11 @@ import sympy as sp
 from .base import Element, Stamp, register
 from .table import Key
 
-__all__ = ["Wire", "string_compliances", "string_conditioned", "string_profile", "WIRE_KEYS"]
+__all__ = ["Wire", "string_compliances", "string_conditioned", "string_profile", "WIRE_KEYS", "MAX_MODES"]
+
+#: most violin modes a truncated modal wire keeps: every mode adds a rational term to each entry of the
+#: stamp (build time and generated code grow linearly), while the exact wire costs one hyperbolic function
+MAX_MODES = 200
 
 #: model-file keys shared by the wire-like members
 WIRE_KEYS = (
@@ -219,6 +223,9 @@ class Wire(Element):
     def from_wire_table(cls, ctx, name, table, common):
         """Build a wire of this transverse model from the keys shared by all (``common``)."""
         modes = ctx.integer(table, "modes", what="modes")
+        if modes is not None and modes > MAX_MODES:
+            raise ctx.err("modes", f"modes must be at most {MAX_MODES}, got {modes}: beyond that the truncated sum "
+                          "costs more than the exact wire (omit modes) and is no more useful")
         common.pop("radius")
         return cls(name, modes=modes, **common)
 
