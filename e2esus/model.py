@@ -409,11 +409,14 @@ class Model:
         for fn in self.assembly.functions.values():      # tabulated elements: the sweep must stay in band
             if hasattr(fn, "check_band"):
                 fn.check_band(f)
-        with np.errstate(all="ignore"):
-            if backend == "numpy":
-                H = self._evaluator(backend)(f, pvec)[:, oi, :][:, :, ii]
-            else:
-                H = self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
+        try:
+            with np.errstate(all="ignore"):
+                if backend == "numpy":
+                    H = self._evaluator(backend)(f, pvec)[:, oi, :][:, :, ii]
+                else:
+                    H = self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
+        except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
+            raise NumericalError(f"{self.source}: response: {exc} (the parameter values overflow)") from None
         if not np.all(np.isfinite(H)):
             k, o, i = np.argwhere(~np.isfinite(H))[0]
             raise NumericalError(

@@ -81,7 +81,7 @@ def _assumptions(data, values):
     out = {}
     types = element_types()
     for raw in data.get("elements", []) if isinstance(data.get("elements"), list) else []:
-        if not isinstance(raw, dict) or raw.get("type") not in types:
+        if not isinstance(raw, dict) or not isinstance(raw.get("type"), str) or raw["type"] not in types:
             continue
         signs = {k.name: k.sign for k in types[raw["type"]].table_keys()}
         for k, v in raw.items():

@@ -105,7 +105,7 @@ class NumpyEvaluator:
         if self._fn is None:
             return out
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            vals = self._fn(s, *[float(v) for v in param_values])
+            vals = self._fn(s, *[np.float64(v) for v in param_values])   # numpy scalars: overflow gives inf
         for (key, i, k), v in zip(self._slots, vals):
             out[key][:, i, k] = v
         return out
