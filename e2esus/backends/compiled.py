@@ -36,11 +36,26 @@ In the compiled library each block evaluates its points eight at a time
 with the instructions of the eight points interleaved and vectorised
 (:mod:`e2esus.backends.lanes`); the values are bit-identical to those of
 CasADi's one-point code (``lockstep=False``).
+
+:func:`build_evaluator` compiles one library per channel selection.
+:class:`StructureEvaluator` (what :meth:`e2esus.model.Model.frequency_response`
+uses, through :func:`selection_evaluator`) compiles one model structure
+once: one library per solve direction computes every output and input
+(:func:`build_structure_parts`), and each selection is sliced from the map
+of the direction it is solved in (:func:`solve_direction`).  Entry
+``(i, j)`` of that map is the same expression as in a selection's own
+function, so the values are bit-identical to :func:`build_evaluator`'s for
+the selection; the points it would recompute with Smith's algorithm are
+found from range flags kept per row, column and entry
+(:class:`StructureLayout`).  A new process finds the libraries through
+index files keyed by everything the code depends on, without translating
+the model again.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -60,7 +75,9 @@ from .csolve import dense_parts, embedded_solve, lu_solve, pivot_order
 from .translate import Translator
 
 __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
-           "cache_directory", "COMPILE_FLAGS"]
+           "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
+           "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
+           "structure_evaluator", "selection_evaluator"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -168,6 +185,51 @@ class PointFunctions:
         return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
 
 
+def _lu_products(T, n, A, k, CR, pout, H, transposed, flags):
+    """Add ``C_R T^{-1} A`` to ``H`` by sparse elimination (:func:`~e2esus.backends.csolve.lu_solve`).
+
+    Parameters
+    ----------
+    T, A, CR : dict {(int, int): CSX}
+        Structurally nonzero entries of ``T`` (``n x n``), ``A`` (``n x k``)
+        and ``C_R`` (``pout x n``).
+    n, k, pout : int
+        Sizes.
+    H : dict {(int, int): CSX}
+        Entries of ``H`` (seeded with ``C_X``), updated in place.
+    transposed : bool
+        Solve ``T^T Y = C_R^T`` (``pout`` right-hand sides) and form
+        ``Y^T A``; otherwise solve ``T X = A`` (``k`` right-hand sides) and
+        form ``C_R X``.  Entry ``(i, b)`` of ``H`` then depends only on row
+        ``i`` of ``C_R``, column ``b`` of ``A``, ``T`` and the direction,
+        whichever other rows and columns are computed with it.
+    flags : list or None
+        Range flags of the pivots (see :func:`~e2esus.backends.csolve.lu_solve`).
+    """
+    def accumulate(i, j, v):
+        H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
+
+    if transposed:
+        # H_R = (T^-T C_R^T)^T A : solve with the output rows as right-hand sides
+        TT = {(j, i): v for (i, j), v in T.items()}
+        Y = lu_solve(TT, n, {(j, i): v for (i, j), v in CR.items()}, pout,
+                     order=pivot_order(set(TT), n), flags=flags)
+        by_row = {}
+        for (r, b), v in A.items():
+            by_row.setdefault(r, []).append((b, v))
+        for (r, i), y in Y.items():
+            for b, a in by_row.get(r, ()):
+                accumulate(i, b, cc.mul(y, a))
+    else:
+        X = lu_solve(T, n, A, k, flags=flags)
+        by_col = {}
+        for (i, r), v in CR.items():
+            by_col.setdefault(r, []).append((i, v))
+        for (r, b), x in X.items():
+            for i, cval in by_col.get(r, ()):
+                accumulate(i, b, cc.mul(cval, x))
+
+
 def build_point_function(assembly, *, source="<model>", inputs=None, outputs=None, solver="lu",
                          name=_FUNC_NAME, split=False, parts=False, fast=False):
     """The CasADi function of one frequency point.
@@ -232,25 +294,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     point = None
     if n and CR and A:
         if solver == "lu":
-            if pout < k:
-                # H_R = (T^-T C_R^T)^T A : solve with the output rows as right-hand sides
-                TT = {(j, i): v for (i, j), v in T.items()}
-                Y = lu_solve(TT, n, {(j, i): v for (i, j), v in CR.items()}, pout,
-                             order=pivot_order(set(TT), n), flags=flags)
-                by_row = {}
-                for (r, b), v in A.items():
-                    by_row.setdefault(r, []).append((b, v))
-                for (r, i), y in Y.items():
-                    for b, a in by_row.get(r, ()):
-                        accumulate(i, b, cc.mul(y, a))
-            else:
-                X = lu_solve(T, n, A, k, flags=flags)
-                by_col = {}
-                for (i, r), v in CR.items():
-                    by_col.setdefault(r, []).append((i, v))
-                for (r, b), x in X.items():
-                    for i, cval in by_col.get(r, ()):
-                        accumulate(i, b, cc.mul(cval, x))
+            _lu_products(T, n, A, k, CR, pout, H, pout < k, flags)
         elif solver == "embed-sx":
             X = embedded_solve(T, n, A, k)
             for (r, b), x in X.items():
@@ -336,12 +380,18 @@ def _compiler_id(cc_path):
     return hit
 
 
-def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
-    """Compile ``code`` into the cache (if not there yet); return the library path."""
+def _library_path(code, cc_path, cache_dir, flags):
+    """Where the library of ``code`` is cached: a hash of the code, the compiler, the flags and CasADi."""
     ident = _compiler_id(cc_path)
     key = hashlib.sha256("\0".join([code, cc_path, ident, *flags, ca.__version__]).encode()).hexdigest()[:24]
+    return Path(cache_dir) / f"e2esus_{key}.so"
+
+
+def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
+    """Compile ``code`` into the cache (if not there yet); return the library path."""
     cache_dir = Path(cache_dir)
-    lib = cache_dir / f"e2esus_{key}.so"
+    lib = _library_path(code, cc_path, cache_dir, flags)
+    key = lib.stem[len("e2esus_"):]
     if lib.exists():
         return lib, False
     cache_dir.mkdir(parents=True, exist_ok=True)
@@ -650,3 +700,951 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     ev.freshly_compiled = fresh
     return ev
 
+
+# ----------------------------------------------------------------------------
+# one structure, every selection
+# ----------------------------------------------------------------------------
+#: Solve directions of the elimination: ``C_R (T^{-1} A)`` and ``(T^{-T} C_R^T)^T A``.
+DIRECTIONS = ("forward", "transposed")
+
+#: Version of the layout of the structure libraries' index files (part of their key).
+_INDEX_VERSION = 1
+
+
+def solve_direction(n_out, n_in):
+    """Direction in which a selection of ``n_out`` outputs and ``n_in`` inputs is solved.
+
+    :func:`build_point_function` solves for the smaller of the two sets:
+    ``"transposed"`` (the output rows are the right-hand sides) when
+    ``n_out < n_in``, else ``"forward"``.
+    """
+    return "transposed" if int(n_out) < int(n_in) else "forward"
+
+
+class StructureLayout:
+    """What a structure library computes, beyond its code: shape and flag groups.
+
+    Attributes
+    ----------
+    direction : str
+        ``"forward"`` or ``"transposed"``.
+    shape : (int, int)
+        ``(n_out, n_in)`` of the whole map.
+    groups : tuple of tuple
+        Flag groups in the order of the output ``bad`` (empty without range
+        flags): ``("T",)`` (translation of ``T``), ``("pivots",)`` (pivots of
+        the elimination), ``("in", j)`` (column ``j`` of ``A``), ``("out", i)``
+        (row ``i`` of ``C_R``) and ``("cx", i, j)`` (entry of ``C_X``).
+    a_cols, cr_rows : frozenset of int
+        Columns of ``A`` and rows of ``C_R`` with a structurally nonzero entry.
+    """
+
+    def __init__(self, direction, shape, groups, a_cols, cr_rows):
+        self.direction = direction
+        self.shape = tuple(int(x) for x in shape)
+        self.groups = tuple(tuple(g) for g in groups)
+        self.a_cols = frozenset(int(j) for j in a_cols)
+        self.cr_rows = frozenset(int(i) for i in cr_rows)
+
+    def group_indices(self, out_idx, in_idx):
+        """Positions in ``bad`` of the flag groups a selection checks.
+
+        They hold exactly the flags :func:`build_point_function` sums into
+        ``bad`` for the selection ``out_idx x in_idx``: those of ``T``, of the
+        pivots if that function eliminates at all (some selected row of
+        ``C_R`` and column of ``A`` are structurally nonzero), and those of
+        the selected columns of ``A``, rows of ``C_R`` and entries of ``C_X``.
+        """
+        outs, ins = set(out_idx), set(in_idx)
+        solves = bool(outs & self.cr_rows) and bool(ins & self.a_cols)
+        keep = []
+        for g, key in enumerate(self.groups):
+            kind = key[0]
+            if (kind == "T" or (kind == "pivots" and solves) or (kind == "in" and key[1] in ins)
+                    or (kind == "out" and key[1] in outs)
+                    or (kind == "cx" and key[1] in outs and key[2] in ins)):
+                keep.append(g)
+        return keep
+
+    def to_json(self):
+        """A JSON-able dict (see :meth:`from_json`)."""
+        return {"direction": self.direction, "shape": list(self.shape), "groups": [list(g) for g in self.groups],
+                "a_cols": sorted(self.a_cols), "cr_rows": sorted(self.cr_rows)}
+
+    @classmethod
+    def from_json(cls, data):
+        """The layout :meth:`to_json` wrote."""
+        return cls(data["direction"], data["shape"], data["groups"], data["a_cols"], data["cr_rows"])
+
+
+class StructureParts(PointFunctions):
+    """:class:`PointFunctions` of every output and input in one solve direction.
+
+    ``point(f, c) -> H[, bad]`` computes all ``n_out x n_in`` entries as
+    :func:`build_point_function` computes a selection solved in the same
+    direction: entry ``(i, j)`` is the same expression, hence the same value
+    bit for bit, whichever rows and columns a selection keeps.  With range
+    flags, ``bad`` has one entry per flag group of :attr:`layout`, the
+    number of that group's flags raised at the point.
+
+    Attributes
+    ----------
+    layout : StructureLayout
+        Direction, shape and flag groups.
+    """
+
+    def __init__(self, prep, point, layout):
+        super().__init__(prep, point, layout.shape)
+        self.layout = layout
+
+
+def _reciprocal_users(made, groups, f, c):
+    """Which of the reciprocals ``made`` the expressions of each group use.
+
+    Parameters
+    ----------
+    made : list of CSX
+        Reciprocals (their ``re`` and ``im`` nodes are looked for).
+    groups : list of list of casadi.SX
+        Scalar expressions of each group.
+    f, c : casadi.SX
+        The symbols the expressions depend on.
+
+    Returns
+    -------
+    list of int
+        Per group, a bit set (bit ``m`` for ``made[m]``).
+    """
+    seeds = []
+    for z in made:
+        seeds += [z.re, z.im]
+    outs = [ca.densify(ca.SX(x)) for x in seeds] + [ca.densify(ca.vertcat(*g)) if g else ca.SX(0, 1)
+                                                   for g in groups]
+    fn = ca.Function("e2esus_users", [f, c], outs)
+    n_seed = len(seeds)
+    n_instr = fn.n_instructions()
+    ops = [fn.instruction_id(k) for k in range(n_instr)]
+    ins = [fn.instruction_input(k) for k in range(n_instr)]
+    res = [fn.instruction_output(k) for k in range(n_instr)]
+    # pass 1: the instruction computing each seed (the last one writing the
+    # work variable that the seed's output instruction reads)
+    writer, seed_of = {}, {}
+    for k in range(n_instr):
+        if ops[k] == ca.OP_OUTPUT:
+            if res[k][0] < n_seed and ins[k][0] in writer:
+                w = writer[ins[k][0]]
+                seed_of[w] = seed_of.get(w, 0) | (1 << (res[k][0] // 2))
+        else:
+            for w in res[k]:
+                writer[w] = k
+    # pass 2: propagate the bits in evaluation order
+    bits = {}
+    used = [0] * len(groups)
+    for k in range(n_instr):
+        op = ops[k]
+        if op == ca.OP_OUTPUT:
+            if res[k][0] >= n_seed:
+                used[res[k][0] - n_seed] |= bits.get(ins[k][0], 0)
+            continue
+        acc = seed_of.get(k, 0)
+        if op not in (ca.OP_INPUT, ca.OP_CONST):
+            for w in ins[k]:
+                if w >= 0:
+                    acc |= bits.get(w, 0)
+        for w in res[k]:
+            bits[w] = acc
+    return used
+
+
+def build_structure_parts(assembly, direction, *, source="<model>", fast=False, name=_FUNC_NAME):
+    """The point functions of every output and input, in one solve direction.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.
+    direction : {"forward", "transposed"}
+        See :func:`solve_direction`.
+    source : str
+        Model file name for error messages.
+    fast : bool
+        As for :func:`build_point_function`; the range flags are summed per
+        group (:class:`StructureLayout`).  A flag belongs to every group whose
+        expressions use its reciprocal, and to the group whose translation
+        made it.
+    name : str
+        Function name.
+
+    Returns
+    -------
+    StructureParts
+        ``point(f [Hz], c) -> H[2*n_out*n_in][, bad[n_groups]]``, ``H`` with Re
+        and Im interleaved, row-major (output, input).
+    """
+    if direction not in DIRECTIONS:
+        raise BackendError(f"unknown solve direction {direction!r} (use {' or '.join(DIRECTIONS)})")
+    assembly.check_symbols(source)
+    n = assembly.T.rows
+    pout, k = len(assembly.outputs), len(assembly.inputs)
+    f = ca.SX.sym("f")
+    p = ca.SX.sym("p", len(assembly.parameters))
+    flags = [] if fast else None
+    tr = Translator(assembly.s, assembly.parameters, f, p, source, hoist=True, flags=flags,
+                    tables=getattr(assembly, "functions", None))
+    made, made_flags, created = [], [], {}
+    current = [None]      # the group being translated
+    if fast:
+        # every range flag of a translation comes from Translator.reciprocal:
+        # keep each reciprocal with its flags and the group that made it
+        plain = tr.reciprocal
+
+        def reciprocal(value):
+            before = len(flags)
+            out = plain(value)
+            if len(flags) > before:
+                created.setdefault(current[0], []).append(len(made))
+                made.append(out)
+                made_flags.append(flags[before:])
+            return out
+
+        tr.reciprocal = reciprocal
+
+    def entries(M, group_of):
+        out = {}
+        for i in range(M.rows):
+            for j in range(M.cols):
+                e = M[i, j]
+                if e != 0:
+                    current[0] = group_of(i, j)
+                    out[(i, j)] = tr(e)
+        return out
+
+    T = entries(assembly.T, lambda i, j: ("T",))
+    A = entries(assembly.A, lambda i, j: ("in", j))
+    CR = entries(assembly.C_R, lambda i, j: ("out", i))
+    CX = entries(assembly.C_X, lambda i, j: ("cx", i, j))
+    if fast and sum(len(fl) for fl in made_flags) != len(flags):
+        raise BackendError("a range flag of the translation did not come from Translator.reciprocal")
+    c = ca.vertcat(*tr.hoisted_symbols) if tr.hoisted_symbols else ca.SX(0, 1)
+    prep_out = ca.vertcat(*tr.hoisted_values) if tr.hoisted_values else ca.SX(0, 1)
+    prep = ca.Function(f"{name}_prep", [p], [ca.cse(ca.densify(prep_out))], ["p"], ["c"])
+
+    H = {key: v for key, v in CX.items()}
+    pivots = [] if fast else None
+    if n and CR and A:
+        _lu_products(T, n, A, k, CR, pout, H, direction == "transposed", pivots)
+
+    zero = ca.SX(0.0)
+    flat = []
+    for i in range(pout):
+        for b in range(k):
+            v = H.get((i, b))
+            flat += [v.re, v.im] if v is not None else [zero, zero]
+    outs = [ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)]
+    names = ["H"]
+    groups = []
+    if fast:
+        keys = [("T",)] + [("in", j) for j in range(k)] + [("out", i) for i in range(pout)]
+        keys += [("cx", i, j) for (i, j) in CX]
+        members = {("T",): [x for v in T.values() for x in (v.re, v.im)]}
+        for (_, j), v in A.items():
+            members.setdefault(("in", j), []).extend((v.re, v.im))
+        for (i, _), v in CR.items():
+            members.setdefault(("out", i), []).extend((v.re, v.im))
+        for key, v in CX.items():
+            members[("cx",) + key] = [v.re, v.im]
+        used = (_reciprocal_users(made, [members.get(key, []) for key in keys], f, c) if made
+                else [0] * len(keys))
+        bad = {}
+        for key, bitset in zip(keys, used):
+            for m in created.get(key, ()):
+                bitset |= 1 << m
+            fl = [x for m in range(len(made)) if bitset >> m & 1 for x in made_flags[m]]
+            if fl or key == ("T",):
+                bad[key] = fl
+        bad[("pivots",)] = pivots
+        groups = [key for key in [("T",), ("pivots",)] + keys[1:] if key in bad]
+        sums = []
+        for key in groups:
+            acc = ca.SX(0.0)
+            for x in bad[key]:
+                acc = acc + x
+            sums.append(acc)
+        outs.append(ca.densify(ca.vertcat(*sums)))
+        names.append("bad")
+    point = ca.Function(name, [f, c], ca.cse(outs), ["f", "c"], names)
+    layout = StructureLayout(direction, (pout, k), groups, {j for (_, j) in A}, {i for (i, _) in CR})
+    return StructureParts(prep, point, layout)
+
+
+# -- the cache of structure libraries ----------------------------------------------
+_SOURCE_DIGEST = []
+
+
+def _source_digest():
+    """Digest of the code that generates a structure library (this module and the ones it uses)."""
+    if not _SOURCE_DIGEST:
+        from . import csolve, translate
+        h = hashlib.sha256()
+        for path in (__file__, translate.__file__, cc.__file__, csolve.__file__, lanes.__file__):
+            h.update(Path(path).read_bytes())
+        _SOURCE_DIGEST.append(h.hexdigest())
+    return _SOURCE_DIGEST[0]
+
+
+def _expr_digests(exprs):
+    """Digests of sympy expressions that do not depend on the process (shared sub-trees hashed once)."""
+    import sympy as sp
+
+    memo = {}
+    keep = []  # ids stay valid while the nodes are alive
+
+    def digest(root):
+        stack = [(root, False)]
+        while stack:
+            e, ready = stack.pop()
+            if id(e) in memo:
+                continue
+            if not e.args:
+                text = sp.srepr(e)
+            elif not ready:
+                stack.append((e, True))
+                stack.extend((a, False) for a in e.args if id(a) not in memo)
+                continue
+            else:
+                text = type(e).__name__ + "(" + ",".join(memo[id(a)] for a in e.args) + ")"
+            memo[id(e)] = hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+            keep.append(e)
+        return memo[id(root)]
+
+    return [digest(sp.sympify(e)) for e in exprs]
+
+
+def _structure_recipe(assembly, direction, kind, options):
+    """Key of a structure library: everything its generated code depends on.
+
+    The assembly's matrices, symbols, channels and tabulated functions, the
+    direction, ``kind`` (``"main"`` or ``"safe"``), the build ``options``, the
+    compiler, the CasADi and sympy versions and the source of the generating
+    modules; a change in any of them gives another key.
+    """
+    import sympy as sp
+
+    h = hashlib.sha256()
+
+    def put(x):
+        b = x if isinstance(x, bytes) else str(x).encode()
+        h.update(len(b).to_bytes(8, "little"))
+        h.update(b)
+
+    for x in ("e2esus-structure", _INDEX_VERSION, direction, kind, repr(options), ca.__version__, sp.__version__,
+              _source_digest(), repr((lanes.POINTS, lanes._BASE, lanes._WIDE))):
+        put(x)
+    put(repr(list(assembly.inputs)))
+    put(repr(list(assembly.outputs)))
+    for M in (assembly.T, assembly.A, assembly.C_R, assembly.C_X):
+        put(repr(M.shape))
+        for d in _expr_digests(list(M)):
+            put(d)
+    for d in _expr_digests([assembly.s, *assembly.parameters]):
+        put(d)
+    for name, tab in sorted((getattr(assembly, "functions", None) or {}).items()):
+        put(name)
+        for attr in ("logf", "re_values", "im_values"):
+            v = getattr(tab, attr, None)
+            put(np.ascontiguousarray(np.asarray(v, dtype=float)).tobytes() if v is not None else "-")
+    return h.hexdigest()[:24]
+
+
+def _compile_all(codes, cc_path, cache_dir, flags=COMPILE_FLAGS, jobs=2):
+    """Compile the sources not in the cache yet, up to ``jobs`` compiler processes at once.
+
+    Parameters
+    ----------
+    codes : list of str
+        C sources.
+    cc_path : str
+        The C compiler.
+    cache_dir : str or path
+        Cache directory (see :func:`_compile`).
+    flags : sequence of str
+        Compiler flags.
+    jobs : int
+        Compiler processes running concurrently.
+
+    Returns
+    -------
+    list of (pathlib.Path, bool)
+        Per source, the library and whether this call compiled it.
+    """
+    libs = [_library_path(code, cc_path, cache_dir, flags) for code in codes]
+    todo = {}
+    for lib, code in zip(libs, codes):
+        if not lib.exists():
+            todo.setdefault(lib, code)
+    if todo:
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=cache_dir, prefix=".build-") as tmp:
+            running = []
+
+            def finish():
+                proc, lib, out, cmd = running.pop(0)
+                _, err = proc.communicate()
+                if proc.returncode != 0:
+                    raise BackendError(f"compiling the evaluator failed ({' '.join(cmd)}):\n{err}")
+                os.replace(out, lib)  # atomic within the cache directory
+
+            try:
+                for lib, code in todo.items():
+                    src = Path(tmp) / f"{lib.stem}.c"
+                    src.write_text(code)
+                    out = Path(tmp) / lib.name
+                    cmd = [cc_path, *flags, str(src), "-o", str(out), "-lm"]
+                    if len(running) >= max(1, int(jobs)):
+                        finish()
+                    running.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                     text=True), lib, out, cmd))
+                while running:
+                    finish()
+            finally:
+                for proc, *_ in running:   # after a failure: stop the others
+                    proc.kill()
+                    proc.communicate()
+    first = {}
+    for t, lib in enumerate(libs):
+        first.setdefault(lib, t)
+    return [(lib, lib in todo and first[lib] == t) for t, lib in enumerate(libs)]
+
+
+def _read_index(path):
+    """The index ``path`` (a dict), or ``None`` if it is missing, unreadable or its library is gone."""
+    try:
+        data = json.loads(Path(path).read_text())
+        lib = Path(path).parent / data["library"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if data.get("version") != _INDEX_VERSION or not lib.exists():
+        return None
+    data["library"] = lib
+    return data
+
+
+def _write_index(path, data):
+    """Write the index ``path`` atomically."""
+    path = Path(path)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=".index-", suffix=".json", delete=False) as fh:
+        json.dump(data, fh)
+    os.replace(fh.name, path)
+
+
+# -- evaluation ------------------------------------------------------------------------
+class _Runner:
+    """The block functions of one solve direction (fast and Smith) with their sweep buffers."""
+
+    def __init__(self, layout, main_fn, block, flagged, safe_fn, library=None):
+        self.layout = layout
+        self.flagged = bool(flagged)
+        self.block = int(block)
+        self.library = library
+        self._fns = {"fast": main_fn}
+        self._make_safe = safe_fn        # returns the Smith function (made on first use)
+        pout, k = layout.shape
+        self.width = 2 * pout * k
+        self.n_bad = len(layout.groups) if self.flagged else 0
+        self._calls = {}
+        self._lock = threading.Lock()
+
+    def _fn(self, which):
+        fn = self._fns.get(which)
+        if fn is None:   # the Smith function, made on first use
+            fn = self._fns[which] = self._make_safe()
+        return fn
+
+    def caller(self, which, nblocks, threads):
+        """Buffer and runner for ``nblocks`` blocks (as :meth:`CasadiEvaluator._caller`)."""
+        key = (which, nblocks, threads)
+        with self._lock:
+            hit = self._calls.get(key)
+        if hit is None:
+            base = self._fn(which)
+            per = nblocks // threads
+            fn = base if per == 1 else base.map(f"sweep_{which}_{per}", "serial", per, [1], [])
+            if threads > 1:
+                # one thread per share of the blocks (not one per block)
+                fn = fn.map(f"sweep_{which}_{per}_t{threads}", "thread", threads, [1], [],
+                            {"max_num_threads": threads})
+            with self._lock:
+                hit = self._calls.setdefault(key, fn.buffer())
+        return hit
+
+    def sweep(self, which, f, pv, threads, chunk, sink, direct=None):
+        """Evaluate ``which`` (``"fast"`` or ``"safe"``) at ``f``, chunk by chunk.
+
+        Parameters
+        ----------
+        which : {"fast", "safe"}
+            The function.
+        f : ndarray of float
+            Frequencies in Hz (contiguous).
+        pv : ndarray of float
+            Parameter vector (SI units).
+        threads, chunk : int
+            As for :meth:`CasadiEvaluator.__call__`; chunks, blocks and threads
+            are chosen as there.
+        sink : callable
+            ``sink(start, count, res, bad, in_place)`` receives each chunk:
+            ``res`` holds ``count`` points of :attr:`width` doubles, ``bad``
+            ``count`` points of :attr:`n_bad` group flags (``None`` for
+            ``"safe"`` or without flags); ``in_place`` is True when ``res``
+            is the chunk's part of ``direct``.
+        direct : ndarray of float, optional
+            ``len(f) * width`` doubles the results are written into where a
+            chunk is whole (no copy).
+        """
+        B = self.block
+        nfull = max(1, -(-max(1, int(chunk)) // B))
+        if threads > 1:
+            nfull = -(-nfull // threads) * threads
+        flagged = which == "fast" and self.flagged
+        pv_view = memoryview(pv)
+        width = self.width
+        start = 0
+        while start < f.size:
+            todo = f.size - start
+            nb = -(-todo // B)
+            if nb < nfull:
+                # a power of two: few distinct (cached) sweep functions for the tails
+                nb = min(nfull, 1 << (nb - 1).bit_length())
+            nb = -(-min(nb, nfull) // threads) * threads
+            npts = nb * B
+            buf, run = self.caller(which, nb, threads)
+            whole = todo >= npts
+            if whole:
+                fin = f[start:start + npts]
+            else:
+                fin = np.full(npts, f[-1])
+                fin[:todo] = f[start:]
+            in_place = whole and direct is not None
+            res = direct[start * width:(start + npts) * width] if in_place else np.empty(npts * width)
+            fl = np.empty(npts * self.n_bad) if flagged else None
+            buf.set_arg(0, memoryview(fin))
+            buf.set_arg(1, pv_view)
+            buf.set_res(0, memoryview(res))
+            if fl is not None:
+                buf.set_res(1, memoryview(fl))
+            run()
+            sink(start, min(todo, npts), res, fl, in_place)
+            start += npts
+
+
+class StructureEvaluator:
+    """``H(f)`` of every output and input of one assembly, serving any channel selection.
+
+    Not constructed directly in the package; see :func:`structure_evaluator`.
+    For each solve direction (:func:`solve_direction`) one library computes
+    every output and input (:func:`build_structure_parts`); a selection is
+    served by slicing the map of its direction, with the values, bit for
+    bit, of :func:`build_evaluator` for that selection (which solves in the
+    same direction, and whose every entry is the same expression).  So a
+    model structure is compiled once, in at most two libraries (built
+    together by :meth:`prepare`), whatever selections are asked for later;
+    the Smith-algorithm libraries that recompute points whose pivots left
+    the safe range are compiled the first time such a point occurs.
+
+    The libraries are cached in the cache directory under the code's hash,
+    as :func:`build_evaluator`'s, and found again through small index files
+    keyed by everything the code depends on (:func:`_structure_recipe`), so
+    that a new process loads them without translating the model again.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.
+    backend : {"compiled", "casadi"}
+        As for :func:`build_evaluator` (``"compiled"`` falls back to
+        ``"casadi"``, with a warning, without a C compiler).
+    source : str
+        Model file name for error messages.
+    cache_dir : str or path, optional
+        Directory of compiled libraries; default :func:`cache_directory`.
+    block, compiler, flags, fast_pivots, lockstep
+        As for :func:`build_evaluator`.
+    together : bool
+        Build both directions at the first request (default), so that no
+        later selection builds anything; otherwise each direction when a
+        selection first needs it.
+
+    Attributes
+    ----------
+    backend : str
+        ``"compiled"`` or ``"casadi"``.
+    inputs, outputs : tuple of str
+        All channel names.
+    parameters : tuple of sympy.Symbol
+        Order of the parameter vector.
+    builds : int
+        Libraries this evaluator compiled (0 when all were in the cache).
+    generated : int
+        Functions it generated from the model (0 when all came from the cache).
+    build_time : float
+        Seconds spent generating, compiling and loading, in all.
+
+    Notes
+    -----
+    Like :class:`CasadiEvaluator`, a selection's evaluator must not be
+    called from several Python threads at once; use ``threads=`` instead.
+    """
+
+    def __init__(self, assembly, backend="compiled", *, source="<model>", cache_dir=None, block=DEFAULT_BLOCK,
+                 compiler="cc", flags=COMPILE_FLAGS, fast_pivots=True, lockstep=True, together=True):
+        if backend not in ("compiled", "casadi"):
+            raise BackendError(f"unknown backend {backend!r} (use 'compiled' or 'casadi')")
+        self._asm = assembly
+        self.together = bool(together)
+        self.source = source
+        self.inputs = tuple(assembly.inputs)
+        self.outputs = tuple(assembly.outputs)
+        self.parameters = tuple(assembly.parameters)
+        self.n_params = len(self.parameters)
+        self.block = int(block)
+        self._cache_dir = cache_dir
+        self._flags = tuple(flags)
+        self._fast = bool(fast_pivots)
+        self.builds = 0
+        self.generated = 0
+        self.build_time = 0.0
+        self.backend = backend
+        self._cc = None
+        if backend == "compiled":
+            self._cc = shutil.which(compiler)
+            if self._cc is None:
+                warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
+                              "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=3)
+                self.backend = "casadi"
+        self._n_lock = (lanes.POINTS if lockstep and self.backend == "compiled" and self.block % lanes.POINTS == 0
+                        else 1)
+        self._runners = {}
+        self._selections = {}
+        self._recipes = {}
+        self._lock = threading.RLock()
+
+    # -- building -------------------------------------------------------------
+    @property
+    def cache_dir(self):
+        """The directory of the compiled libraries (``None`` for the VM)."""
+        if self.backend != "compiled":
+            return None
+        return Path(self._cache_dir) if self._cache_dir is not None else cache_directory()
+
+    def _names(self, direction, kind):
+        tag = ("" if direction == "forward" else "_T") + ("" if kind == "main" else "_safe")
+        return _FUNC_NAME + tag, _BLOCK_NAME + tag
+
+    def _index_path(self, direction, kind):
+        key = self._recipes.get((direction, kind))
+        if key is None:
+            options = (self.block, self._n_lock, self._fast if kind == "main" else False, self._flags,
+                       self._cc, _compiler_id(self._cc))
+            key = self._recipes[(direction, kind)] = _structure_recipe(self._asm, direction, kind, options)
+        return self.cache_dir / f"e2esus_{key}.json"
+
+    def _generate(self, direction, kind):
+        """``(layout, block function, C code or None)`` of a direction's main or Smith function."""
+        fast = self._fast and kind == "main"
+        point_name, block_name = self._names(direction, kind)
+        parts = build_structure_parts(self._asm, direction, source=self.source, fast=fast, name=point_name)
+        blk = parts.block(self.block, name=block_name, lockstep=self._n_lock if kind == "main" else 1)
+        code = None
+        if self.backend == "compiled":
+            code = _generate_code([blk], [parts.lockstep] if parts.lockstep else [])
+        self.generated += 1
+        return parts.layout, blk, code
+
+    def _build(self, jobs):
+        """Generate, compile and load ``jobs`` (list of ``(direction, kind)``); return ``{job: (layout, fn, lib)}``."""
+        out, missing = {}, []
+        for job in jobs:
+            if self.backend == "compiled":
+                idx = _read_index(self._index_path(*job))
+                if idx is not None:
+                    layout = StructureLayout.from_json(idx["layout"])
+                    out[job] = (layout, ca.external(idx["function"], str(idx["library"])), idx["library"])
+                    continue
+            missing.append(job)
+        made = {job: self._generate(*job) for job in missing}
+        if self.backend != "compiled":
+            return {**out, **{job: (m[0], m[1], None) for job, m in made.items()}}
+        libs = _compile_all([made[job][2] for job in missing], self._cc, self.cache_dir, self._flags)
+        for job, (lib, fresh) in zip(missing, libs):
+            layout, blk, _ = made[job]
+            self.builds += int(fresh)
+            _write_index(self._index_path(*job), {"version": _INDEX_VERSION, "library": lib.name,
+                                                  "function": blk.name(), "layout": layout.to_json()})
+            out[job] = (layout, ca.external(blk.name(), str(lib)), lib)
+        return out
+
+    def prepare(self, directions=DIRECTIONS):
+        """Build (or load from the cache) the main libraries of ``directions`` now.
+
+        Parameters
+        ----------
+        directions : iterable of str
+            Solve directions (:data:`DIRECTIONS`); those not loaded yet are
+            generated and compiled together (two compiler processes).
+
+        Returns
+        -------
+        StructureEvaluator
+            ``self``.
+        """
+        directions = list(dict.fromkeys(directions))
+        for d in directions:
+            if d not in DIRECTIONS:
+                raise BackendError(f"unknown solve direction {d!r} (use {' or '.join(DIRECTIONS)})")
+        with self._lock:
+            want = [d for d in directions if d not in self._runners]
+            if not want:
+                return self
+            t0 = time.perf_counter()
+            built = self._build([(d, "main") for d in want])
+            for d in want:
+                layout, fn, lib = built[(d, "main")]
+                self._runners[d] = _Runner(layout, fn, self.block, self._fast,
+                                           safe_fn=(lambda d=d: self._safe(d)), library=lib)
+            self.build_time += time.perf_counter() - t0
+        return self
+
+    def _safe(self, direction):
+        with self._lock:
+            t0 = time.perf_counter()
+            _, fn, _ = self._build([(direction, "safe")])[(direction, "safe")]
+            self.build_time += time.perf_counter() - t0
+        return fn
+
+    def runner(self, direction):
+        """The :class:`_Runner` of ``direction``, built on first use (with the other one if :attr:`together`)."""
+        hit = self._runners.get(direction)
+        if hit is None:
+            self.prepare(DIRECTIONS if self.together else [direction])
+            hit = self._runners[direction]
+        return hit
+
+    @property
+    def libraries(self):
+        """``{direction: path}`` of the main libraries loaded so far (``None`` for the VM)."""
+        return {d: r.library for d, r in self._runners.items()}
+
+    # -- selections ---------------------------------------------------------
+    def select(self, outputs=None, inputs=None):
+        """The evaluator of one selection (made once per selection, then kept here).
+
+        Parameters
+        ----------
+        outputs, inputs : sequence of str or int, optional
+            Output rows and input columns (names or indices); default all.
+
+        Returns
+        -------
+        SelectionEvaluator
+        """
+        out_idx = tuple(_select(list(self.outputs), outputs, "outputs", self.source))
+        in_idx = tuple(_select(list(self.inputs), inputs, "inputs", self.source))
+        key = (out_idx, in_idx)
+        with self._lock:
+            hit = self._selections.get(key)
+            if hit is None:
+                hit = self._selections[key] = SelectionEvaluator(self, out_idx, in_idx)
+        return hit
+
+    def __call__(self, f, param_values, *, outputs=None, inputs=None, threads=1, chunk=DEFAULT_CHUNK):
+        """``select(outputs, inputs)(f, param_values, threads=threads, chunk=chunk)``."""
+        return self.select(outputs, inputs)(f, param_values, threads=threads, chunk=chunk)
+
+
+class SelectionEvaluator:
+    """Evaluator of one selection of outputs and inputs, served by a :class:`StructureEvaluator`.
+
+    Called like :class:`CasadiEvaluator`; made by :meth:`StructureEvaluator.select`.
+
+    Attributes
+    ----------
+    structure : StructureEvaluator
+        The evaluator of every channel this one slices.
+    inputs, outputs : tuple of str
+        Channel names of the columns and rows of ``H``.
+    input_indices, output_indices : tuple of int
+        Their positions in the assembly's inputs and outputs.
+    direction : str
+        Solve direction (:func:`solve_direction`).
+    shape : (int, int)
+        ``(n_out, n_in)``.
+    parameters : tuple of sympy.Symbol
+        Order of the parameter vector.
+    last_recomputed : int
+        Points of the last call recomputed with Smith's algorithm.
+    """
+
+    def __init__(self, structure, out_idx, in_idx):
+        self.structure = structure
+        self.output_indices = tuple(out_idx)
+        self.input_indices = tuple(in_idx)
+        self.outputs = tuple(structure.outputs[i] for i in out_idx)
+        self.inputs = tuple(structure.inputs[j] for j in in_idx)
+        self.parameters = structure.parameters
+        self.n_params = structure.n_params
+        self.shape = (len(out_idx), len(in_idx))
+        self.direction = solve_direction(*self.shape)
+        self.source = structure.source
+        self.last_recomputed = 0
+        self._groups = None
+        self._whole = (self.output_indices == tuple(range(len(structure.outputs)))
+                       and self.input_indices == tuple(range(len(structure.inputs))))
+
+    @property
+    def backend(self):
+        """``"compiled"`` or ``"casadi"``."""
+        return self.structure.backend
+
+    @property
+    def library(self):
+        """The compiled library serving this selection (``None`` for the VM)."""
+        return self.structure.runner(self.direction).library
+
+    def __call__(self, f, param_values, *, threads=1, chunk=DEFAULT_CHUNK):
+        """Frequency response at the frequencies ``f``.
+
+        Parameters
+        ----------
+        f : array_like of float
+            Frequencies in Hz (any shape; flattened).
+        param_values : array_like of float
+            Parameter vector in the order of :attr:`parameters` (SI units).
+        threads : int
+            Number of threads evaluating blocks concurrently.
+        chunk : int
+            Points per call into CasADi; bounds the temporary memory (the
+            whole map of a chunk is computed before it is sliced).
+
+        Returns
+        -------
+        ndarray of complex, shape ``(len(f), n_out, n_in)``
+            ``H[k, i, j]`` from input ``j`` to output ``i`` at ``f[k]``.
+        """
+        f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
+        pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
+        if pv.size != self.n_params:
+            raise ParameterError(self.source, "parameters",
+                                 f"expected {self.n_params} parameter values "
+                                 f"({', '.join(map(str, self.parameters))}), got {pv.size}")
+        if not np.all(np.isfinite(pv)):
+            bad = [str(s) for s, v in zip(self.parameters, pv) if not np.isfinite(v)]
+            raise ParameterError(self.source, "parameters", f"non-finite value of {', '.join(bad)}")
+        threads = max(1, int(threads))
+        pout, k = self.shape
+        H = np.empty((f.size, pout, k), dtype=complex)
+        self.last_recomputed = 0
+        if f.size == 0 or pout * k == 0:
+            H[...] = 0.0
+            return H
+        run = self.structure.runner(self.direction)
+        if self._groups is None:
+            self._groups = run.layout.group_indices(self.output_indices, self.input_indices)
+        P, K = run.layout.shape
+        rows = np.asarray(self.output_indices)[:, None]
+        cols = np.asarray(self.input_indices)[None, :]
+        redo = np.zeros(f.size, dtype=bool) if run.flagged else None
+
+        def sweep(which, fk, target):
+            def sink(start, count, res, bad, in_place):
+                if not in_place:
+                    full = res[:count * run.width].view(complex).reshape(count, P, K)
+                    target[start:start + count] = full if self._whole else full[:, rows, cols]
+                if bad is not None and self._groups:
+                    groups = bad[:count * run.n_bad].reshape(count, run.n_bad)[:, self._groups]
+                    redo[start:start + count] = np.any(groups != 0, axis=1)
+
+            direct = target.reshape(-1).view(float) if self._whole else None
+            run.sweep(which, fk, pv, threads, chunk, sink, direct)
+
+        sweep("fast", f, H)
+        if redo is not None:
+            again = np.flatnonzero(redo)
+            if again.size:
+                Hs = np.empty((again.size, pout, k), dtype=complex)
+                sweep("safe", np.ascontiguousarray(f[again]), Hs)
+                H[again] = Hs
+                self.last_recomputed = int(again.size)
+        return H
+
+
+def structure_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, together=False,
+                        block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS, fast_pivots=True, lockstep=True):
+    """The :class:`StructureEvaluator` of an assembly, kept on it.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.  If it has ``cached`` (:meth:`Assembly.cached`) the
+        evaluator is kept there under ``("evaluator", backend, "structure",
+        options)``, so that every selection of every model built on it shares
+        one evaluator and its libraries.
+    backend : {"compiled", "casadi"}
+        As for :func:`build_evaluator`.
+    source : str
+        Model file name for error messages.
+    cache_dir : str or path, optional
+        Directory of compiled libraries; default :func:`cache_directory`.
+    together : bool
+        See :class:`StructureEvaluator`.  Default ``False``: only the
+        direction a selection is solved in is built (half the first build;
+        a later selection in the other direction builds it once).
+    block, compiler, flags, fast_pivots, lockstep
+        As for :func:`build_evaluator`.
+
+    Returns
+    -------
+    StructureEvaluator
+        Nothing is built before a selection is first evaluated (or
+        :meth:`StructureEvaluator.prepare` is called).
+    """
+    def build():
+        return StructureEvaluator(assembly, backend, source=source, cache_dir=cache_dir, block=block,
+                                  compiler=compiler, flags=flags, fast_pivots=fast_pivots, lockstep=lockstep,
+                                  together=together)
+
+    cached = getattr(assembly, "cached", None)
+    if cached is None:
+        ev = build()
+    else:
+        key = ("evaluator", backend, "structure", None if cache_dir is None else str(cache_dir), int(block),
+               compiler, tuple(flags), bool(fast_pivots), bool(lockstep), bool(together))
+        ev = cached(key, build)
+    return ev
+
+
+def selection_evaluator(assembly, backend="compiled", *, source="<model>", inputs=None, outputs=None, **options):
+    """Evaluator of one selection, served by the assembly's :func:`structure_evaluator`.
+
+    Same values, bit for bit, as ``build_evaluator(assembly, backend,
+    inputs=inputs, outputs=outputs)``, but every selection of one assembly
+    is served by the same two libraries, built at the first evaluation: a
+    second selection compiles nothing.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        Assembled model.
+    backend : {"compiled", "casadi"}
+        As for :func:`build_evaluator`.
+    source : str
+        Model file name for error messages.
+    inputs, outputs : sequence of str or int, optional
+        Columns and rows of ``H``; default all.
+    **options
+        Passed to :func:`structure_evaluator`.
+
+    Returns
+    -------
+    SelectionEvaluator
+    """
+    return structure_evaluator(assembly, backend, source=source, **options).select(outputs, inputs)
