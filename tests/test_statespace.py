@@ -241,3 +241,17 @@ def test_simulate_cli(tmp_path, models_dir):
                           "--input", f"top.x={tmp_path / 'missing.txt'}", "--rate", "256", "--out", str(tmp_path / "s2")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "missing.txt" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_readme_example_high_q_fit_terminates():
+    """Regression: with gamma_over_rho = 0.01 (Q ~ 5e4-2e6) the fit of the README example hung.
+
+    Time-independent check: it returns, with a small order.  At these Q the exact response itself
+    carries about 1e-6 of rounding at the peaks (a 2e-16 relative shift of f moves H by 1.1e-6 at
+    221 Hz), so the error is held to what the reference allows (measured 1.8e-6), not to tol = 1e-6.
+    """
+    m = e2esus.load_model("simple_pendulum", params={"gamma_over_rho": 0.01})
+    modes = m.modes(0.05, 500)
+    fit = fit_statespace(m, 0.05, 500)
+    assert fit.order <= 2 * len(modes) + 16, fit     # measured 28 (7 modes in band)
+    assert fit.error <= 3e-6, fit

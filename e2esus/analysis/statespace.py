@@ -383,11 +383,23 @@ def _new_pole(x, domain):
     return complex(-abs(x) / 1000.0, abs(x)) if domain == "s" else 0.999 * x
 
 
+_VF_PATIENCE = 2       # vector-fitting rounds without a new best fit before the search stops
+
+
 def _vector_fit(s, H, W, tol, max_order, vf_iterations, max_rounds, domain, initial_poles):
-    """Common-pole vector fitting of all channels; the best ``(error, poles, X)`` found."""
+    """Common-pole vector fitting of all channels; the best ``(error, poles, X)`` found.
+
+    At most ``max_rounds`` rounds of ``vf_iterations`` relocations each, and
+    the search stops after :data:`_VF_PATIENCE` consecutive rounds that do
+    not improve on the best error by a factor of 0.9: with very sharp
+    resonances (Q ~ 1e6) the relocation can wander around the tolerance
+    while every round adds poles, and each round costs more than the last
+    (the least squares grow as ``n_points x n_poles^2``).
+    """
     from scipy.signal import argrelmax
 
     best = None
+    stale = 0
     if initial_poles is not None:
         poles = _split_poles(np.asarray(initial_poles, dtype=complex), domain=domain)
         X = _fit_coef(s, H, W, poles)
@@ -401,10 +413,14 @@ def _vector_fit(s, H, W, tol, max_order, vf_iterations, max_rounds, domain, init
             poles = _vf_step(s, H, W, poles, domain=domain)
         X = _fit_coef(s, H, W, poles)
         E = (np.abs(_evaluate(s, poles, X) - H) * W).max(axis=1)
+        if best is None or E.max() < 0.9 * best[0]:
+            stale = 0
+        else:
+            stale += 1
         if best is None or E.max() < best[0]:
             best = (float(E.max()), poles, X)
         order = _n_states(poles)
-        if E.max() <= tol or order + 2 > max_order:
+        if E.max() <= tol or order + 2 > max_order or stale >= _VF_PATIENCE:
             break
         bad = [k for k in argrelmax(np.concatenate([[0], E, [0]]))[0] - 1 if E[k] > tol]
         bad = sorted(bad, key=lambda k: -E[k])[: max(1, (max_order - order) // 2)][:8]
@@ -496,6 +512,10 @@ class _Grid:
         return _max_error(self.s, self.H, self.W, poles, X)
 
 
+_PRUNE_REFINES = 3         # grid refinements during pole removal
+_PRUNE_RELOCATIONS = 4     # removal trials that may relocate the remaining poles
+
+
 def _prune(grid, poles, X, target, domain, relocate=5, tries=4):
     """Remove poles, lightest first, while the error on the grid stays within ``target``.
 
@@ -515,6 +535,10 @@ def _prune(grid, poles, X, target, domain, relocate=5, tries=4):
     poles, X, error
     """
     err = grid.error(poles, X)
+    # bounds: at most _PRUNE_REFINES grid refinements and _PRUNE_RELOCATIONS relocated trials in all
+    # (each refinement of a relocated trial can bring new samples, and the next relocation new features:
+    # near a response whose own rounding error is ~tol, e.g. Q ~ 1e5-1e6, that never settles)
+    refines, relocations = 0, 0
     while len(poles):
         accepted = False
         for k in np.argsort(_pole_weights(grid.s, grid.W, poles, X))[:tries]:
@@ -522,12 +546,19 @@ def _prune(grid, poles, X, target, domain, relocate=5, tries=4):
             Xt = grid.coef(trial)
             et = grid.error(trial, Xt)
             moved = trial
-            for _ in range(relocate if (et > target and grid.sample is not None) else 0):
+            if et > target and grid.sample is not None and relocations < _PRUNE_RELOCATIONS:
+                relocations += 1
+                n_relocate = relocate
+            else:
+                n_relocate = 0
+            for _ in range(n_relocate):
                 moved = _vf_step(grid.s, grid.H, grid.W, moved, domain=domain)
                 if _n_states(moved) > _n_states(trial):
                     break
                 Xm = grid.coef(moved)
-                if grid.refine(moved, Xm):      # new samples: refit the current fit and the trial on them
+                grew = refines < _PRUNE_REFINES and grid.refine(moved, Xm)
+                refines += grew
+                if grew:                        # new samples: refit the current fit and the trial on them
                     X = grid.coef(poles)
                     err = grid.error(poles, X)
                     Xm = grid.coef(moved)
@@ -1207,6 +1238,8 @@ def read_series(path, fs, key="--input"):
             text = fh.read()
     except OSError as exc:
         raise ModelError(path, key, f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ModelError(path, key, "not a text file (cannot be decoded as text)") from None
     try:
         data = np.loadtxt(io.StringIO(text.replace(",", " ")), ndmin=2)
     except ValueError as exc:
