@@ -252,7 +252,8 @@ def test_second_selection_compiles_nothing(monkeypatch, tmp_path):
 def test_new_process_loads_the_libraries_without_generating(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     model = e2esus.load_model(str(ROOT / "models" / "aligo_quad.toml"))
-    H = model.frequency_response(GRID, outputs=["pum.x"], inputs=["force_tm.x", "top.x"])
+    H = model.frequency_response(GRID, outputs=["pum.x"], inputs=["force_tm.x", "top.x"])   # transposed
+    model.frequency_response(GRID, outputs=["top_mass.x"], inputs=["top.x"])                 # forward
     np.save(tmp_path / "H.npy", H)
     code = (
         "import sys, numpy as np, e2esus; from e2esus.backends.compiled import structure_evaluator;"

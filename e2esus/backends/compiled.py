@@ -27,9 +27,17 @@ CasADi's ``CodeGenerator``, compiles it with the system C compiler
 (``$XDG_CACHE_HOME/e2esus`` or ``~/.cache/e2esus``) under a name derived from
 a hash of the code, the compiler and the flags, and loads it with
 ``casadi.external``; another process with the same model finds the library
-there.  ``backend="casadi"`` evaluates the same function in CasADi's virtual
-machine; it is also the fallback, with one warning, when there is no C
-compiler.  Sweeps run in chunks through CasADi's zero-copy buffer interface,
+there.  Each library is compiled in a ``.build-*`` directory of the cache,
+renamed into place atomically, and followed by ``<library>.sha256`` (the
+sha256 of its bytes, also written atomically); a library is opened only
+once its checksum is verified, and its functions must have the signature
+they were generated with, else it is rebuilt (once).  ``.build-*``
+directories older than :data:`STALE_BUILD_AGE` (left by killed compiles) are
+removed at the start of a build.  ``backend="casadi"`` evaluates the same
+function in CasADi's virtual machine; it is also the fallback, with one
+warning, when there is no working C compiler or a library cannot be built or
+loaded.  When the cache directory cannot be written the libraries go to a
+temporary directory of the process (removed at exit), also with one warning.  Sweeps run in chunks through CasADi's zero-copy buffer interface,
 optionally over several threads.
 
 In the compiled library each block evaluates its points eight at a time
@@ -387,25 +395,236 @@ def _library_path(code, cc_path, cache_dir, flags):
     return Path(cache_dir) / f"e2esus_{key}.so"
 
 
-def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS):
-    """Compile ``code`` into the cache (if not there yet); return the library path."""
-    cache_dir = Path(cache_dir)
-    lib = _library_path(code, cc_path, cache_dir, flags)
-    key = lib.stem[len("e2esus_"):]
-    if lib.exists():
-        return lib, False
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache_dir, prefix=".build-") as tmp:
-        src = Path(tmp) / f"e2esus_{key}.c"
-        src.write_text(code)
-        out = Path(tmp) / f"e2esus_{key}.so"
+#: Age in seconds after which a ``.build-*`` directory (or ``.tmp-*``/``.index-*`` file) left in the
+#: cache by a killed compile is removed; this is done at the start of every build.
+STALE_BUILD_AGE = 3600.0
+#: Seconds a reader waits for the checksum of a library another process has just renamed into place.
+_CHECKSUM_WAIT = 5.0
+#: A library modified less than this many seconds ago without a checksum may be mid-install.
+_FRESH_AGE = 60.0
+
+
+def _checksum_path(lib):
+    """The checksum file of ``lib``: ``<lib>.sha256`` (the sha256 of the library's bytes, in hex)."""
+    lib = Path(lib)
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _write_atomic(path, text):
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
         try:
-            subprocess.run([cc_path, *flags, str(src), "-o", str(out), "-lm"],
-                           check=True, capture_output=True, text=True)
-        except subprocess.CalledProcessError as err:
-            raise BackendError(f"compiling the evaluator failed ({' '.join(err.cmd)}):\n{err.stderr}") from err
-        os.replace(out, lib)  # atomic within the cache directory
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _verified(lib, wait=_CHECKSUM_WAIT):
+    """Whether ``lib`` exists and its checksum file holds the sha256 of its bytes.
+
+    A library renamed into place less than :data:`_FRESH_AGE` seconds ago
+    without a checksum file yet (another process is between its rename and
+    writing the checksum) is waited for, up to ``wait`` seconds.
+    """
+    lib = Path(lib)
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            want = _checksum_path(lib).read_text().strip()
+        except (OSError, ValueError):
+            want = None
+        if want is not None:
+            try:
+                return _sha256(lib) == want
+            except OSError:
+                return False
+        try:
+            fresh = time.time() - lib.stat().st_mtime < _FRESH_AGE
+        except OSError:
+            return False
+        if not fresh or time.monotonic() >= deadline:
+            return False
+        time.sleep(0.05)
+
+
+def _signature(fn):
+    """``[[input sizes], [output sizes]]`` of a CasADi function (as lists, for JSON)."""
+    return [[list(fn.size_in(i)) for i in range(fn.n_in())], [list(fn.size_out(i)) for i in range(fn.n_out())]]
+
+
+def _load(lib, names, signatures):
+    """The functions ``names`` of ``lib``, or ``None`` if it fails its checksum, does not load or differs.
+
+    The library is opened only once its checksum is verified; each function
+    loaded must have the ``signatures`` (:func:`_signature`) of the
+    functions it was generated from.
+    """
+    if not _verified(lib):
+        return None
+    fns = []
+    try:
+        for name, sig in zip(names, signatures):
+            fn = ca.external(name, str(lib))
+            if _signature(fn) != sig:
+                return None
+            fns.append(fn)
+    except RuntimeError:
+        return None
+    return fns
+
+
+def _clean_stale(cache_dir, age=STALE_BUILD_AGE):
+    """Remove ``.build-*`` directories and ``.tmp-*``/``.index-*`` files older than ``age`` seconds."""
+    now = time.time()
+    try:
+        entries = list(Path(cache_dir).iterdir())
+    except OSError:
+        return
+    for entry in entries:
+        if not entry.name.startswith((".build-", ".tmp-", ".index-")):
+            continue
+        try:
+            if now - entry.lstat().st_mtime < age:
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink()
+        except OSError:
+            pass
+
+
+_TEMP_CACHE = []
+
+
+def _temporary_cache():
+    """A per-process temporary cache directory (made once, removed at exit)."""
+    if not _TEMP_CACHE:
+        import atexit
+        path = Path(tempfile.mkdtemp(prefix="e2esus-cache-"))
+        atexit.register(shutil.rmtree, path, ignore_errors=True)
+        _TEMP_CACHE.append(path)
+    return _TEMP_CACHE[0]
+
+
+def _build_libraries(todo, cc_path, cache_dir, jobs=2):
+    """Compile ``{lib: code}`` into ``cache_dir``, ``jobs`` compilers at once.
+
+    Each library is compiled in its own ``.build-*`` directory (with
+    relative file names, so that every process makes the same bytes),
+    renamed into place atomically, and then its checksum is written
+    (atomically).  Raises ``OSError`` if the cache directory cannot be
+    written, :class:`BackendError` if the compiler fails.
+    """
+    cache_dir = Path(cache_dir)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    _clean_stale(cache_dir)
+    with tempfile.TemporaryDirectory(dir=cache_dir, prefix=".build-") as tmp:
+        running = []
+
+        def finish():
+            proc, lib, out, cmd = running.pop(0)
+            _, err = proc.communicate()
+            if proc.returncode != 0:
+                raise BackendError(f"compiling the evaluator failed ({' '.join(cmd)}):\n{err}")
+            digest = _sha256(out)
+            os.replace(out, lib)  # atomic within the cache directory
+            _write_atomic(_checksum_path(lib), digest + "\n")
+
+        try:
+            for lib, (code, flags) in todo.items():
+                src = Path(tmp) / f"{lib.stem}.c"
+                src.write_text(code)
+                out = Path(tmp) / lib.name
+                cmd = [cc_path, *flags, src.name, "-o", out.name, "-lm"]
+                if len(running) >= max(1, int(jobs)):
+                    finish()
+                try:
+                    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp)
+                except OSError as err:
+                    raise BackendError(f"C compiler {cc_path} does not run: {err}") from err
+                running.append((proc, lib, out, cmd))
+            while running:
+                finish()
+        finally:
+            for proc, *_ in running:   # after a failure: stop the others
+                proc.kill()
+                proc.communicate()
+
+
+def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS, rebuild=False):
+    """Compile ``code`` into the cache (unless a verified library is there, or ``rebuild``).
+
+    Returns ``(library path, whether this call compiled it)``.
+    """
+    lib = _library_path(code, cc_path, cache_dir, flags)
+    if not rebuild and _verified(lib):
+        return lib, False
+    _build_libraries({lib: (code, tuple(flags))}, cc_path, cache_dir)
     return lib, True
+
+
+def _load_built(compile_step, codes, specs, cc_path, cache_dir, flags):
+    """Compile (as needed), verify and load ``codes``; what does not load is rebuilt once.
+
+    ``compile_step(codes, cc_path, cache_dir, flags, rebuild=...)`` returns
+    ``[(lib, fresh)]``; ``specs`` gives per code ``(names, signatures)``.
+    Returns per code ``(lib, fresh, functions)``.  Raises ``OSError`` (the
+    cache cannot be written) or :class:`BackendError` (compilation fails,
+    or a rebuilt library still does not load).
+    """
+    out = [None] * len(codes)
+    for attempt in range(2):
+        todo = [t for t, o in enumerate(out) if o is None]
+        if not todo:
+            break
+        made = compile_step([codes[t] for t in todo], cc_path, cache_dir, flags, rebuild=attempt > 0)
+        for t, (lib, fresh) in zip(todo, made):
+            fns = _load(lib, *specs[t])
+            if fns is not None:
+                out[t] = (lib, fresh, fns)
+    if any(o is None for o in out):
+        bad = [str(_library_path(codes[t], cc_path, cache_dir, flags)) for t, o in enumerate(out) if o is None]
+        raise BackendError(f"the compiled library {', '.join(bad)} does not load, even rebuilt")
+    return out
+
+
+def _load_or_fallback(compile_step, codes, specs, cc_path, cache_dir, flags):
+    """:func:`_load_built` into ``cache_dir``, else into a temporary directory; ``None`` if neither works.
+
+    Returns ``(results or None, cache directory used, warning message or None)``.
+    """
+    try:
+        return _load_built(compile_step, codes, specs, cc_path, cache_dir, flags), cache_dir, None
+    except BackendError as err:
+        return None, cache_dir, (f"the compiled evaluator could not be built ({err}): using the CasADi "
+                                 "virtual machine (backend='casadi'), which is slower")
+    except OSError as err:
+        first = err
+    try:
+        tmp = _temporary_cache()
+        res = _load_built(compile_step, codes, specs, cc_path, tmp, flags)
+    except (OSError, BackendError) as err:
+        return None, cache_dir, (f"the cache directory {cache_dir} cannot be written ({first}) and no temporary "
+                                 f"one works ({err}): using the CasADi virtual machine (backend='casadi'), "
+                                 "which is slower")
+    return res, tmp, (f"the cache directory {cache_dir} cannot be written ({first}): the compiled libraries "
+                      f"are kept in the temporary directory {tmp} for this process only")
 
 
 def _c_ident(name):
@@ -610,6 +829,22 @@ class CasadiEvaluator:
             start += npts
 
 
+def _usable_compiler(compiler, stacklevel=2):
+    """The path of ``compiler`` if it is found and runs; else ``None``, with one warning."""
+    cc_path = shutil.which(compiler)
+    if cc_path is None:
+        warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
+                      "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=stacklevel + 1)
+        return None
+    try:
+        _compiler_id(cc_path)
+    except BackendError as err:
+        warnings.warn(f"the C compiler ({compiler!r}) does not work ({err}): using the CasADi virtual machine "
+                      "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=stacklevel + 1)
+        return None
+    return cc_path
+
+
 def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir=None, inputs=None,
                     outputs=None, solver="lu", block=DEFAULT_BLOCK, compiler="cc", flags=COMPILE_FLAGS,
                     fast_pivots=True, lockstep=True):
@@ -657,7 +892,8 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     ModelError
         A free symbol of the matrices is neither ``s`` nor a parameter.
     BackendError
-        An expression cannot be translated, or compilation fails.
+        An expression cannot be translated.  (If compilation or loading
+        fails, the evaluator falls back to the CasADi VM with one warning.)
     """
     if backend not in ("compiled", "casadi"):
         raise BackendError(f"unknown backend {backend!r} (use 'compiled' or 'casadi')")
@@ -678,22 +914,32 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
         point = safe_parts.composed()
     else:
         point = parts.composed()
-    cc_path = shutil.which(compiler) if backend == "compiled" else None
-    if backend == "compiled" and cc_path is None:
-        warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
-                      "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=2)
+    cc_path = _usable_compiler(compiler, stacklevel=3) if backend == "compiled" else None
+    if cc_path is None:
         backend = "casadi"
     lib = None
     fresh = False
     fn, safe_fn = blk, safe_blk
     if backend == "compiled":
-        code = _generate_code([blk] + ([safe_blk] if safe_blk is not None else []),
-                              [parts.lockstep] if parts.lockstep else [])
-        lib, fresh = _compile(code, cc_path, cache_dir if cache_dir is not None else cache_directory(),
-                              tuple(flags))
-        fn = ca.external(_BLOCK_NAME, str(lib))
-        if safe_blk is not None:
-            safe_fn = ca.external(_BLOCK_NAME + "_safe", str(lib))
+        fns = [blk] + ([safe_blk] if safe_blk is not None else [])
+        code = _generate_code(fns, [parts.lockstep] if parts.lockstep else [])
+
+        def compile_one(codes, cc_path, cache_dir, flags, rebuild=False):
+            return [_compile(codes[0], cc_path, cache_dir, flags, rebuild=rebuild)]
+
+        res, _, message = _load_or_fallback(compile_one, [code], [([f.name() for f in fns],
+                                                                   [_signature(f) for f in fns])],
+                                            cc_path, cache_dir if cache_dir is not None else cache_directory(),
+                                            tuple(flags))
+        if message is not None:
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        if res is None:
+            backend = "casadi"
+        else:
+            lib, fresh, loaded = res[0]
+            fn = loaded[0]
+            if safe_blk is not None:
+                safe_fn = loaded[1]
     ev = CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
                          [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
                          assembly.parameters, time.perf_counter() - t0, lib, point, source, safe_fn)
@@ -708,7 +954,7 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
 DIRECTIONS = ("forward", "transposed")
 
 #: Version of the layout of the structure libraries' index files (part of their key).
-_INDEX_VERSION = 1
+_INDEX_VERSION = 2
 
 
 def solve_direction(n_out, n_in):
@@ -1056,8 +1302,10 @@ def _structure_recipe(assembly, direction, kind, options):
     return h.hexdigest()[:24]
 
 
-def _compile_all(codes, cc_path, cache_dir, flags=COMPILE_FLAGS, jobs=2):
-    """Compile the sources not in the cache yet, up to ``jobs`` compiler processes at once.
+def _compile_all(codes, cc_path, cache_dir, flags=COMPILE_FLAGS, jobs=2, rebuild=False):
+    """Compile the sources not in the cache yet (or all, if ``rebuild``), up to ``jobs`` compilers at once.
+
+    A library counts as in the cache only if its checksum is verified (:func:`_verified`).
 
     Parameters
     ----------
@@ -1071,6 +1319,8 @@ def _compile_all(codes, cc_path, cache_dir, flags=COMPILE_FLAGS, jobs=2):
         Compiler flags.
     jobs : int
         Compiler processes running concurrently.
+    rebuild : bool
+        Compile even the libraries found in the cache.
 
     Returns
     -------
@@ -1080,36 +1330,10 @@ def _compile_all(codes, cc_path, cache_dir, flags=COMPILE_FLAGS, jobs=2):
     libs = [_library_path(code, cc_path, cache_dir, flags) for code in codes]
     todo = {}
     for lib, code in zip(libs, codes):
-        if not lib.exists():
-            todo.setdefault(lib, code)
+        if lib not in todo and (rebuild or not _verified(lib)):
+            todo[lib] = (code, tuple(flags))
     if todo:
-        Path(cache_dir).mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=cache_dir, prefix=".build-") as tmp:
-            running = []
-
-            def finish():
-                proc, lib, out, cmd = running.pop(0)
-                _, err = proc.communicate()
-                if proc.returncode != 0:
-                    raise BackendError(f"compiling the evaluator failed ({' '.join(cmd)}):\n{err}")
-                os.replace(out, lib)  # atomic within the cache directory
-
-            try:
-                for lib, code in todo.items():
-                    src = Path(tmp) / f"{lib.stem}.c"
-                    src.write_text(code)
-                    out = Path(tmp) / lib.name
-                    cmd = [cc_path, *flags, str(src), "-o", str(out), "-lm"]
-                    if len(running) >= max(1, int(jobs)):
-                        finish()
-                    running.append((subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                                     text=True), lib, out, cmd))
-                while running:
-                    finish()
-            finally:
-                for proc, *_ in running:   # after a failure: stop the others
-                    proc.kill()
-                    proc.communicate()
+        _build_libraries(todo, cc_path, cache_dir, jobs)
     first = {}
     for t, lib in enumerate(libs):
         first.setdefault(lib, t)
@@ -1315,11 +1539,10 @@ class StructureEvaluator:
         self.build_time = 0.0
         self.backend = backend
         self._cc = None
+        self._temp_dir = None      # the temporary cache used when the cache directory cannot be written
         if backend == "compiled":
-            self._cc = shutil.which(compiler)
+            self._cc = _usable_compiler(compiler, stacklevel=3)
             if self._cc is None:
-                warnings.warn(f"no C compiler ({compiler!r}) found: using the CasADi virtual machine "
-                              "(backend='casadi'), which is slower", RuntimeWarning, stacklevel=3)
                 self.backend = "casadi"
         self._n_lock = (lanes.POINTS if lockstep and self.backend == "compiled" and self.block % lanes.POINTS == 0
                         else 1)
@@ -1334,6 +1557,8 @@ class StructureEvaluator:
         """The directory of the compiled libraries (``None`` for the VM)."""
         if self.backend != "compiled":
             return None
+        if self._temp_dir is not None:
+            return self._temp_dir
         return Path(self._cache_dir) if self._cache_dir is not None else cache_directory()
 
     def _names(self, direction, kind):
@@ -1361,27 +1586,53 @@ class StructureEvaluator:
         return parts.layout, blk, code
 
     def _build(self, jobs):
-        """Generate, compile and load ``jobs`` (list of ``(direction, kind)``); return ``{job: (layout, fn, lib)}``."""
+        """Generate, compile and load ``jobs`` (list of ``(direction, kind)``); return ``{job: (layout, fn, lib)}``.
+
+        A library is loaded only if its checksum and its function's signature
+        check out; otherwise it is rebuilt (once).  If the cache directory
+        cannot be written the libraries go to a temporary directory; if
+        nothing can be compiled (or loaded) the functions run in the CasADi
+        virtual machine.  Either is said in one warning, after which this
+        evaluator stays with its choice.
+        """
         out, missing = {}, []
         for job in jobs:
             if self.backend == "compiled":
                 idx = _read_index(self._index_path(*job))
                 if idx is not None:
-                    layout = StructureLayout.from_json(idx["layout"])
-                    out[job] = (layout, ca.external(idx["function"], str(idx["library"])), idx["library"])
-                    continue
+                    try:
+                        layout = StructureLayout.from_json(idx["layout"])
+                        fns = _load(idx["library"], [idx["function"]], [idx["signature"]])
+                    except (KeyError, TypeError, ValueError):
+                        fns = None
+                    if fns is not None:
+                        out[job] = (layout, fns[0], idx["library"])
+                        continue
             missing.append(job)
         made = {job: self._generate(*job) for job in missing}
-        if self.backend != "compiled":
-            return {**out, **{job: (m[0], m[1], None) for job, m in made.items()}}
-        libs = _compile_all([made[job][2] for job in missing], self._cc, self.cache_dir, self._flags)
-        for job, (lib, fresh) in zip(missing, libs):
-            layout, blk, _ = made[job]
-            self.builds += int(fresh)
-            _write_index(self._index_path(*job), {"version": _INDEX_VERSION, "library": lib.name,
-                                                  "function": blk.name(), "layout": layout.to_json()})
-            out[job] = (layout, ca.external(blk.name(), str(lib)), lib)
-        return out
+        if self.backend == "compiled" and missing:
+            specs = [([made[job][1].name()], [_signature(made[job][1])]) for job in missing]
+            res, used, message = _load_or_fallback(_compile_all, [made[job][2] for job in missing], specs,
+                                                   self._cc, self.cache_dir, self._flags)
+            if message is not None:
+                warnings.warn(message, RuntimeWarning, stacklevel=4)
+            if res is None:
+                self.backend = "casadi"
+            else:
+                if used != self.cache_dir:
+                    self._temp_dir = Path(used)
+                for job, (lib, fresh, fns) in zip(missing, res):
+                    layout, blk, _ = made[job]
+                    self.builds += int(fresh)
+                    try:
+                        _write_index(self._index_path(*job),
+                                     {"version": _INDEX_VERSION, "library": lib.name, "function": blk.name(),
+                                      "signature": _signature(blk), "layout": layout.to_json()})
+                    except OSError:
+                        pass    # the index only saves the next process the translation
+                    out[job] = (layout, fns[0], lib)
+                return out
+        return {**out, **{job: (m[0], m[1], None) for job, m in made.items()}}
 
     def prepare(self, directions=DIRECTIONS):
         """Build (or load from the cache) the main libraries of ``directions`` now.
