@@ -398,9 +398,9 @@ class Model:
         ChannelError
             Unknown channel names.
         NumericalError
-            The response is not finite although its inputs are (parameter
-            values that overflow, or a frequency exactly on an undamped
-            resonance).
+            The response is NaN although its inputs are finite (parameter
+            values that overflow).  A frequency exactly on an undamped
+            resonance gives an infinite response, which is returned.
         """
         f = check_frequencies(f, self.source)
         threads = max(1, min(int(threads), os.cpu_count() or 1))
@@ -417,11 +417,13 @@ class Model:
                     H = self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
         except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
             raise NumericalError(f"{self.source}: response: {exc} (the parameter values overflow)") from None
-        if not np.all(np.isfinite(H)):
-            k, o, i = np.argwhere(~np.isfinite(H))[0]
+        bad = np.isnan(H)
+        if np.any(bad):
+            # NaN is never an answer (an infinite response exactly on an undamped resonance is)
+            k, o, i = np.argwhere(bad)[0]
             raise NumericalError(
-                f"{self.source}: response: not finite at f = {f[k]!r} Hz ({self.outputs[oi[o]]} / {self.inputs[ii[i]]}): "
-                "the parameter values overflow, or f is exactly on an undamped resonance")
+                f"{self.source}: response: not finite (NaN) at f = {float(f[k])!r} Hz "
+                f"({self.outputs[oi[o]]} / {self.inputs[ii[i]]}): the parameter values overflow")
         return H
 
     def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1, grid="exact"):

@@ -233,12 +233,12 @@ def test_axial_compliances_with_loss_angle():
 # -- model files --------------------------------------------------------------------
 def _stiff_pendulum(**wire):
     base = {"name": "w", "type": "wire", "length": "l", "radius": "r", "density": 7800.0,
-            "transverse": "stiff", "youngs_modulus": "E", "loss_angle": "phi"}
+            "transverse": "stiff", "youngs_modulus": "E_wire", "loss_angle": "phi"}
     base.update(wire)
     for k in [k for k, v in base.items() if v is None]:
         del base[k]
     return {"model": {"connect": [["w.top", "top"], ["w.bottom", "bob"]]},
-            "parameters": {"l": 1.0, "r": 2e-4, "E": 2e11, "phi": 1e-4, "m": 10.0, "g": 9.81},
+            "parameters": {"l": 1.0, "r": 2e-4, "E_wire": 2e11, "phi": 1e-4, "m": 10.0, "g": 9.81},
             "elements": [{"name": "top", "type": "displacement"}, base,
                          {"name": "bob", "type": "mass", "mass": "m", "force": "f"}]}
 
@@ -247,7 +247,7 @@ def test_model_file_keys():
     m = build_from_dict(_stiff_pendulum(), "p.toml")
     w = m._by_name["w"]
     assert isinstance(w, StiffWire) and w.ends == "clamped"
-    assert m.symbols["E"].is_positive and m.symbols["phi"].is_nonnegative
+    assert m.symbols["E_wire"].is_positive and m.symbols["phi"].is_nonnegative
     assert sp.simplify(w.second_moment - sp.pi * m.symbols["r"] ** 4 / 4) == 0
     m2 = build_from_dict(_stiff_pendulum(ends="pinned", second_moment=1e-15, radius=None, density=None,
                                          linear_density=1e-3), "p.toml")
