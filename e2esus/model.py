@@ -21,6 +21,7 @@ import numpy as np
 import sympy as sp
 
 from .assembly import S, Joint, assemble, check_ports
+from .closedform import TIDY_MAX_REACTIONS, closed_form, tidy  # noqa: F401  (re-exported)
 from .errors import BackendError, ChannelError, FrequencyError, ModelError, NumericalError, ParameterError
 from .response import FrequencyResponse
 from .statics import AuxParameters, hanging_tensions
@@ -70,27 +71,6 @@ def check_frequencies(f, source="<model>"):
         v = float(arr[np.argmax(bad)])
         raise FrequencyError(f"{source}: f: every frequency must be finite and within {lo:g}-{hi:g} Hz, got {v!r}")
     return arr
-
-#: :meth:`Model.transfer_function` tidies closed forms of systems with at most this many reactions
-#: (beyond, putting the nested solution over one denominator grows without bound)
-TIDY_MAX_REACTIONS = 6
-
-
-def tidy(expr):
-    """Cheap exact simplification of a transfer function built from wires.
-
-    ``coth`` and ``csch`` are rewritten as ``cosh/sinh`` and ``1/sinh``, the
-    result is put over a common denominator, even powers of ``cosh`` are
-    replaced with the identity ``cosh^2 = 1 + sinh^2`` and common factors
-    are cancelled.  Every step is an identity, so the result equals the input.
-    """
-    e = expr.replace(sp.coth, lambda x: sp.cosh(x) / sp.sinh(x))
-    e = e.replace(sp.csch, lambda x: 1 / sp.sinh(x)).replace(sp.sech, lambda x: 1 / sp.cosh(x))
-    e = sp.cancel(sp.together(e))
-    e = e.replace(lambda x: x.is_Pow and isinstance(x.base, sp.cosh) and x.exp.is_Integer and x.exp >= 2,
-                  lambda x: sp.cosh(x.base.args[0]) ** (x.exp % 2) * (1 + sp.sinh(x.base.args[0]) ** 2) ** (x.exp // 2))
-    return sp.factor_terms(sp.cancel(sp.together(e)))
-
 
 class Model:
     """A suspension model.
@@ -307,12 +287,13 @@ class Model:
             Keep the parameters as Symbols named as in the model file;
             otherwise substitute their numeric values.
         simplify : bool or "full"
-            ``True`` (default): rewrite the hyperbolic functions in ``sinh`` and
-            ``cosh``, use ``cosh^2 = 1 + sinh^2`` and cancel common factors;
-            ``"full"``: :func:`sympy.simplify` as well (slow beyond a few
-            reactions); ``False``: the raw solution.  Systems with more than
-            ``TIDY_MAX_REACTIONS`` reactions (long chains) get the raw
-            solution, whose tree repeats sub-expressions:
+            ``True`` (default): the shortest exact form in ``sinh``/``cosh``
+            (or ``tanh``), numbers kept as exact rationals until the end and
+            evaluated once, kept only when shorter than the raw solution
+            (:func:`e2esus.closedform.closed_form`); ``"full"``:
+            :func:`sympy.simplify` tried as well; ``False``: the raw solution.
+            Systems with more than ``TIDY_MAX_REACTIONS`` reactions (long
+            chains) get the raw solution, whose tree repeats sub-expressions:
             :func:`sympy.cse` shows it compactly (``e2esus tf`` does).
         params : dict, optional
             Parameter overrides (only with ``symbolic=False``).
@@ -325,22 +306,8 @@ class Model:
         """
         oi = self._index(output, "output")[0]
         ii = self._index(input, "input")[0]
-        asm = self.assembly
-        T, A, CR, CX = asm.T, asm.A[:, ii], asm.C_R[oi, :], asm.C_X[oi, ii]
-        if not symbolic:
-            vals = self._merged(params)
-            sub = {k: sp.Float(v) for k, v in self._aux.all_values(vals).items()}
-            T, A, CR, CX = (M.xreplace(sub) for M in (T, A, CR, CX))
-        if T.rows:
-            r = T.LUsolve(A)
-            expr = (CR * r)[0, 0] + CX
-        else:
-            expr = CX
-        if simplify and T.rows <= TIDY_MAX_REACTIONS:
-            expr = tidy(expr)
-            if simplify == "full":
-                expr = sp.simplify(expr)
-        return expr
+        values = None if symbolic else self._aux.all_values(self._merged(params))
+        return closed_form(self.assembly, oi, ii, values=values, simplify=simplify)
 
     # -- numeric responses ------------------------------------------------------
     def _evaluator(self, backend, oi=None, ii=None):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..model import TIDY_MAX_REACTIONS
+from ..closedform import TIDY_MAX_REACTIONS
 from .common import add_model_args, load_model_arg
 
 __all__ = ["register", "cmd_tf"]
@@ -13,7 +13,7 @@ __all__ = ["register", "cmd_tf"]
 def cmd_tf(args):
     """Run ``e2esus tf``: print a closed-form transfer function in ``s`` (rad/s).
 
-    Long chains (more than :data:`e2esus.model.TIDY_MAX_REACTIONS` reactions)
+    Long chains (more than :data:`e2esus.closedform.TIDY_MAX_REACTIONS` reactions)
     or ``--cse`` print the shared sub-expressions ``x0 = ...`` first and then
     ``H = ...``.
 
