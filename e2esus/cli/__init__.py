@@ -18,13 +18,32 @@ import sys
 
 from threadpoolctl import threadpool_limits
 
-from ..errors import E2esusError
+from ..errors import MAX_LINE, E2esusError, shorten
 from . import codegen, figures, info, models, modes, simulate, sweep, tf
 
 __all__ = ["main", "build_parser"]
 
 #: Subcommand modules in the order of ``e2esus --help``.
 SUBCOMMANDS = (sweep, tf, info, modes, figures, codegen, simulate, models)
+
+
+_PREFIX = "e2esus: error: "
+
+
+class _Parser(argparse.ArgumentParser):
+    """``argparse`` parser whose usage errors are one line on stderr (exit status 2), like every other error."""
+
+    def error(self, message):
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` as one line to stderr and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            What is wrong with the command line.
+        """
+        hint = f" (see {self.prog} --help)"
+        text = shorten(f"{self.prog}: error: {message}", MAX_LINE - len(hint))
+        self.exit(2, text + hint + "\n")
 
 
 def build_parser():
@@ -37,7 +56,7 @@ def build_parser():
         ``modes``, ``figures``, ``codegen``, ``simulate`` and ``models``, in that order;
         the parsed arguments carry the subcommand's function as ``func``.
     """
-    p = argparse.ArgumentParser(prog="e2esus", description="Frequency-domain mechanics of suspensions.")
+    p = _Parser(prog="e2esus", description="Frequency-domain mechanics of suspensions.")
     sub = p.add_subparsers(dest="command", required=True)
     for command in SUBCOMMANDS:
         command.register(sub)
@@ -66,7 +85,7 @@ def main(argv=None):
         with threadpool_limits(limits=1, user_api="blas"):
             return int(args.func(args) or 0)
     except E2esusError as exc:
-        print(f"e2esus: error: {exc}", file=sys.stderr)
+        print(_PREFIX + shorten(exc, MAX_LINE - len(_PREFIX)), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("e2esus: interrupted", file=sys.stderr)

@@ -9,14 +9,34 @@ command line run one way: ``e2esus.cli`` -> subcommand module -> this module
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
+import re
+import sys
+
+import numpy as np
 
 from ..elements import import_plugin
-from ..errors import ModelError
+from ..errors import MAX_LINE, ModelError, NumericalError, shorten
+from ..model import FREQUENCY_RANGE_HZ
 from ..modelfile import load_model
 from ..plot import bode_plot, save_figure
 
-__all__ = ["parse_sets", "load_plugins", "load_model_arg", "add_model_args", "output_directory", "write_sweep"]
+__all__ = ["parse_sets", "load_plugins", "load_model_arg", "add_model_args", "output_directory", "write_sweep",
+           "check_band", "check_number", "count_arg", "memory_budget", "check_memory", "sweep_bytes",
+           "threads_arg", "safe_component", "safe_output_path", "write_files", "FREQUENCY_RANGE_HZ",
+           "MEMORY_BUDGET_BYTES", "MAX_NAME", "MAX_SUFFIX"]
+
+#: largest result (response array, time series) the command line builds in memory, bytes (see :func:`memory_budget`)
+MEMORY_BUDGET_BYTES = 2 * 2**30
+#: longest name component of an output file (model, channel or drive name), characters
+MAX_NAME = 100
+#: longest suffix of an output file name (``_bode_<channel>.png``), characters: with :data:`MAX_NAME`, names
+#: stay within 220 characters, under the 255 of common file systems with the temporary-file prefix
+MAX_SUFFIX = MAX_NAME + 20
+#: characters not kept in output file names
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
 
 
 def parse_sets(items):
@@ -119,6 +139,270 @@ def add_model_args(parser: argparse.ArgumentParser):
                         help="import a Python file or module that registers element types; repeatable")
 
 
+def _show(value, limit=60):
+    """``repr(value)`` cut to ``limit`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def check_band(fmin, fmax, source, option="--fmin/--fmax"):
+    """Check a frequency band given on the command line, before any work.
+
+    Parameters
+    ----------
+    fmin, fmax : float
+        Lowest and highest frequency, Hz.
+    source : str
+        The model file, for the message.
+    option : str
+        The options named in the message.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        A bound is not finite, not within :data:`FREQUENCY_RANGE_HZ`
+        (1e-6 Hz to 1e9 Hz), or ``fmax <= fmin``.
+    """
+    lo, hi = FREQUENCY_RANGE_HZ
+    for opt, v in (("--fmin", fmin), ("--fmax", fmax)):
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ModelError(source, opt, f"must be a finite frequency within {lo:g}-{hi:g} Hz, got {v!r}")
+    if not fmax > fmin:
+        raise ModelError(source, option, f"need fmin < fmax, got {fmin!r}, {fmax!r}")
+
+
+def check_number(value, option, source, lo=None, hi=None, lo_open=False, hi_open=False, unit=""):
+    """Check that a numeric option is finite and within bounds.
+
+    Parameters
+    ----------
+    value : float
+        The value as parsed (in ``unit``).
+    option : str
+        The option named in the message, e.g. ``"--rate"``.
+    source : str
+        The model file, for the message.
+    lo, hi : float, optional
+        Bounds (``None``: unbounded on that side).
+    lo_open, hi_open : bool
+        Exclude the bound itself.
+    unit : str
+        Unit of the value and bounds for the message, e.g. ``"Hz"``.
+
+    Returns
+    -------
+    float
+        ``value``.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        ``value`` is NaN, infinite or out of bounds.
+    """
+    v = float(value)
+    ok = math.isfinite(v)
+    if ok and lo is not None:
+        ok = v > lo if lo_open else v >= lo
+    if ok and hi is not None:
+        ok = v < hi if hi_open else v <= hi
+    if not ok:
+        u = f" {unit}" if unit else ""
+        conds = ([] if lo is None else [f"{'>' if lo_open else '>='} {lo:g}{u}"]) + \
+                ([] if hi is None else [f"{'<' if hi_open else '<='} {hi:g}{u}"])
+        raise ModelError(source, option, f"must be finite, {' and '.join(conds) or 'a number'}, got {value!r}")
+    return v
+
+
+def count_arg(text):
+    """``argparse`` type of a count: an integer, also written as an integral float (``1e4``).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    int
+        The count (range checks are the subcommand's).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is not an integer or an integral finite number.
+    """
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {_show(text)}") from None
+    if not (math.isfinite(v) and v == int(v)):
+        raise argparse.ArgumentTypeError(f"not an integer: {_show(text)}")
+    return int(v)
+
+
+def memory_budget():
+    """The largest result the command line builds in memory, bytes.
+
+    :data:`MEMORY_BUDGET_BYTES` (2 GiB), or half the physical memory where
+    that is less (``os.sysconf``; the 2 GiB alone where it cannot be read).
+
+    Returns
+    -------
+    int
+        Bytes.
+    """
+    try:
+        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return MEMORY_BUDGET_BYTES
+    return min(MEMORY_BUDGET_BYTES, phys // 2) if phys > 0 else MEMORY_BUDGET_BYTES
+
+
+def _gib(n):
+    return f"{n / 2**30:.3g} GiB"
+
+
+def check_memory(nbytes, option, source, what, hint="use fewer points or channels"):
+    """Refuse work whose result would exceed :func:`memory_budget`.
+
+    Parameters
+    ----------
+    nbytes : int
+        Estimated size of the result, bytes.
+    option : str
+        The option that sets the size, for the message (e.g. ``"--points"``).
+    source : str
+        The model file, for the message.
+    what : str
+        What the memory holds, for the message.
+    hint : str
+        What to do instead, for the message.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        ``nbytes`` exceeds the budget; the message says how much it would need.
+    """
+    budget = memory_budget()
+    if nbytes > budget:
+        raise ModelError(source, option, f"{what} would need {_gib(nbytes)} of memory, more than the "
+                                         f"{_gib(budget)} budget; {hint}")
+
+
+def sweep_bytes(n_f, n_out, n_in):
+    """Memory of a sweep of ``n_f`` frequencies, bytes.
+
+    The response ``H`` (``n_f * n_out * n_in`` complex values, 16 bytes
+    each), the frequency grid (8 bytes per point) and the magnitude and
+    phase of one Bode plot (``n_out`` curves of 2 * 8 bytes per point).
+
+    Parameters
+    ----------
+    n_f, n_out, n_in : int
+        Number of frequencies, outputs and inputs.
+
+    Returns
+    -------
+    int
+        Bytes.
+    """
+    return int(n_f) * (16 * int(n_out) * int(n_in) + 8 + 16 * int(n_out))
+
+
+def threads_arg(threads, source):
+    """The ``--threads`` value, capped at the number of CPUs.
+
+    Parameters
+    ----------
+    threads : int
+        Worker threads requested.
+    source : str
+        The model file, for the message.
+
+    Returns
+    -------
+    int
+        ``threads``, or ``os.cpu_count()`` if that is less (a one-line note
+        on stderr says so).
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        ``threads < 1``.
+    """
+    if threads < 1:
+        raise ModelError(source, "--threads", f"must be at least 1, got {threads}")
+    ncpu = os.cpu_count() or 1
+    if threads > ncpu:
+        print(f"e2esus: note: --threads {threads} is more than the {ncpu} CPU(s); using {ncpu}", file=sys.stderr)
+        return ncpu
+    return threads
+
+
+def safe_component(text, default="output", max_len=MAX_NAME):
+    """``text`` made one safe file-name component.
+
+    Characters other than ``A-Z a-z 0-9 . _ -`` become ``_``, leading dots
+    (hidden files, ``.`` and ``..``) are dropped and the result is cut to
+    ``max_len`` characters; an empty result is ``default``.
+
+    Parameters
+    ----------
+    text : str
+        Any name (model, channel, drive).
+    default : str
+        Component used when nothing of ``text`` is left.
+    max_len : int
+        Longest component, characters.
+
+    Returns
+    -------
+    str
+        A non-empty name without path separators, NUL or leading dot.
+    """
+    out = _UNSAFE.sub("_", str(text)).lstrip(".")[:max_len]
+    return out or default
+
+
+def safe_output_path(out_dir, stem, suffix):
+    """Path of an output file ``out_dir/<stem><suffix>``, always inside ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output directory.
+    stem : str
+        Base name (any text: made safe with :func:`safe_component`).
+    suffix : str
+        The rest of the file name, e.g. ``"_response.csv"`` (made safe too,
+        without dropping its leading characters).
+
+    Returns
+    -------
+    str
+        ``os.path.join(out_dir, name)`` with a file name of at most
+        ``MAX_NAME + MAX_SUFFIX`` (220) characters and no path separator.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        The file would not be inside ``out_dir`` (checked with
+        ``os.path.realpath``).
+    """
+    name = safe_component(stem) + _UNSAFE.sub("_", str(suffix))[:MAX_SUFFIX]
+    path = os.path.join(os.fspath(out_dir), name)
+    real_dir = os.path.realpath(out_dir)
+    # the parent resolved, the name itself not: a symbolic link there is replaced, not followed
+    real = os.path.join(os.path.realpath(os.path.dirname(path)), os.path.basename(path))
+    if os.path.dirname(real) != real_dir or os.path.basename(real) in ("", ".", ".."):
+        raise ModelError(os.fspath(out_dir), "--out", f"output file {_show(name)} would not be inside the directory")
+    return path
+
+
 def output_directory(path):
     """Create the ``--out`` directory if needed.
 
@@ -135,12 +419,79 @@ def output_directory(path):
     Raises
     ------
     e2esus.errors.ModelError
-        ``path`` exists and is not a directory.
+        ``path`` is empty or contains NUL, exists and is not a directory,
+        cannot be created (a parent is a file, permission denied, read-only
+        file system, ...) or is not writable; one line naming the directory
+        and the reason.
     """
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise ModelError(path, "--out", "exists and is not a directory")
-    os.makedirs(path, exist_ok=True)
+    text = os.fspath(path)
+    shown = _show(text) if (not text or "\0" in text) else text
+    if not text or "\0" in text:
+        raise ModelError(shown, "--out", "not a usable directory name (empty or containing NUL)")
+    if os.path.exists(text) and not os.path.isdir(text):
+        raise ModelError(text, "--out", "exists and is not a directory")
+    try:
+        os.makedirs(text, exist_ok=True)
+    except FileExistsError:
+        raise ModelError(text, "--out", "exists and is not a directory") from None
+    except (PermissionError, NotADirectoryError, OSError) as exc:
+        where = f" ({exc.filename})" if exc.filename and os.fspath(exc.filename) != text else ""
+        raise ModelError(text, "--out", f"cannot create the directory{where}: {exc.strerror or exc}") from None
+    if not os.access(text, os.W_OK | os.X_OK):
+        raise ModelError(text, "--out", "the directory is not writable")
     return path
+
+
+def write_files(writers, source):
+    """Write output files all or none: on a failure the ones written so far are removed.
+
+    Parameters
+    ----------
+    writers : list of (str, callable)
+        ``(path, write)``: ``write(path)`` writes the file (atomically, through
+        :func:`e2esus.response.atomic_write` or the like).
+    source : str
+        For the message: the model file.
+
+    Returns
+    -------
+    list of str
+        The paths written.
+
+    Raises
+    ------
+    e2esus.errors.ModelError
+        A file cannot be written (``OSError``: disk full, permission, ...);
+        the files of this call written before it are removed.
+    """
+    done = []
+    try:
+        for path, write in writers:
+            try:
+                write(path)
+            except OSError as exc:
+                raise ModelError(source, "--out", f"cannot write {path}: {exc.strerror or exc}") from None
+            done.append(path)
+    except BaseException:
+        for p in done:
+            with contextlib.suppress(OSError):
+                os.unlink(p)
+        raise
+    return done
+
+
+def _not_finite(resp, source):
+    """A one-line :class:`~e2esus.errors.NumericalError` if ``resp`` holds NaN or infinity, else ``None``."""
+    bad = ~np.isfinite(np.asarray(resp.H))
+    if not bad.any():
+        return None
+    rows = np.nonzero(bad.any(axis=(1, 2)))[0]
+    k, o, i = np.argwhere(bad)[0]
+    f = np.asarray(resp.f)
+    return NumericalError(shorten(
+        f"{source}: response: not finite at {len(rows)} of {len(f)} frequencies, "
+        f"{f[rows[0]]:g}-{f[rows[-1]]:g} Hz, first at {float(f[k])!r} Hz for {resp.outputs[o]} / {resp.inputs[i]}; "
+        "(overflow, or exactly on an undamped resonance); nothing written", MAX_LINE - 15))
 
 
 def write_sweep(resp, name, args, kind, what):
@@ -148,8 +499,11 @@ def write_sweep(resp, name, args, kind, what):
 
     The files are ``{name}_{kind}.csv``, ``{name}_{kind}.npz`` and
     ``{name}_bode_{input}.png`` (dots of the input name replaced by ``_``) in
-    the directory ``args.out``; their paths are printed one a line unless
-    ``args.quiet``.
+    the directory ``args.out``, every name made safe by
+    :func:`safe_output_path` (so they are always inside ``args.out``); their
+    paths are printed one a line unless ``args.quiet``.  Nothing is written
+    when the response holds NaN or infinity, and nothing is left when a file
+    cannot be written.
 
     Parameters
     ----------
@@ -159,7 +513,8 @@ def write_sweep(resp, name, args, kind, what):
     name : str
         Base name of the files, normally the model name.
     args : argparse.Namespace
-        Parsed arguments with ``out`` (output directory) and ``quiet``.
+        Parsed arguments with ``out`` (output directory) and ``quiet``;
+        ``model`` (the model file) names the source in messages.
     kind : str
         File-name tag of the data files, e.g. ``"response"`` or ``"drives"``.
     what : str
@@ -173,21 +528,41 @@ def write_sweep(resp, name, args, kind, what):
 
     Raises
     ------
+    e2esus.errors.NumericalError
+        The response is not finite (one line naming the frequencies and the
+        first channel pair).
     e2esus.errors.ModelError
-        ``args.out`` exists and is not a directory.
+        ``args.out`` cannot be used as the output directory, or a file
+        cannot be written.
     """
+    source = getattr(args, "model", None) or name
+    err = _not_finite(resp, source)
+    if err is not None:
+        raise err
     out = output_directory(args.out)
-    stem = os.path.join(out, name)
-    resp.to_csv(f"{stem}_{kind}.csv")
-    resp.to_npz(f"{stem}_{kind}.npz")
-    files = [f"{stem}_{kind}.csv", f"{stem}_{kind}.npz"]
+    writers = [(safe_output_path(out, name, f"_{kind}.csv"), resp.to_csv),
+               (safe_output_path(out, name, f"_{kind}.npz"), resp.to_npz)]
+    seen = set()
     for inp in resp.inputs:
-        plot = bode_plot(resp, pairs=[(o, inp) for o in resp.outputs], title=f"{name}: {what} {inp}")
-        png = f"{stem}_bode_{inp.replace('.', '_')}.png"
-        save_figure(plot.figure, png)
-        plot.figure.clf()
-        files.append(png)
+        png = safe_output_path(out, name, f"_bode_{safe_component(inp.replace('.', '_'))}.png")
+        base, n = png[:-4], 2
+        while png in seen:       # two channels with the same safe name: number the later ones
+            png, n = f"{base}_{n}.png", n + 1
+        seen.add(png)
+        writers.append((png, _bode_writer(resp, inp, f"{name}: {what} {inp}")))
+    files = write_files(writers, source)
     if not args.quiet:
         for p in files:
             print(p)
     return 0
+
+
+def _bode_writer(resp, inp, title):
+    """``write(path)``: the Bode plot of every output for the input ``inp``."""
+    def write(path):
+        plot = bode_plot(resp, pairs=[(o, inp) for o in resp.outputs], title=title)
+        try:
+            save_figure(plot.figure, path)
+        finally:
+            plot.figure.clf()
+    return write

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+from ..errors import ModelError
 from ..figures import build_figures
 from ..progress import Reporter
+from .common import output_directory
 
 __all__ = ["register", "cmd_figures"]
 
@@ -26,15 +30,21 @@ def cmd_figures(args):
     Raises
     ------
     e2esus.errors.E2esusError
-        A figure's model cannot be loaded or evaluated, or an unknown figure
-        number.
+        A figure's model cannot be loaded or evaluated, an unknown figure
+        number, or the output directory cannot be created or written (the
+        file names are fixed, ``figNN.png`` and ``index.html``, always
+        inside ``--out``).
     """
     rep = Reporter(quiet=args.quiet)
-    done = build_figures(args.out, only=args.only, models_dir=args.models, backend=args.backend, reporter=rep)
+    out = output_directory(args.out)
+    try:
+        done = build_figures(out, only=args.only, models_dir=args.models, backend=args.backend, reporter=rep)
+    except OSError as exc:
+        raise ModelError(out, "--out", f"cannot write the figures: {exc.strerror or exc}") from None
     if not args.quiet:
         for number, path, text in done:
             print(f"Fig. {number}: {path}" if path else f"Fig. {number}: {text}")
-        print(f"{args.out}/index.html")
+        print(os.path.join(out, "index.html"))
     return 0
 
 

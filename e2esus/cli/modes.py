@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from ..errors import ModelError
 from ..progress import Reporter
-from .common import add_model_args, load_model_arg
+from .common import FREQUENCY_RANGE_HZ, add_model_args, check_band, load_model_arg
 
 __all__ = ["register", "cmd_modes"]
 
@@ -28,10 +27,11 @@ def cmd_modes(args):
     Raises
     ------
     e2esus.errors.ModelError
-        Invalid band, model file or damping parameter name.
+        Invalid band (finite, within :data:`~e2esus.model.FREQUENCY_RANGE_HZ`,
+        1e-6 Hz to 1e9 Hz, fmin < fmax), model file or damping parameter
+        name.
     """
-    if not (args.fmin > 0 and args.fmax > args.fmin):
-        raise ModelError(args.model, "--fmin/--fmax", f"need 0 < fmin < fmax, got {args.fmin:g}, {args.fmax:g}")
+    check_band(args.fmin, args.fmax, args.model)
     rep = Reporter(quiet=args.quiet or args.json)
     model = load_model_arg(args)
     with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
@@ -52,10 +52,11 @@ def register(subparsers):
     subparsers : argparse._SubParsersAction
         The subcommand registry of :func:`e2esus.cli.build_parser`.
     """
+    lo, hi = FREQUENCY_RANGE_HZ
     md = subparsers.add_parser("modes", help="resonance frequencies, Q and dominant degree of freedom")
     add_model_args(md)
-    md.add_argument("--fmin", type=float, default=0.1, help="lowest frequency, Hz (default 0.1)")
-    md.add_argument("--fmax", type=float, default=1000.0, help="highest frequency, Hz (default 1000)")
+    md.add_argument("--fmin", type=float, default=0.1, help=f"lowest frequency, Hz (default 0.1; {lo:g}-{hi:g})")
+    md.add_argument("--fmax", type=float, default=1000.0, help=f"highest frequency, Hz (default 1000; {lo:g}-{hi:g})")
     md.add_argument("--damping", action="append", metavar="NAME",
                     help="damping parameter set to zero for the starting undamped search (repeatable; "
                          "default: the loss parameters the elements declare: damping rates, loss angles)")
