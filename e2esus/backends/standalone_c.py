@@ -13,15 +13,14 @@ math library, and compile without warnings under
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from pathlib import Path
 from string import Template
 
 import casadi as ca
 
 from ..errors import ParameterError
+from ..response import atomic_write
 from .compiled import _c_ident, _select, build_point_function
 
 __all__ = ["write_standalone_c"]
@@ -268,8 +267,5 @@ def write_standalone_c(assembly, out_dir, name, *, source="<model>", inputs=None
     out_dir.mkdir(parents=True, exist_ok=True)
     c_path, h_path = out_dir / f"{name}.c", out_dir / f"{name}.h"
     for path, text in ((h_path, header), (c_path, core + wrapper)):
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{path.name}.")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh, text=text: fh.write(text))      # umask permissions, nothing half-written
     return c_path, h_path
