@@ -338,7 +338,7 @@ def threads_arg(threads, source):
         raise ModelError(source, "--threads", f"must be at least 1, got {threads}")
     ncpu = os.cpu_count() or 1
     if threads > ncpu:
-        print(f"e2esus: note: --threads {threads} is more than the {ncpu} CPU(s); using {ncpu}", file=sys.stderr)
+        print(f"e2esus: note: --threads {shorten(str(threads), 24)} is more than the {ncpu} CPU(s); using {ncpu}", file=sys.stderr)
         return ncpu
     return threads
 
