@@ -677,6 +677,25 @@ def _replace_body(code, name, body, defs):
 # ----------------------------------------------------------------------------
 # the evaluator
 # ----------------------------------------------------------------------------
+def _call_arguments(f, param_values, threads, n_params, parameters, source):
+    """Frequencies and parameter vector as contiguous float arrays, and a thread count >= 1.
+
+    Raises
+    ------
+    ParameterError
+        Wrong number of parameter values, or a non-finite one.
+    """
+    f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
+    pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
+    if pv.size != n_params:
+        raise ParameterError(source, "parameters",
+                             f"expected {n_params} parameter values ({', '.join(map(str, parameters))}), got {pv.size}")
+    if not np.all(np.isfinite(pv)):
+        bad = [str(p) for p, v in zip(parameters, pv) if not np.isfinite(v)]
+        raise ParameterError(source, "parameters", f"non-finite value of {', '.join(bad)}")
+    return f, pv, max(1, int(threads))
+
+
 class CasadiEvaluator:
     """Evaluator of ``H(f)`` for all parameter values.
 
@@ -761,16 +780,7 @@ class CasadiEvaluator:
         ndarray of complex, shape ``(len(f), n_out, n_in)``
             ``H[k, i, j]`` from input ``j`` to output ``i`` at ``f[k]``.
         """
-        f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
-        pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
-        if pv.size != self.n_params:
-            raise ParameterError(self.source, "parameters",
-                                 f"expected {self.n_params} parameter values "
-                                 f"({', '.join(map(str, self.parameters))}), got {pv.size}")
-        if not np.all(np.isfinite(pv)):
-            bad = [str(s) for s, v in zip(self.parameters, pv) if not np.isfinite(v)]
-            raise ParameterError(self.source, "parameters", f"non-finite value of {', '.join(bad)}")
-        threads = max(1, int(threads))
+        f, pv, threads = _call_arguments(f, param_values, threads, self.n_params, self.parameters, self.source)
         pout, k = self.shape
         H = np.empty((f.size, pout, k), dtype=complex)
         if f.size == 0 or pout * k == 0:
@@ -1781,16 +1791,7 @@ class SelectionEvaluator:
         ndarray of complex, shape ``(len(f), n_out, n_in)``
             ``H[k, i, j]`` from input ``j`` to output ``i`` at ``f[k]``.
         """
-        f = np.ascontiguousarray(np.asarray(f, dtype=float).ravel())
-        pv = np.ascontiguousarray(np.asarray(param_values, dtype=float).ravel())
-        if pv.size != self.n_params:
-            raise ParameterError(self.source, "parameters",
-                                 f"expected {self.n_params} parameter values "
-                                 f"({', '.join(map(str, self.parameters))}), got {pv.size}")
-        if not np.all(np.isfinite(pv)):
-            bad = [str(s) for s, v in zip(self.parameters, pv) if not np.isfinite(v)]
-            raise ParameterError(self.source, "parameters", f"non-finite value of {', '.join(bad)}")
-        threads = max(1, int(threads))
+        f, pv, threads = _call_arguments(f, param_values, threads, self.n_params, self.parameters, self.source)
         pout, k = self.shape
         H = np.empty((f.size, pout, k), dtype=complex)
         self.last_recomputed = 0

@@ -23,7 +23,7 @@ from ..model import FREQUENCY_RANGE_HZ
 from ..modelfile import load_model
 from ..plot import bode_plot, save_figure
 
-__all__ = ["parse_sets", "load_plugins", "load_model_arg", "add_model_args", "output_directory", "write_sweep",
+__all__ = ["add_band_args", "parse_sets", "load_plugins", "load_model_arg", "add_model_args", "output_directory", "write_sweep",
            "check_band", "check_number", "count_arg", "memory_budget", "check_memory", "sweep_bytes",
            "threads_arg", "safe_component", "safe_output_path", "write_files", "FREQUENCY_RANGE_HZ",
            "MEMORY_BUDGET_BYTES", "MAX_NAME", "MAX_SUFFIX"]
@@ -401,6 +401,21 @@ def safe_output_path(out_dir, stem, suffix):
     if os.path.dirname(real) != real_dir or os.path.basename(real) in ("", ".", ".."):
         raise ModelError(os.fspath(out_dir), "--out", f"output file {_show(name)} would not be inside the directory")
     return path
+
+
+def add_band_args(parser, fmin=0.1, fmax=1000.0):
+    """Add ``--fmin``/``--fmax`` (Hz) with their defaults and the allowed range in the help.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The parser of one subcommand; modified in place.
+    fmin, fmax : float
+        Defaults, Hz.
+    """
+    lo, hi = FREQUENCY_RANGE_HZ
+    parser.add_argument("--fmin", type=float, default=fmin, help=f"lowest frequency, Hz (default {fmin:g}; {lo:g}-{hi:g})")
+    parser.add_argument("--fmax", type=float, default=fmax, help=f"highest frequency, Hz (default {fmax:g}; {lo:g}-{hi:g})")
 
 
 def output_directory(path):

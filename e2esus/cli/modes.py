@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..progress import Reporter
-from .common import FREQUENCY_RANGE_HZ, add_model_args, check_band, load_model_arg
+from .common import add_band_args, add_model_args, check_band, load_model_arg
 
 __all__ = ["register", "cmd_modes"]
 
@@ -52,11 +52,9 @@ def register(subparsers):
     subparsers : argparse._SubParsersAction
         The subcommand registry of :func:`e2esus.cli.build_parser`.
     """
-    lo, hi = FREQUENCY_RANGE_HZ
     md = subparsers.add_parser("modes", help="resonance frequencies, Q and dominant degree of freedom")
     add_model_args(md)
-    md.add_argument("--fmin", type=float, default=0.1, help=f"lowest frequency, Hz (default 0.1; {lo:g}-{hi:g})")
-    md.add_argument("--fmax", type=float, default=1000.0, help=f"highest frequency, Hz (default 1000; {lo:g}-{hi:g})")
+    add_band_args(md)
     md.add_argument("--damping", action="append", metavar="NAME",
                     help="damping parameter set to zero for the starting undamped search (repeatable; "
                          "default: the loss parameters the elements declare: damping rates, loss angles)")

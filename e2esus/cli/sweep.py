@@ -7,7 +7,7 @@ import numpy as np
 from ..analysis.grid import refine_around_resonances
 from ..errors import ModelError
 from ..progress import Reporter, sweep_with_progress
-from .common import (FREQUENCY_RANGE_HZ, add_model_args, check_band, check_memory, count_arg, load_model_arg,
+from .common import (add_band_args, add_model_args, check_band, check_memory, count_arg, load_model_arg,
                      output_directory, safe_output_path, sweep_bytes, threads_arg, write_sweep)
 
 __all__ = ["register", "cmd_sweep"]
@@ -91,11 +91,9 @@ def register(subparsers):
     subparsers : argparse._SubParsersAction
         The subcommand registry of :func:`e2esus.cli.build_parser`.
     """
-    lo, hi = FREQUENCY_RANGE_HZ
     sw = subparsers.add_parser("sweep", help="frequency sweep: Bode plots (PNG), CSV and NPZ of the response")
     add_model_args(sw)
-    sw.add_argument("--fmin", type=float, default=0.1, help=f"lowest frequency, Hz (default 0.1; {lo:g}-{hi:g})")
-    sw.add_argument("--fmax", type=float, default=1000.0, help=f"highest frequency, Hz (default 1000; {lo:g}-{hi:g})")
+    add_band_args(sw)
     sw.add_argument("--points", type=count_arg, default=2000,
                     help="number of log-spaced points (default 2000; the response must fit in 2 GiB of memory, "
                          "or half the physical memory if less)")
