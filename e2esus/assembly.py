@@ -98,6 +98,8 @@ class Assembly:
     #: the same system in better-conditioned coordinates for numeric backends
     #: (see :func:`_conditioned`), or ``None``
     conditioned: "Assembly | None" = None
+    #: the numeric form bordered with the coordinates of low-rank elements (see :func:`_bordered`), or ``None``
+    bordered: "Assembly | None" = None
     #: every element's :class:`~e2esus.elements.base.Stamp` in :attr:`s`, by element name
     stamps: dict = field(default_factory=dict, repr=False, compare=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
@@ -117,13 +119,29 @@ class Assembly:
             return value
 
     def for_numerics(self) -> "Assembly":
-        """The form numeric backends should evaluate: :attr:`conditioned` if there is one.
+        """The form numeric backends should evaluate: :attr:`bordered`, else :attr:`conditioned`, if there is one.
 
-        Both forms have the same ``H(s)``; the conditioned one keeps the
+        All forms have the same ``H(s)``; the conditioned one keeps the
         physics of nearly rigid light elements (a wire's end-to-end
-        difference) in entries of their own.
+        difference) in entries of their own, the bordered one (built on the
+        conditioned one) keeps rigid bodies on many points sparse.
         """
+        if self.bordered is not None:
+            return self.bordered
         return self.conditioned if self.conditioned is not None else self
+
+    def is_symmetric(self) -> bool:
+        """True if ``T`` equals its transpose entry by entry (the same expressions; kept on the assembly).
+
+        Reciprocal models are symmetric; the compiled elimination then
+        computes each pair of updates once.
+        """
+        def check():
+            T = self.T
+            return all(T[i, j] == T[j, i] for i in range(T.rows) for j in range(i + 1, T.cols)
+                       if T[i, j] != 0 or T[j, i] != 0)
+
+        return self.cached("symmetric", check)
 
     @property
     def free_symbols(self) -> set:
@@ -166,6 +184,7 @@ class Assembly:
             blocks=self.blocks, output_units=self.output_units, input_units=self.input_units,
             functions=self.functions,
             conditioned=None if self.conditioned is None else self.conditioned.subs(values),
+            bordered=None if self.bordered is None else self.bordered.subs(values),
             stamps=self.stamps,
         )
 
@@ -279,7 +298,79 @@ def _conditioned(elements, s, P, port_rows, n, build):
                 out[u] = f"{name}.mode{k}"
         return out
 
-    return build(inc, modal), rename
+    return build(inc, modal), rename, (inc, modal)
+
+
+def _bordered(elements, stamps, n, build, incidence):
+    r"""The numeric system bordered with the coordinates of low-rank elements, if that is cheaper.
+
+    A rigid body held at ``n`` points contributes a dense ``3n x 3n`` block
+    ``E^T Y E`` to ``T``, and every joint on it is coupled to every other:
+    the elimination fills in like a dense matrix of all of them.  Its stamp
+    factors as ``Y = G M^{-1} G^T`` (rank six).  Keeping its generalised
+    accelerations ``q = M^{-1} (G^T F + B_q u)`` as unknowns gives the
+    equivalent bordered system
+
+    .. math::
+
+        \begin{pmatrix} T_0 & E^T G\\ G^T E & -M \end{pmatrix}
+        \begin{pmatrix} R\\ q \end{pmatrix}
+        = \begin{pmatrix} A_0\\ -B_q \end{pmatrix} X ,
+
+    whose Schur complement on ``R`` is ``T`` again (so ``H`` is unchanged),
+    and which is sparse: a wire's reactions couple only to the coordinates
+    of the two bodies at its ends.  Eliminating the reactions first leaves
+    a matrix over the body coordinates with the band of the chain of bodies
+    (24 x 24 for a quadruple pendulum), so the work grows linearly with the
+    number of wires and bodies instead of with the cube of the number of
+    joints.  The element's own outputs are read from ``q``
+    (:attr:`~e2esus.elements.base.LowRank.outputs`: a CM displacement is
+    ``a_cm / s^2``), the others keep their rows over ``R``.
+
+    A compliant joint in factored form (a blade:
+    :attr:`~e2esus.elements.base.JointCompliance.V`, ``K``) is bordered the
+    same way with its loads ``lam = s^2 K^{-1} V^T f``: rows
+    ``V^T E R - K lam / s^2 = 0`` instead of ``E^T (s^2 C) E``, which would
+    couple every pair of the wires it holds.
+
+    The form is used when the minimum-degree elimination
+    (:func:`~e2esus.ordering.pivot_order`) of the bordered pattern costs
+    fewer multiply-adds than that of ``T``; otherwise ``None``.
+
+    Parameters
+    ----------
+    incidence : dict or (dict, dict)
+        The incidence of the unbordered numeric form: ``P`` itself, or
+        ``(inc, modal)`` of the conditioned form.
+    """
+    from .ordering import elimination_cost
+
+    def rank(st):
+        if st.low_rank is not None:
+            return st.low_rank.M.rows, st.low_rank.names
+        jc = st.joint_compliance
+        if jc is not None and jc.V is not None:
+            return jc.V.cols, tuple(f"load{k}" for k in range(jc.V.cols)) if jc.V.cols > 1 else ("load",)
+        return None
+
+    cands = [el for el in elements if rank(stamps[el.name]) is not None]
+    if not cands:
+        return None
+    inc, modal = (incidence, None) if not isinstance(incidence, tuple) else incidence
+    bordered, names, q = {}, [], n
+    for el in cands:
+        r, labels = rank(stamps[el.name])
+        bordered[el.name] = q
+        labels = labels or tuple(f"q{k}" for k in range(r))
+        names.extend(f"{el.name}.{lbl}" for lbl in labels)
+        q += r
+    plain = build(inc, modal)[0]
+    border = build(inc, modal, bordered)
+    cost_plain = elimination_cost(set(plain), n)
+    cost_border = elimination_cost(set(border[0]), q)
+    if cost_border is None or (cost_plain is not None and cost_border >= cost_plain):
+        return None
+    return border, names
 
 
 def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) -> Assembly:
@@ -361,6 +452,27 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         if st.B.shape != (len(rows), len(cols)):
             raise ModelError(source, f"elements.{el.name}", f"input map has shape {st.B.shape}, expected {(len(rows), len(cols))}")
         stamps[el.name], port_rows[el.name] = st, rows
+        if st.low_rank is not None:
+            lr = st.low_rank
+            r = lr.M.rows
+            if lr.G.shape != (len(rows), r) or lr.M.shape != (r, r) or lr.Bq.shape != (r, len(cols)):
+                raise ModelError(source, f"elements.{el.name}",
+                                 f"factored stamp has shapes G {lr.G.shape}, M {lr.M.shape}, Bq {lr.Bq.shape} "
+                                 f"for {len(rows)} port components and {len(cols)} inputs")
+    served = {}      # element -> served port-component rows
+    for el in elements:
+        jc = stamps[el.name].joint_compliance
+        if jc is None:
+            continue
+        srows = []
+        for e, p in jc.ports:
+            if e not in by_name or p not in by_name[e].ports:
+                raise ModelError(source, f"elements.{el.name}", f"serves the port {e}.{p}, which does not exist")
+            srows.extend(row_of[(e, p, d)] for d in by_name[e].dofs)
+        if jc.C.shape != (len(srows), len(srows)):
+            raise ModelError(source, f"elements.{el.name}",
+                             f"joint compliance has shape {jc.C.shape}, expected {(len(srows),) * 2}")
+        served[el.name] = srows
 
     # -- outputs -----------------------------------------------------------
     available = {}
@@ -380,17 +492,58 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                 raise ChannelError(source, "outputs", f"unknown output channel {o!r} (known: {', '.join(available)})")
     p_out = len(outputs)
 
-    def build(inc, modal=None):
+    def build(inc, modal=None, bordered=None):
         """Stamp every element through the incidence ``inc`` (row -> [(unknown, coefficient)]).
 
         Elements in ``modal`` ({name: (unknowns, Z)}) contribute ``Z`` on
-        their own unknowns instead of ``E^T Y E``.
+        their own unknowns instead of ``E^T Y E``; elements in ``bordered``
+        ({name: first unknown of its coordinates}) contribute their factored
+        stamp (:class:`~e2esus.elements.base.LowRank`) on unknowns of their own.
         """
         modal = modal or {}
+        bordered = bordered or {}
         T, A, CR, CX = {}, {}, {}, {}
         for el in elements:
             st, rows = stamps[el.name], port_rows[el.name]
             cols = [col_of[c] for c in el.inputs()]
+            if el.name in served and el.name in bordered:
+                # a factored compliant joint: its r loads lam = s^2 K^-1 V^T f as unknowns of their own
+                q0, jc = bordered[el.name], st.joint_compliance
+                srows, V = served[el.name], jc.V
+                for a in range(V.cols):
+                    for b in range(V.cols):
+                        _add(T, (q0 + a, q0 + b), -jc.K[a, b] / s**2)
+                for i, ri in enumerate(srows):
+                    for ui, si in inc.get(ri, ()):
+                        for a in range(V.cols):
+                            if V[i, a] != 0:
+                                _add(T, (ui, q0 + a), si * V[i, a])
+                                _add(T, (q0 + a, ui), si * V[i, a])
+            elif el.name in served:
+                # a compliant joint: like an accelerance s^2 C at the served ports
+                srows, C = served[el.name], st.joint_compliance.C
+                for i, ri in enumerate(srows):
+                    for k, rk in enumerate(srows):
+                        if C[i, k] == 0:
+                            continue
+                        for ui, si in inc.get(ri, ()):
+                            for uk, sk in inc.get(rk, ()):
+                                _add(T, (ui, uk), si * sk * s**2 * C[i, k])
+            if el.name in bordered and st.low_rank is not None:
+                q0, lr = bordered[el.name], st.low_rank
+                r = lr.M.rows
+                for a in range(r):
+                    for b in range(r):
+                        _add(T, (q0 + a, q0 + b), -lr.M[a, b])
+                    for c, col in enumerate(cols):
+                        _add(A, (q0 + a, col), -lr.Bq[a, c])
+                for i, ri in enumerate(rows):
+                    for ui, si in inc.get(ri, ()):
+                        for a in range(r):
+                            if lr.G[i, a] != 0:
+                                _add(T, (ui, q0 + a), si * lr.G[i, a])
+                                _add(T, (q0 + a, ui), si * lr.G[i, a])
+                continue
             if el.name in modal:
                 us, Z = modal[el.name]
                 for a, ua in enumerate(us):
@@ -410,6 +563,11 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         for oi, o in enumerate(outputs):
             kind, el, what, rows, cols, _unit = available[o]
             st = stamps[el.name]
+            if el.name in bordered and st.low_rank is not None and o in st.low_rank.outputs:
+                q0, row = bordered[el.name], st.low_rank.outputs[o]
+                for a in range(row.cols):
+                    _add(CR, (oi, q0 + a), row[0, a])
+                continue
             if kind == "port":
                 frow = st.Y[what, :] / s**2
                 irow = st.B[what, :] / s**2
@@ -426,6 +584,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
 
     T, A, CR, CX = build(P)
     numeric = _conditioned(elements, s, P, port_rows, n, build)
+    bordered = _bordered(elements, stamps, n, build, P if numeric is None else numeric[2])
 
     def _mat(d, shape):
         M = sp.zeros(*shape)
@@ -439,11 +598,19 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                  stamps=dict(stamps))
     cond = None
     if numeric is not None:
-        (Tn, An, CRn, CXn), names = numeric
+        (Tn, An, CRn, CXn), names, _inc = numeric
         cond = Assembly(T=_mat(Tn, (n, n)), A=_mat(An, (n, m)), C_R=_mat(CRn, (p_out, n)), C_X=_mat(CXn, (p_out, m)),
                         unknowns=tuple(names(unknowns)), blocks=blocks, **extra)
+    border = None
+    if bordered is not None:
+        (Tb, Ab, CRb, CXb), extra_unknowns = bordered
+        nb = n + len(extra_unknowns)
+        base = cond.unknowns if cond is not None else tuple(unknowns)
+        border = Assembly(T=_mat(Tb, (nb, nb)), A=_mat(Ab, (nb, m)), C_R=_mat(CRb, (p_out, nb)),
+                          C_X=_mat(CXb, (p_out, m)), unknowns=tuple(base) + tuple(extra_unknowns),
+                          blocks=blocks, **extra)
     return Assembly(
         T=_mat(T, (n, n)), A=_mat(A, (n, m)), C_R=_mat(CR, (p_out, n)), C_X=_mat(CX, (p_out, m)),
-        unknowns=tuple(unknowns), blocks=blocks, conditioned=cond, **extra,
+        unknowns=tuple(unknowns), blocks=blocks, conditioned=cond, bordered=border, **extra,
     )
 

@@ -108,7 +108,8 @@ class Model:
     """
 
     def __init__(self, elements, joints, parameters, symbols=None, outputs=None, name="model",
-                 description="", source="<model>", gravity="g", constraints=(), drives=None, derived=None):
+                 description="", source="<model>", gravity="g", constraints=(), drives=None, derived=None,
+                 ground_reference=None):
         self.name = name
         self.description = description
         self.source = str(source)
@@ -119,6 +120,12 @@ class Model:
         self.gravity = gravity
         self.constraints = list(constraints)
         self.drives = dict(drives or {})
+        self.ground_reference = None if ground_reference is None else [sp.sympify(v) for v in ground_reference]
+        #: ``{family: [component, ...]}``: how the model's symmetry groups its modes (labels of the mode finder)
+        self.mode_families = {}
+        #: ``[(source, output), ...]`` of ``e2esus report`` (``[model] report``)
+        self.report_pairs = []
+        self._drive_units = {}
         names = {}
         for el in self.given_elements:
             if el.name in names:
@@ -141,6 +148,66 @@ class Model:
         self._check_symbols()
         self.check_parameters(self.parameter_values)
         self._assembly = None
+        if self.ground_reference is not None:
+            self._add_ground_drives()
+
+    #: the structure drives made by :meth:`_add_ground_drives` (units m for the first three, rad for the rest)
+    GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
+
+    def _add_ground_drives(self):
+        r"""Drives that move every structure point together as one rigid body.
+
+        Every input that displaces a point ``p`` of the structure along a
+        unit vector ``e`` (:meth:`~e2esus.elements.base.Element.rigid_motion_inputs`,
+        the displacement sources) takes the weight ``e . t`` for a
+        translation ``t`` (``ground_x|y|z``, m) and ``e . (a x (p - p_0))``
+        for a small rotation about the GRF axis ``a`` through the reference
+        point ``p_0`` (``ground_roll|pitch|yaw``, rad; right-handed about
+        the GRF ``x, y, z``, ``z`` down).  Weights that depend on
+        parameters are evaluated with the model's values at every call.
+        """
+        points = {}
+        for el in self.elements:
+            points.update(el.rigid_motion_inputs())
+        if not points:
+            raise ModelError(self.source, "model.ground_reference",
+                             "the model has no displacement sources with positions to move")
+        p0 = sp.Matrix(self.ground_reference)
+        axes = [sp.Matrix(a) for a in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
+        for k, name in enumerate(self.GROUND_DRIVES):
+            if name in self.drives:
+                raise ModelError(self.source, f"drives.{name}", "is made by model.ground_reference; choose another name")
+            combo = {}
+            for ch, (pos, e) in points.items():
+                e = sp.Matrix(e)
+                w = axes[k].dot(e) if k < 3 else e.dot(axes[k - 3].cross(sp.Matrix(pos) - p0))
+                w = sp.nsimplify(w) if not sp.sympify(w).free_symbols else w
+                if w != 0:
+                    combo[ch] = w
+            self.drives[name] = combo
+            self._drive_units[name] = "m" if k < 3 else "rad"
+
+    def drive_unit(self, name):
+        """Unit of a drive's amplitude: ``"m"``/``"N"`` from its inputs, ``"rad"`` for a structure rotation,
+        ``"mixed"`` for a combination of inputs of different units."""
+        if name in self._drive_units:
+            return self._drive_units[name]
+        asm = self.assembly
+        asm_units = dict(zip(asm.inputs, asm.input_units))
+        u = {asm_units[ch] for ch in self.drives[name]}
+        return u.pop() if len(u) == 1 else "mixed"
+
+    def _drive_weight(self, w, params=None):
+        """A drive weight as a float, expressions evaluated with the parameter values."""
+        if isinstance(w, (int, float)):
+            return float(w)
+        w = sp.sympify(w)
+        if not w.free_symbols:
+            return float(w)
+        vals = self._merged(params)
+        sub = {self.symbols[k]: sp.Float(v) for k, v in vals.items()}
+        sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in self._aux.table(vals).items()})
+        return float(w.xreplace(sub))
 
     # -- construction helpers ------------------------------------------
     def _joint(self, j, by_name):
@@ -511,7 +578,7 @@ class Model:
         Wm = np.zeros((len(used), len(names)))
         for k, d in enumerate(names):
             for ch, w in self.drives[d].items():
-                Wm[used.index(ch), k] = float(w)
+                Wm[used.index(ch), k] = self._drive_weight(w, params)
         out = H @ Wm
         return out[:, :, 0] if single else out
 
@@ -525,10 +592,7 @@ class Model:
         H = self.drive_response(f, names, outputs, backend=backend, params=params, threads=threads)
         outs = [self.outputs[i] for i in self._index(outputs, "output")]
         asm = self.assembly
-        units = []
-        for d in names:
-            u = {asm.input_units[asm.inputs.index(ch)] for ch in self.drives[d]}
-            units.append(u.pop() if len(u) == 1 else "mixed")
+        units = [self.drive_unit(d) for d in names]
         return FrequencyResponse(
             f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=names,
             output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],

@@ -25,7 +25,7 @@ from .errors import ModelError, ParameterError
 __all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
 
 _TOP_KEYS = {"model", "parameters", "derived", "elements", "drives"}
-_MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity"}
+_MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity", "ground_reference", "mode_families", "report"}
 
 
 def _read(path):
@@ -244,6 +244,18 @@ def build_from_dict(data, source="<model>", params=None):
             if not math.isfinite(wgt):
                 raise ModelError(path, f"drives.{dn}.{ch}", f"weight must be finite, got {wgt!r}")
 
+    families = model.get("mode_families")
+    if families is not None:
+        if not isinstance(families, dict) or not families:
+            raise ModelError(path, "model.mode_families", "must be a table of family = [component, ...]")
+        for fam, dofs in families.items():
+            if not (isinstance(dofs, list) and dofs and all(isinstance(d, str) and d for d in dofs)):
+                raise ModelError(path, f"model.mode_families.{fam}",
+                                 f"must be a list of components such as [\"x\", \"pitch\"], got {dofs!r}")
+    ground = None
+    if "ground_reference" in model:
+        ground = ctx.vector("model.ground_reference", model["ground_reference"],
+                            "reference point [x, y, z] (m, GRF) of the structure drives")
     if "name" in model:
         name = model["name"]
         if not is_identifier(name):
@@ -254,7 +266,18 @@ def build_from_dict(data, source="<model>", params=None):
         name = name if is_identifier(name) else f"m_{name}"
     m = Model(elements, joints, values, symbols=symbols, outputs=outputs, name=str(name),
               description=str(model.get("description", "")), source=path, gravity=gravity,
-              constraints=ctx.constraints, drives=drives, derived=derived)
+              constraints=ctx.constraints, drives=drives, derived=derived, ground_reference=ground)
+    m.mode_families = {str(k): [str(d) for d in v] for k, v in (families or {}).items()}
+    report = model.get("report", [])
+    if not (isinstance(report, list) and all(isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p)
+                                             for p in report)):
+        raise ModelError(path, "model.report", f"must be a list of [source, output] pairs, got {report!r}")
+    for src, out in report:
+        if src not in m.drives and src not in m.inputs:
+            raise ModelError(path, "model.report", f"unknown drive or input {src!r}")
+        if out not in m.outputs:
+            raise ModelError(path, "model.report", f"unknown output {out!r}")
+    m.report_pairs = [tuple(p) for p in report]
     for dn, combo in drives.items():
         for ch in combo:
             if ch not in m.inputs:

@@ -824,3 +824,66 @@ def save_figure(fig, path, dpi=120):
 
     ext = os.path.splitext(path)[1].lstrip(".") or "png"
     atomic_write(path, lambda fh: fig.savefig(fh, format=ext, dpi=dpi), mode="wb")
+
+
+class ModeShapePlot:
+    """What :func:`mode_shape_plot` drew: the figure and its two axes (translations, rotations)."""
+
+    def __init__(self, figure, axes, bodies):
+        self.figure, self.axes, self.bodies = figure, axes, bodies
+
+
+_TRANSLATIONS = ("x", "y", "z")
+_ROTATIONS = ("roll", "pitch", "yaw")
+
+
+def mode_shape_plot(mode, bodies=None, ax=None, title=None):
+    """Bar chart of a mode's shape: every body's displacement (m) and rotation (rad) in each degree of freedom.
+
+    The shape is :attr:`~e2esus.analysis.modes.Mode.shape` (output channel ->
+    amplitude, the largest 1); bars show its real part with the sign of the
+    motion (the shape of an undamped mode is real).  Translations and
+    rotations have separate axes (their units differ); bodies are grouped
+    along the horizontal axis in the order given (default: the order of
+    the channels ``BODY.x|y|z|roll|pitch|yaw`` in the shape).
+
+    Parameters
+    ----------
+    mode : Mode
+        A mode of :func:`~e2esus.analysis.modes.find_modes`.
+    bodies : list of str, optional
+        Bodies to draw.
+    ax : pair of Axes, optional
+        Axes for translations and rotations.
+    title : str, optional
+        Default: the frequency and label.
+
+    Returns
+    -------
+    ModeShapePlot
+    """
+    plt = _pyplot()
+    shape = mode.shape
+    if bodies is None:
+        bodies = []
+        for ch in shape:
+            b, _, d = ch.rpartition(".")
+            if d in _TRANSLATIONS + _ROTATIONS and b and "." not in b and b not in bodies:
+                bodies.append(b)
+    if ax is None:
+        fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
+    else:
+        fig = ax[0].figure
+    width = 0.8 / 3
+    for a, dofs, unit in ((ax[0], _TRANSLATIONS, "m"), (ax[1], _ROTATIONS, "rad")):
+        for k, d in enumerate(dofs):
+            vals = [complex(shape.get(f"{b}.{d}", 0)).real for b in bodies]
+            a.bar(np.arange(len(bodies)) + (k - 1) * width, vals, width, label=d, color=f"C{k}")
+        a.axhline(0, color="0.3", lw=0.6)
+        a.set_xticks(np.arange(len(bodies)), bodies)
+        a.set_ylabel(f"relative amplitude ({unit})")
+        a.legend(fontsize="small", ncol=3, loc="best")
+        a.grid(True, axis="y", alpha=0.3)
+    fig.suptitle(title or f"{mode.frequency:.5g} Hz: {mode.label}", fontsize="medium")
+    fig.tight_layout()
+    return ModeShapePlot(fig, list(ax), list(bodies))

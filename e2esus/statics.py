@@ -377,9 +377,30 @@ class AuxParameters:
                 return sym
             return declare
 
+        # static loads at ports served by other elements (blades): the force the port's element exerts there
+        member_force = {}
+        for name in members:
+            for end, force in by_name[name].end_loads(g).items():
+                member_force[(name, end)] = force
+
+        def served_loads(el):
+            out = {}
+            for e, p in el.served_ports():
+                node = node_of.get((e, p))
+                body = body_of.get(node)
+                if (e, p) in member_force and body is not None:
+                    pos = self._position(by_name[body[0]], body[1], f"{e}.{p}")
+                    out[f"{e}.{p}"] = [(pos, member_force[(e, p)])]
+                elif e in loads and p in loads[e]:
+                    # a body's port: it exerts minus what its members exert on it
+                    out[f"{e}.{p}"] = [(pos, -force) for pos, force in loads[e][p]]
+            return out
+
         for el in self.elements:
             if el.name not in members:
-                by_name[el.name] = by_name[el.name].with_statics(loads.get(el.name, {}), declarer(el.name))
+                own = dict(loads.get(el.name, {}))
+                own.update(served_loads(el))
+                by_name[el.name] = by_name[el.name].with_statics(own, declarer(el.name))
         self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
         if declared:

@@ -132,7 +132,8 @@ def test_los_table_matches_rigid_body_modes(los):
     assert sorted(md.dof for md in table) == sorted(labels)
     for md in table:
         assert md.frequency == pytest.approx(ref[labels.index(md.dof)], rel=2e-4)
-    assert {md.label for md in table} == {"pendulum/x", "side/y", "vertical/z", "roll", "pitch", "yaw"}
+    assert {md.label for md in table} == {f"{w} (mirror)" for w in ("pendulum/x", "side/y", "vertical/z", "roll",
+                                                                     "pitch", "yaw")}
 
 
 def test_los_violin_modes_near_a_over_2l(los):

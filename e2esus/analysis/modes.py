@@ -108,6 +108,10 @@ class Mode:
         Output channel -> complex amplitude, scaled so that the largest is 1.
     energy : dict
         Element -> fraction of the kinetic energy of the mode.
+    family : str
+        The model's mode family (``[model] mode_families``, e.g.
+        ``"longitudinal-pitch"``) holding most of the bodies' kinetic
+        energy, ``""`` when the model declares none or no body moves.
     """
 
     frequency: float
@@ -120,6 +124,7 @@ class Mode:
     multiplicity: int = 1
     shape: dict = field(default_factory=dict)
     energy: dict = field(default_factory=dict)
+    family: str = ""
 
     @property
     def damped(self) -> bool:
@@ -139,6 +144,7 @@ class Mode:
             "multiplicity": self.multiplicity,
             "shape": {k: [v.real, v.imag] for k, v in self.shape.items()},
             "energy": self.energy,
+            "family": self.family,
         }
 
 
@@ -309,7 +315,10 @@ class _Problem:
         # the inertia count uses the conditioned form Q^T T Q (Q real and constant): by Sylvester's
         # law of inertia it has the same number of negative eigenvalues, and near the poles of
         # T's entries (where they reach 1e8 and more) its small eigenvalues keep their signs
-        self.ev_count = model._evaluator("numpy")
+        # (not the bordered form: its count differs by the inertia of the bodies' generalised masses, which
+        # changes at the bodies' own poles without a jump of T's entries)
+        counted = self.asm.conditioned if self.asm.conditioned is not None else self.asm
+        self.ev_count = counted.cached("evaluator:numpy", lambda: NumpyEvaluator(counted))
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]
@@ -364,7 +373,7 @@ class _Problem:
         if getattr(self, "_mp_T", None) is None:
             from ..assembly import S
 
-            asm = self.model.assembly.for_numerics()
+            asm = self.asm.conditioned if self.asm.conditioned is not None else self.asm
             mods = [{"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"]
             self._mp_T = sp.lambdify([S, *asm.parameters], asm.T, modules=mods, dummify=True)
         with mpmath.workdps(30):
@@ -384,9 +393,17 @@ class _Problem:
         with np.errstate(all="ignore"):
             lam = np.linalg.eigvalsh(self.K(w))
         out = np.sum(lam < 0, axis=1)
-        for i in np.nonzero(self._near_pole(w))[0]:
-            out[i] = sum(1 for e in self._mp_eigs(w[i]) if e < 0)
+        near = np.nonzero(self._near_pole(w))[0]
+        if len(near):
+            K = self.K(w[near])
+            for j, i in enumerate(near):
+                out[i] = _negative_count(K[j]) if self.n > self.MP_MAX else \
+                    sum(1 for e in self._mp_eigs(w[i]) if e < 0)
         return out
+
+    #: above this many unknowns the counts next to a pole come from a pivoted L D L^T instead of
+    #: 30-digit eigenvalues (whose cost grows as n^3 in software arithmetic)
+    MP_MAX = 40
 
     def eig(self, w, k):
         if self._near_pole(np.array([w]))[0]:
@@ -420,6 +437,20 @@ class _Problem:
                     poles.append((brentq(lambda x: phi(x) - n, a, b, xtol=1e-15 * b, rtol=1e-15), k))
         poles.sort()
         return poles
+
+
+def _negative_count(K):
+    """Number of negative eigenvalues of the real symmetric ``K`` from its Bunch-Kaufman ``L D L^T``.
+
+    By Sylvester's law of inertia it is the count of ``D`` (1x1 and 2x2
+    blocks).  The pivoting takes the entries that blow up next to a pole
+    first, so the small eigenvalues keep their signs where a plain
+    eigenvalue decomposition in double precision could lose them.
+    """
+    from scipy.linalg import ldl
+
+    _, D, _ = ldl(K, lower=True, hermitian=True)
+    return int(np.sum(np.linalg.eigvalsh(D) < 0))
 
 
 def _pole_modes(prob, p, jump, gap):
@@ -460,6 +491,9 @@ def _undamped(prob, w_lo, w_hi, n_grid):
     na = len(prob.args)
     poles = [(p, k) for p, k in prob.poles_on_axis(w_lo, w_hi) if w_lo < p < w_hi]
     poles += [(p, na) for p, _ in _rational_poles(prob.model, prob.pvec, w_lo, w_hi)]
+    sub = {k: sp.Float(float(v)) for k, v in zip(prob.asm.parameters, prob.pvec)}
+    for el in prob.model.elements:
+        poles += [(p, na) for p in el.axis_poles(sub, w_lo, w_hi)]
     poles.sort()
     merged = []
     for p, k in poles:   # coincident poles (e.g. two identical wires) are cut once
@@ -620,7 +654,7 @@ class _Shapes:
         energy, info = {}, {}
         for el in self.model.elements:
             F = np.concatenate([np.atleast_1d(forces.get((el.name, p), np.zeros(len(el.dofs))))
-                                for p in el.ports]).astype(complex)
+                                for p in el.ports] or [np.zeros(0)]).astype(complex)
             energy[el.name], info[el.name] = self._energy[el.name](s, F, y)
         return energy, info
 
@@ -662,7 +696,31 @@ def _label(model, mode_s, Rs, shapes, asm, CR):
     if len(partners) > 1:
         what = f"{dof} {n}" if n is not None else _dof_word(dof)
         text = f"{what}, collective: {', '.join(sorted(partners))}"
-    return text, dom, dof, n, shape, frac
+    family = _family(getattr(model, "mode_families", None), info, dom)
+    if family:
+        text = f"{family}: {text}"
+    return text, dom, dof, n, shape, frac, family
+
+
+def _family(families, info, dominant):
+    """The declared family whose degrees of freedom hold most of the energy the elements break down by component.
+
+    ``info`` holds every element's :meth:`~e2esus.elements.base.Element.mode_energy`
+    detail; a ``"parts"`` dict (component -> energy, as a rigid body gives)
+    is summed over the elements.  A mode dominated by an element without
+    such a breakdown (a violin mode) has no family.
+    """
+    if not families or not isinstance(info.get(dominant, {}).get("parts"), dict):
+        return ""
+    total = {}
+    for detail in info.values():
+        parts = detail.get("parts") if isinstance(detail, dict) else None
+        if isinstance(parts, dict):
+            for dof, e in parts.items():
+                total[dof] = total.get(dof, 0.0) + float(e)
+    score = {name: sum(total.get(d, 0.0) for d in dofs) for name, dofs in families.items()}
+    best = max(score, key=score.get)
+    return best if score[best] > 0 else ""
 
 
 def _null_vectors(T, mult):
@@ -757,11 +815,11 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             # T is infinite at the pole: shapes from the bordered null space, energies just beside it
             s_off = complex(0.0, abs(s.imag) * (1 + 1e-9))
             M = prob.matrices([s_off])
-            label, el, dof, order, shape, frac = _label(model, s_off, at_pole, sh, asm, M["C_R"][0])
+            label, el, dof, order, shape, frac, fam = _label(model, s_off, at_pole, sh, asm, M["C_R"][0])
         elif sh is not None:
-            label, el, dof, order, shape, frac = _label(model, s, _null_vectors(T, mult), sh, asm, CR)
+            label, el, dof, order, shape, frac, fam = _label(model, s, _null_vectors(T, mult), sh, asm, CR)
         else:
-            label, el, dof, order, shape, frac = "", "", "", None, {}, {}
+            label, el, dof, order, shape, frac, fam = "", "", "", None, {}, {}, ""
         table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
-                          order=order, multiplicity=mult, shape=shape, energy=frac))
+                          order=order, multiplicity=mult, shape=shape, energy=frac, family=fam))
     return ModeTable(table, fmin, fmax, model.name)

@@ -193,7 +193,7 @@ class PointFunctions:
         return ca.Function(name, [f, p], list(outs), ["f", "p"], self.point.name_out())
 
 
-def _lu_products(T, n, A, k, CR, pout, H, transposed, flags):
+def _lu_products(T, n, A, k, CR, pout, H, transposed, flags, symmetric=False):
     """Add ``C_R T^{-1} A`` to ``H`` by sparse elimination (:func:`~e2esus.backends.csolve.lu_solve`).
 
     Parameters
@@ -213,6 +213,9 @@ def _lu_products(T, n, A, k, CR, pout, H, transposed, flags):
         whichever other rows and columns are computed with it.
     flags : list or None
         Range flags of the pivots (see :func:`~e2esus.backends.csolve.lu_solve`).
+    symmetric : bool
+        ``T`` is symmetric entry by entry (:meth:`~e2esus.assembly.Assembly.is_symmetric`):
+        the elimination computes each pair of Schur updates once.
     """
     def accumulate(i, j, v):
         H[(i, j)] = cc.add(H[(i, j)], v) if (i, j) in H else v
@@ -221,7 +224,7 @@ def _lu_products(T, n, A, k, CR, pout, H, transposed, flags):
         # H_R = (T^-T C_R^T)^T A : solve with the output rows as right-hand sides
         TT = {(j, i): v for (i, j), v in T.items()}
         Y = lu_solve(TT, n, {(j, i): v for (i, j), v in CR.items()}, pout,
-                     order=pivot_order(set(TT), n), flags=flags)
+                     order=pivot_order(set(TT), n), flags=flags, symmetric=symmetric)
         by_row = {}
         for (r, b), v in A.items():
             by_row.setdefault(r, []).append((b, v))
@@ -229,7 +232,7 @@ def _lu_products(T, n, A, k, CR, pout, H, transposed, flags):
             for b, a in by_row.get(r, ()):
                 accumulate(i, b, cc.mul(y, a))
     else:
-        X = lu_solve(T, n, A, k, flags=flags)
+        X = lu_solve(T, n, A, k, flags=flags, symmetric=symmetric)
         by_col = {}
         for (i, r), v in CR.items():
             by_col.setdefault(r, []).append((i, v))
@@ -302,7 +305,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     point = None
     if n and CR and A:
         if solver == "lu":
-            _lu_products(T, n, A, k, CR, pout, H, pout < k, flags)
+            _lu_products(T, n, A, k, CR, pout, H, pout < k, flags, assembly.is_symmetric())
         elif solver == "embed-sx":
             X = embedded_solve(T, n, A, k)
             for (r, b), x in X.items():
@@ -1188,7 +1191,7 @@ def build_structure_parts(assembly, direction, *, source="<model>", fast=False, 
     H = {key: v for key, v in CX.items()}
     pivots = [] if fast else None
     if n and CR and A:
-        _lu_products(T, n, A, k, CR, pout, H, direction == "transposed", pivots)
+        _lu_products(T, n, A, k, CR, pout, H, direction == "transposed", pivots, assembly.is_symmetric())
 
     zero = ca.SX(0.0)
     flat = []
@@ -1880,7 +1883,10 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     Same values, bit for bit, as ``build_evaluator(assembly, backend,
     inputs=inputs, outputs=outputs)``, but every selection of one assembly
     is served by the same two libraries, built at the first evaluation: a
-    second selection compiles nothing.
+    second selection compiles nothing.  For a large model whose whole map
+    costs more than :data:`WHOLE_MAP_LIMIT` per point it is
+    :func:`build_evaluator` of the selection itself (its own library,
+    cached like every other).
 
     Parameters
     ----------
@@ -1899,4 +1905,35 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     -------
     SelectionEvaluator
     """
+    if whole_map_cost(assembly) > WHOLE_MAP_LIMIT:
+        keep = {k: v for k, v in options.items() if k in ("cache_dir", "block", "compiler", "flags", "fast_pivots",
+                                                          "lockstep")}
+        return build_evaluator(assembly, backend, source=source, inputs=inputs, outputs=outputs, **keep)
     return structure_evaluator(assembly, backend, source=source, **options).select(outputs, inputs)
+
+
+#: Above this many complex multiply-adds per point (:func:`whole_map_cost`), a selection gets a library of its own
+#: instead of a slice of the whole map: compiling every input and output of a large model costs more than
+#: compiling each selection it is asked for.
+WHOLE_MAP_LIMIT = 40_000
+
+
+def whole_map_cost(assembly):
+    """Complex multiply-adds per point of the whole map ``H`` of an assembly's numeric form.
+
+    The elimination of ``T`` (:func:`~e2esus.ordering.solve_cost`) with the
+    smaller of the input and output sets as right-hand sides, plus the
+    products with the other set.  Kept on the assembly.
+    """
+    from ..ordering import solve_cost
+
+    def build():
+        asm = assembly.for_numerics()
+        n = asm.T.rows
+        pattern = {(i, j) for i in range(n) for j in range(n) if asm.T[i, j] != 0}
+        k, p = len(asm.inputs), len(asm.outputs)
+        cost = solve_cost(pattern, n, min(k, p))
+        return (cost or n**3) + k * p * max(1, n // 4)
+
+    return assembly.cached("compiled:whole-map-cost", build)
+

@@ -26,64 +26,13 @@ from __future__ import annotations
 import casadi as ca
 
 from ..errors import BackendError
+from ..ordering import pivot_order
 from . import casadi_complex as cc
 
 __all__ = ["pivot_order", "lu_solve", "embedded_solve", "dense_parts"]
 
 
-def pivot_order(pattern, n):
-    """Minimum-degree diagonal pivot order of an ``n x n`` sparsity pattern.
-
-    Parameters
-    ----------
-    pattern : set of (int, int)
-        Structurally nonzero entries ``(row, col)``.
-    n : int
-        Matrix size.
-
-    Returns
-    -------
-    list of int
-        The rows (and columns) in elimination order.
-
-    Raises
-    ------
-    BackendError
-        If at some step no remaining row has a structurally nonzero diagonal.
-    """
-    rows = {i: set() for i in range(n)}
-    cols = {j: set() for j in range(n)}
-    for i, j in pattern:
-        rows[i].add(j)
-        cols[j].add(i)
-    left = set(range(n))
-    order = []
-    while left:
-        cands = [k for k in left if k in rows[k]]
-        if not cands:
-            raise BackendError(
-                "the linear system has no structurally nonzero diagonal pivot left "
-                f"(rows {sorted(left)[:10]}); a static diagonal pivot order does not exist")
-        # least fill-in first, ties by index (a band is eliminated top to bottom;
-        # eliminating it from both ends at once measured slower)
-        k = min(cands, key=lambda c: ((len(rows[c]) - 1) * (len(cols[c]) - 1), c))
-        order.append(k)
-        left.discard(k)
-        r_k = rows[k] & left
-        c_k = cols[k] & left
-        for i in c_k:
-            rows[i].discard(k)
-            rows[i] |= r_k
-            for j in r_k:
-                cols[j].add(i)
-        for j in r_k:
-            cols[j].discard(k)
-        rows[k] = set()
-        cols[k] = set()
-    return order
-
-
-def lu_solve(T, n, B, ncols, order=None, flags=None):
+def lu_solve(T, n, B, ncols, order=None, flags=None, symmetric=False):
     """Solve ``T X = B`` in complex pairs by sparse Gaussian elimination.
 
     Parameters
@@ -103,6 +52,13 @@ def lu_solve(T, n, B, ncols, order=None, flags=None):
         :func:`~e2esus.backends.casadi_complex.recip_fast` and its range flags
         are appended to this list (a nonzero flag means: recompute with
         ``flags=None``, which uses Smith's algorithm throughout).
+    symmetric : bool
+        ``T`` is (complex) symmetric, ``T_ij = T_ji`` entry by entry: every
+        Schur update is computed once for each pair ``(i, j)`` and stored
+        for both, which halves the work of the elimination (the ``L D L^T``
+        factorisation in the same diagonal pivot order).  The values are
+        those of the full elimination, whose two updates of a pair are the
+        same expressions.
 
     Returns
     -------
@@ -119,6 +75,7 @@ def lu_solve(T, n, B, ncols, order=None, flags=None):
         rhs[i][c] = v
     done = set()
     inv, ys, ws = {}, {}, {}
+    pos = {k: a for a, k in enumerate(order)}
     for k in order:
         piv = rows[k].get(k)
         if piv is None:
@@ -143,8 +100,12 @@ def lu_solve(T, n, B, ncols, order=None, flags=None):
             ri = rows[i]
             lik = cc.mul(tik, ik) if upper else None
             for j, ukj in upper.items():
+                if symmetric and pos[j] < pos[i]:
+                    continue          # stored when row j is updated (T_ij = T_ji)
                 prod = cc.mul(lik, ukj)
                 ri[j] = cc.sub(ri[j], prod) if j in ri else cc.neg(prod)
+                if symmetric and j != i:
+                    rows[j][i] = ri[j]
             for c, yc in yk.items():
                 prod = cc.mul(tik, yc)
                 rhs[i][c] = cc.sub(rhs[i][c], prod) if c in rhs[i] else cc.neg(prod)

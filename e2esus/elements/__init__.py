@@ -5,7 +5,8 @@ model-file loader (:func:`register`); a user's own element class registers
 the same way.
 """
 
-from .base import Element, ExtraOutput, Stamp, element_type, element_types, import_plugin, register
+from .base import Element, ExtraOutput, JointCompliance, LowRank, Stamp, element_type, element_types, import_plugin, register
+from .blade import Blade
 from .mass import PointMass
 from .measured import MeasuredElement
 from .rigid_body import RigidBody
@@ -16,6 +17,6 @@ from .wire import Wire
 from .wire3d import Wire3D
 from .wire_loop import WireLoop
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "Key", "TableContext", "register", "element_types", "element_type", "import_plugin",
+__all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "Key", "TableContext", "register", "element_types", "element_type", "import_plugin",
            "PointMass", "Wire", "StiffWire", "DisplacementSource", "Wire3D", "RigidBody", "MeasuredElement",
-           "WireLoop"]
+           "WireLoop", "Blade"]

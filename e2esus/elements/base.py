@@ -81,7 +81,7 @@ import sympy as sp
 
 from .table import Key
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "Composite", "register", "element_types", "element_type", "import_plugin",
+__all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "Composite", "register", "element_types", "element_type", "import_plugin",
            "DOF_WORDS", "hyperbolic_arguments"]
 
 #: entry-point group under which installed packages declare element classes
@@ -249,6 +249,74 @@ class ExtraOutput:
 
 
 @dataclass
+class LowRank:
+    r"""A factored stamp: ``Y = G M^{-1} G^T`` and ``B = G M^{-1} B_q``.
+
+    A rigid body moves with six coordinates however many points it is
+    held by, so its accelerance over ``n`` attachment points (``3n x 3n``)
+    has rank six.  With generalised accelerations ``q`` (``r`` of them) the
+    port accelerations are ``a = G q`` and ``M q = G^T F + B_q u``.  The
+    assembler may then keep ``q`` as unknowns of their own (the bordered
+    form of :mod:`e2esus.assembly`) instead of the dense ``Y``.
+
+    Attributes
+    ----------
+    G : sympy.Matrix
+        ``(n_ports * n_dofs, r)``: port accelerations per generalised acceleration.
+    M : sympy.Matrix
+        ``(r, r)`` generalised mass (symmetric for a reciprocal element).
+    Bq : sympy.Matrix
+        ``(r, n_inputs)`` generalised force per unit input.
+    names : tuple of str
+        Names of the ``r`` coordinates (for the unknowns of the bordered form).
+    outputs : dict
+        ``{output channel: (1, r) row}``: outputs of the element that are
+        linear in ``q`` alone, ``y = row q`` (a CM displacement is
+        ``a_cm / s^2``).  The bordered form reads them from ``q`` instead
+        of from the port forces.
+    """
+
+    G: sp.Matrix
+    M: sp.Matrix
+    Bq: sp.Matrix
+    names: tuple = ()
+    outputs: dict = field(default_factory=dict)
+
+
+@dataclass
+class JointCompliance:
+    r"""A compliance an element puts into joints it serves (a blade, a flexure, a clamp).
+
+    Port ``w_k`` of another element is displaced from the ports it is
+    joined to by ``u_k = sum_l C_kl f_l``, ``f_l`` being the force the
+    element owning ``w_l`` exerts there (m, N, GRF components).  For the
+    joint rows of ``T R = A X`` this adds ``E^T (s^2 C) E`` with ``E`` the
+    incidence of the served port components: exactly like an accelerance
+    ``s^2 C`` at those ports (see :mod:`e2esus.assembly`).
+
+    Attributes
+    ----------
+    ports : tuple of (str, str)
+        ``(element, port)`` of every served port.
+    C : sympy.Matrix
+        ``(len(ports) * n_dofs, len(ports) * n_dofs)`` compliance, m/N, in
+        the components of the served ports (port-major).
+    V, K : sympy.Matrix, optional
+        A factorisation ``C = V K^{-1} V^T`` of low rank ``r``: ``V``
+        (``len(ports) * n_dofs x r``, dimensionless) and the stiffness ``K``
+        (``r x r``, N/m).  A blade's deflection is one coordinate: ``V``
+        stacks its axis once per served port and ``K = k (1 + i phi)``.  The
+        bordered form keeps the ``r`` loads ``s^2 K^{-1} V^T f`` as unknowns
+        instead of coupling every pair of served ports.
+    """
+
+    ports: tuple
+    C: sp.Matrix
+    V: sp.Matrix | None = None
+    K: sp.Matrix | None = None
+
+
+@dataclass
 class Stamp:
     """Port accelerations of one element, ``a = Y F + B u``.
 
@@ -260,11 +328,19 @@ class Stamp:
         ``(n_ports * n_dofs, n_inputs)`` acceleration per unit input.
     extra_outputs : list of ExtraOutput
         Outputs other than port displacements.
+    low_rank : LowRank, optional
+        The same ``Y`` and ``B`` in factored form, for elements whose
+        accelerance has low rank (rigid bodies on many points).
+    joint_compliance : JointCompliance, optional
+        A compliance this element adds to joints between other elements'
+        ports (a massless blade spring has no ports of its own).
     """
 
     Y: sp.Matrix
     B: sp.Matrix
     extra_outputs: list = field(default_factory=list)
+    low_rank: LowRank | None = None
+    joint_compliance: JointCompliance | None = None
 
 
 class Element:
@@ -414,6 +490,23 @@ class Element:
         """Equilibrium GRF position (m, 3x1 sympy matrix) of ``port``, or ``None`` if not known."""
         return self.position
 
+    def rigid_motion_inputs(self) -> dict:
+        """Inputs that displace a point of the structure: ``{input: (GRF position, unit direction)}``.
+
+        A displacement source at ``p`` returns its three inputs with the GRF
+        axes.  A model's structure drives (``ground_x`` ... ``ground_yaw``)
+        move all of them as one rigid body.  Default: none.
+        """
+        return {}
+
+    def served_ports(self) -> tuple:
+        """``(element, port)`` of other elements' ports this element acts on (see :class:`JointCompliance`).
+
+        The 3-D statics passes the static loads at those ports to
+        :meth:`with_statics`, keyed ``"element.port"``.  Default: none.
+        """
+        return ()
+
     def statics_member(self):
         """``(top port, bottom port)`` if this element is a straight tension member of the 3-D statics.
 
@@ -464,6 +557,19 @@ class Element:
         Default: read from ``stamp.Y`` (:func:`hyperbolic_arguments`).
         """
         return hyperbolic_arguments(stamp.Y)
+
+    def axis_poles(self, sub, w_lo, w_hi):
+        """Poles (rad/s) in ``(w_lo, w_hi)`` on the imaginary axis of stamp entries that
+        :meth:`pole_arguments` does not describe (e.g. a beam's clamped-free modes); default none.
+
+        Parameters
+        ----------
+        sub : dict
+            ``{Symbol: value}`` of all parameters.
+        w_lo, w_hi : float
+            Band, rad/s.
+        """
+        return []
 
     def mode_energy(self, sub, numeric_Y):
         """Kinetic energy of this element in a mode, for labelling.

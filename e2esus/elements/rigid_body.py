@@ -62,7 +62,27 @@ the note's eqs. (69)-(71) (``H_1``, ``H_2``).  In GRF components every
 Outputs: ``NAME.x|y|z`` the CM displacement about equilibrium (eq. 103
 without its constant term), ``NAME.roll|pitch|yaw`` the angles (eq. 106),
 ``NAME.PORT.x|y|z`` an attachment point and ``NAME.FORCE.x|y|z`` a force
-point's displacement.  Inputs ``FORCE.x|y|z`` (N, GRF components).
+point's displacement.  Inputs ``FORCE.x|y|z`` (N, GRF components) at the
+force points; with ``actuators = true`` also ``NAME.x|y|z`` (N, GRF
+components, at the CM) and ``NAME.roll|pitch|yaw`` (N m, torques about the
+CM along the space-frame axes), so that every degree of freedom can be
+driven.  A torque ``tau`` enters the Euler equations as ``J omega = ... + tau``.
+
+Factored form
+-------------
+With the generalised accelerations ``q = (a_cm, s^2 omega)`` (space-frame
+components) the equations above read ``M_q q = G^T F + B_q u`` with
+
+.. math::
+
+    M_q = \mathrm{diag}(M\,1,\; J(s)/s^2),\qquad
+    G_j = R^T\,(1,\; -A(p_j)),
+
+and the port accelerations are ``a = G q``: ``Y = G M_q^{-1} G^T`` has rank
+six however many points hold the body.  A force ``F_k`` at ``P_k`` has
+``B_q = (R; A(P_k) R)``, a force at the CM ``(R; 0)``, a torque ``(0; 1)``.
+The stamp offers this factorisation (:class:`~e2esus.elements.base.LowRank`)
+for the bordered form of the assembly.
 """
 
 from __future__ import annotations
@@ -70,7 +90,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..frames import kardan, skew, vector
-from .base import DOF_WORDS, Element, ExtraOutput, Stamp, register
+from .base import DOF_WORDS, Element, ExtraOutput, LowRank, Stamp, register
 from .mass import force_balance_rows
 from .table import Key
 
@@ -132,6 +152,8 @@ class RigidBody(Element):
         Key("length", "m", "length", sign=">0"),
         Key("forces", "m", "control-force points: table of name = [x, y, z] in the body frame; inputs NAME.x|y|z (N)"),
         Key("orientation", "rad", "orientation [roll, pitch, yaw] (Kardan angles) of the body frame"),
+        Key("actuators", "", "true: inputs NAME.x|y|z (N at the CM, GRF) and NAME.roll|pitch|yaw "
+            "(N m about the CM, space-frame axes)", default=False),
     )
 
     @classmethod
@@ -158,9 +180,14 @@ class RigidBody(Element):
         if "orientation" in table:
             ang = ctx.vector("orientation", table["orientation"], f"orientation [roll, pitch, yaw] (rad) of {name!r}")
             rotation = kardan(*ang)
-        return cls(name, mass, inertia, pos, points, forces=forces, rotation=rotation)
+        actuators = table.get("actuators", False)
+        if not isinstance(actuators, bool):
+            raise ctx.err("actuators", f"must be true or false, got {actuators!r}")
+        if actuators and name in forces:
+            raise ctx.err(f"forces.{name}", "with actuators = true a force point cannot have the body's own name")
+        return cls(name, mass, inertia, pos, points, forces=forces, rotation=rotation, actuators=actuators)
 
-    def __init__(self, name, mass, inertia, position, points, forces=None, rotation=None):
+    def __init__(self, name, mass, inertia, position, points, forces=None, rotation=None, actuators=False):
         super().__init__(name)
         if not points:
             raise ValueError(f"rigid body {name!r} needs at least one attachment point")
@@ -173,6 +200,8 @@ class RigidBody(Element):
         self.forces = {str(k): vector(v) for k, v in (forces or {}).items()}
         self.port_names = tuple(self.points)
         self.rotation = sp.eye(3) if rotation is None else sp.Matrix(rotation)
+        #: inputs ``NAME.x|y|z`` (CM force, N) and ``NAME.roll|pitch|yaw`` (torque, N m)
+        self.actuators = bool(actuators)
         #: equilibrium force (GRF, N) acting on the body at each port; set by the statics
         self.equilibrium_forces = {p: sp.zeros(3, 1) for p in self.port_names}
         #: 3x3 matrix of Symbols standing for ``D`` in the stamp (values computed
@@ -181,7 +210,11 @@ class RigidBody(Element):
 
     # -- declarations -----------------------------------------------------
     def inputs(self):
-        return [f"{f}.{d}" for f in self.forces for d in _XYZ]
+        own = [f"{self.name}.{d}" for d in _XYZ + ANGLES] if self.actuators else []
+        return [f"{f}.{d}" for f in self.forces for d in _XYZ] + own
+
+    def input_units(self):
+        return ["N"] * (3 * len(self.forces)) + (["N"] * 3 + ["N m"] * 3 if self.actuators else [])
 
     def port_outputs(self):
         return {f"{self.name}.{p}.{d}": (p, d) for p in self.port_names for d in _XYZ}
@@ -214,8 +247,13 @@ class RigidBody(Element):
         forces = {p: sum((f for _, f in loads.get(p, ())), sp.zeros(3, 1)) for p in self.port_names}
         new = self.replace(equilibrium_forces=forces, restoring_symbols=None)
         D = new.dead_load_matrix()
-        new.restoring_symbols = sp.Matrix(3, 3, [declare(f"{self.name}_D{i + 1}{k + 1}", D[i, k])
-                                                 for i in range(3) for k in range(3)])
+        # D is symmetric at equilibrium (module notes): one Symbol per pair, the mean of the two
+        # expressions, so that T stays symmetric entry by entry
+        sym = {}
+        for i in range(3):
+            for k in range(i, 3):
+                sym[(i, k)] = sym[(k, i)] = declare(f"{self.name}_D{i + 1}{k + 1}", (D[i, k] + D[k, i]) / 2)
+        new.restoring_symbols = sp.Matrix(3, 3, lambda i, k: sym[(i, k)])
         return new
 
     # -- description ------------------------------------------------------------
@@ -252,7 +290,7 @@ class RigidBody(Element):
         if "parts" not in detail:
             return super().mode_label(detail, shape)
         dof = max(detail["parts"], key=detail["parts"].get)
-        return DOF_WORDS.get(dof, dof), dof, None
+        return f"{DOF_WORDS.get(dof, dof)} ({self.name})", dof, None
 
     # -- physics ------------------------------------------------------------
     def restoring_matrix(self):
@@ -284,31 +322,71 @@ class RigidBody(Element):
         det = J[0, 0] * c[0][0] + J[0, 1] * c[0][1] + J[0, 2] * c[0][2]
         return sp.Matrix(3, 3, lambda i, k: c[k][i] / det)
 
+    def _input_columns(self):
+        """Generalised force per unit input, as ``(force part (S), torque part (S))`` pairs of 3x3 blocks.
+
+        Columns in the order of :meth:`inputs`: a force at ``P_k`` (GRF
+        components) gives ``(R, A(P_k) R)``, a CM force ``(R, 0)``, a torque
+        (space-frame components) ``(0, 1)``.
+        """
+        R, eye, zero = self.rotation, sp.eye(3), sp.zeros(3, 3)
+        cols = [(R, skew(self.forces[f]) * R) for f in self.forces]
+        if self.actuators:
+            cols += [(R, zero), (zero, eye)]
+        return cols
+
+    def low_rank(self, s):
+        """The factored stamp ``Y = G M_q^{-1} G^T``, ``B = G M_q^{-1} B_q`` (see the module notes)."""
+        R, eye = self.rotation, sp.eye(3)
+        J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
+        Mq = sp.diag(self.m * eye, J / s**2)
+        G = sp.Matrix.vstack(*[R.T * sp.Matrix.hstack(eye, -skew(self.points[p])) for p in self.port_names])
+        cols = self._input_columns()
+        Bq = sp.Matrix.hstack(*[sp.Matrix.vstack(f, tq) for f, tq in cols]) if cols else sp.zeros(6, 0)
+        outs = {}
+        cm = sp.Matrix.hstack(R.T, sp.zeros(3, 3)) / s**2
+        ang = sp.Matrix.hstack(sp.zeros(3, 3), eye) / s**2
+        for d in range(3):
+            outs[f"{self.name}.{_XYZ[d]}"] = cm[d, :]
+            outs[f"{self.name}.{ANGLES[d]}"] = ang[d, :]
+        for k, p in enumerate(self.port_names):
+            for d in range(3):
+                outs[f"{self.name}.{p}.{_XYZ[d]}"] = G[3 * k + d, :] / s**2
+        for f in self.forces:
+            Gf = R.T * sp.Matrix.hstack(eye, -skew(self.forces[f])) / s**2
+            for d in range(3):
+                outs[f"{self.name}.{f}.{_XYZ[d]}"] = Gf[d, :]
+        return LowRank(G=G, M=Mq, Bq=Bq, names=("ax", "ay", "az", "aroll", "apitch", "ayaw"), outputs=outs)
+
     def stamp(self, s):
         R = self.rotation
         M = self.m
         Jinv = self._jinv(s)
         ports = [self.points[p] for p in self.port_names]
-        fpts = [self.forces[f] for f in self.forces]
         Ap = [skew(p) for p in ports]
-        AP = [skew(q) for q in fpts]
+        cols = self._input_columns()
         eye = sp.eye(3)
-        n, m = len(ports), len(fpts)
+        n, m = len(ports), len(cols)
         Y = sp.zeros(3 * n, 3 * n)
         B = sp.zeros(3 * n, 3 * m)
+        # per input column: CM acceleration (S) per unit input and s^2 omega per unit input
+        # a force column's CM acceleration is the same in GRF components (R^T R = 1): keep it as 1/M
+        forced = [not fp.is_zero_matrix for fp, _ in cols]
         for j in range(n):
             left = s**2 * Ap[j] * Jinv
             for i in range(n):
                 blk = eye / M - left * Ap[i]
                 Y[3 * j:3 * j + 3, 3 * i:3 * i + 3] = R.T * blk * R
-            for k in range(m):
-                blk = eye / M - left * AP[k]
-                B[3 * j:3 * j + 3, 3 * k:3 * k + 3] = R.T * blk * R
+            for k, (_, tq) in enumerate(cols):
+                rot = R.T * left * tq
+                B[3 * j:3 * j + 3, 3 * k:3 * k + 3] = (eye / M - rot) if forced[k] else -rot
         extras = []
         cm_f = sp.Matrix.hstack(*([eye / (M * s**2)] * n))
-        cm_u = sp.Matrix.hstack(*([eye / (M * s**2)] * m)) if m else sp.zeros(3, 0)
+        cm_u = (sp.Matrix.hstack(*[eye / (M * s**2) if fk else sp.zeros(3, 3) for fk in forced])
+                if m else sp.zeros(3, 0))
         ang_f = sp.Matrix.hstack(*[Jinv * A * R for A in Ap])
-        ang_u = sp.Matrix.hstack(*[Jinv * A * R for A in AP]) if m else sp.zeros(3, 0)
+        ang_u = sp.Matrix.hstack(*[Jinv * tq for _, tq in cols]) if m else sp.zeros(3, 0)
+        AP = [skew(self.forces[f]) for f in self.forces]
         for d in range(3):
             extras.append(ExtraOutput(_XYZ[d], cm_f[d, :], cm_u[d, :], "m"))
         for d in range(3):
@@ -319,7 +397,7 @@ class RigidBody(Element):
             pu = cm_u - rot * ang_u
             for d in range(3):
                 extras.append(ExtraOutput(f"{fname}.{_XYZ[d]}", pf[d, :], pu[d, :], "m"))
-        return Stamp(Y=Y, B=B, extra_outputs=extras)
+        return Stamp(Y=Y, B=B, extra_outputs=extras, low_rank=self.low_rank(s))
 
 
 register(RigidBody)

@@ -61,6 +61,12 @@ class DisplacementSource(Element):
     def holds_weight(self):
         return True
 
+    def rigid_motion_inputs(self):
+        if self.position is None or tuple(self.dofs) != XYZ:
+            return {}
+        axes = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
+        return {f"{self.name}.{d}": (self.position, axes[d]) for d in self.dofs}
+
     def load_ports(self, entered):
         return None          # a prescribed point holds whatever hangs on it
 

@@ -1,0 +1,172 @@
+"""The ``e2esus report`` subcommand: the figures a suspension designer looks at first, with the mode table."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ChannelError
+from ..progress import Reporter
+from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+
+__all__ = ["register", "cmd_report", "report_pairs"]
+
+
+def report_pairs(model, given=None):
+    """The ``(source, output)`` pairs of a report: ``--pair`` arguments, else the model's ``[model] report``.
+
+    A source is a drive of the model (``ground_x``) or one of its inputs
+    (``tm.x``).
+
+    Raises
+    ------
+    ChannelError
+        No pairs, a malformed ``SOURCE:OUTPUT``, or an unknown drive, input or output.
+    """
+    if given:
+        pairs = []
+        for text in given:
+            src, sep, out = str(text).partition(":")
+            if not sep or not src or not out:
+                raise ChannelError(model.source, "--pair", f"must be SOURCE:OUTPUT (a drive or input, and an output), "
+                                                           f"got {text!r}")
+            pairs.append((src, out))
+        key = "--pair"
+    else:
+        pairs = [tuple(p) for p in getattr(model, "report_pairs", [])]
+        key = "model.report"
+    if not pairs:
+        raise ChannelError(model.source, key, "no figures to draw: give --pair SOURCE:OUTPUT "
+                                              "or a [model] report = [[source, output], ...] list")
+    for src, out in pairs:
+        if src not in model.drives and src not in model.inputs:
+            raise ChannelError(model.source, key, f"unknown drive or input {src!r} (drives: "
+                                                  f"{', '.join(model.drives) or 'none'})")
+        if out not in model.outputs:
+            raise ChannelError(model.source, key, f"unknown output {out!r}")
+    return pairs
+
+
+def cmd_report(args):
+    """Run ``e2esus report``: Bode plots of the report pairs with the modes marked, mode shapes and the mode table.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the ``report`` subparser: ``out`` directory,
+        band ``fmin``/``fmax`` (Hz), ``points`` of the base grid, ``pair``
+        (``SOURCE:OUTPUT``, repeatable; default the model's ``[model]
+        report``), ``backend`` and ``quiet``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.E2esusError
+        Invalid model, band or pair; an output file would not be inside ``--out``.
+    """
+    from ..analysis.grid import resonance_grid
+    from ..plot import bode_plot, mark_modes, mode_shape_plot, save_figure
+    from ..response import FrequencyResponse, atomic_write
+
+    check_band(args.fmin, args.fmax, args.model)
+    if args.points < 2:
+        raise ChannelError(args.model, "--points", f"must be at least 2, got {args.points}")
+    rep = Reporter(quiet=args.quiet)
+    model = load_model_arg(args)
+    pairs = report_pairs(model, args.pair)
+    out = output_directory(args.out)
+    with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
+        table = model.modes(args.fmin, args.fmax)
+    text = f"{model.name}: {len(table)} resonance(s) in {args.fmin:g}-{args.fmax:g} Hz\n{table.format()}\n"
+    written = []
+    for suffix, content in (("_modes.txt", text), ("_modes.json", table.to_json() + "\n")):
+        path = safe_output_path(out, model.name, suffix)
+        atomic_write(path, lambda fh, c=content: fh.write(c))
+        written.append(path)
+    f = resonance_grid(args.fmin, args.fmax, args.points, modes=table)
+    inputs = []
+    for src, _ in pairs:
+        for ch in (model.drives[src] if src in model.drives else {src: 1.0}):
+            if ch not in inputs:
+                inputs.append(ch)
+    outputs = list(dict.fromkeys(o for _, o in pairs))
+    with rep.status(f"computing {len(outputs)} output(s) x {len(inputs)} input(s) at {len(f)} points"):
+        H = model.frequency_response(f, outputs, inputs, backend=args.backend)
+    units = dict(zip(model.assembly.inputs, model.assembly.input_units))
+    for src, o in pairs:
+        combo = model.drives[src] if src in model.drives else {src: 1.0}
+        h = sum(model._drive_weight(w) * H[:, outputs.index(o), inputs.index(ch)] for ch, w in combo.items())
+        unit = {model.drive_unit(src)} if src in model.drives else {units[src]}
+        resp = FrequencyResponse(f=f, H=np.asarray(h).reshape(-1, 1, 1), outputs=[o], inputs=[src],
+                                 output_units=[model.assembly.output_units[model.assembly.outputs.index(o)]],
+                                 input_units=[unit.pop() if len(unit) == 1 else "mixed"],
+                                 parameters=model._merged(None), model=model.name)
+        bp = bode_plot(resp, title=f"{model.name}: {o} / {src}")
+        for a in bp.axes:
+            mark_modes(a, table, fmin=args.fmin, fmax=args.fmax)
+        path = safe_output_path(out, f"{model.name}_{src}_to_{o}", ".png")
+        save_figure(bp.figure, path)
+        written.append(path)
+        bp.figure.clf()
+    shapes = [m for m in table if m.family or m.dof in ("x", "y", "z", "roll", "pitch", "yaw")]
+    if shapes:
+        path = safe_output_path(out, model.name, "_mode_shapes.png")
+        save_figure(_shape_overview(shapes), path)
+        written.append(path)
+        for k, m in enumerate(shapes, 1):
+            msp = mode_shape_plot(m)
+            path = safe_output_path(out, f"{model.name}_mode{k:02d}", ".png")
+            save_figure(msp.figure, path)
+            written.append(path)
+            msp.figure.clf()
+    if not args.quiet:
+        print(text, end="")
+        for p in written:
+            print(p)
+    return 0
+
+
+def _shape_overview(modes):
+    """One image of many modes' shapes: a row per mode, a column per body and degree of freedom."""
+    from ..plot import _pyplot
+
+    plt = _pyplot()
+    cols = []
+    for m in modes:
+        for ch in m.shape:
+            b, _, d = ch.rpartition(".")
+            if d in ("x", "y", "z", "roll", "pitch", "yaw") and "." not in b and ch not in cols:
+                cols.append(ch)
+    img = np.array([[complex(m.shape.get(c, 0)).real for c in cols] for m in modes])
+    fig, ax = plt.subplots(figsize=(max(6, 0.32 * len(cols) + 3), max(3, 0.3 * len(modes) + 1.5)))
+    im = ax.imshow(img, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
+    ax.set_xticks(range(len(cols)), cols, rotation=90, fontsize="x-small")
+    ax.set_yticks(range(len(modes)), [f"{m.frequency:.4g} Hz {m.family or m.dof}" for m in modes], fontsize="x-small")
+    fig.colorbar(im, ax=ax, label="mode shape (largest = 1; m and rad)")
+    ax.set_title("mode shapes")
+    fig.tight_layout()
+    return fig
+
+
+def register(subparsers):
+    """Add the ``report`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    rp = subparsers.add_parser("report", help="the model's report figures (Bode plots with modes marked), "
+                                              "mode shapes and the mode table")
+    add_model_args(rp)
+    add_band_args(rp)
+    rp.add_argument("--out", required=True, help="output directory")
+    rp.add_argument("--pair", action="append", metavar="SOURCE:OUTPUT",
+                    help="a figure: drive or input, and output (repeatable; default the model's [model] report)")
+    rp.add_argument("--points", type=int, default=1000, help="points of the base log grid (default 1000)")
+    rp.add_argument("--backend", default="compiled", choices=["compiled", "casadi", "numpy"])
+    rp.add_argument("--quiet", action="store_true", help="print nothing on success")
+    rp.set_defaults(func=cmd_report)
