@@ -218,9 +218,6 @@ def _hyperbolic_arguments(model):
 
 
 _HYP = (sp.coth, sp.csch, sp.tanh, sp.sech, sp.sinh, sp.cosh)
-_MODS = [{"coth": lambda z: 1 / np.tanh(z), "csch": lambda z: 1 / np.sinh(z), "sech": lambda z: 1 / np.cosh(z)},
-         "numpy"]
-
 
 def _numeric_stamps(model, pvec):
     """Element name -> ``(Y(s) as a numpy function of s alone, rational?)``, parameters substituted.
@@ -238,11 +235,28 @@ def _numeric_stamps(model, pvec):
     for el in model.elements:
         Y = asm.stamps[el.name].Y.xreplace(sub)
         rational = not any(Y.has(f) for f in _HYP)
-        out[el.name] = (sp.lambdify(asm.s, Y, modules=_MODS, cse=True, dummify=True), rational and Y.has(asm.s))
+        out[el.name] = (_matrix_function(asm.s, Y, asm.functions), rational and Y.has(asm.s))
     if len(cache) > 32:
         cache.clear()
     cache[key] = out
     return out
+
+
+def _matrix_function(s, Y, functions):
+    """``Y(s)`` (a sympy Matrix in ``s`` alone) as a numpy function returning a complex array of its shape."""
+    from ..backends.numpy_backend import shared_lambdify
+
+    rows, cols = Y.shape
+    if rows * cols == 0:
+        return lambda x: np.zeros((rows, cols), dtype=complex)
+    fn = shared_lambdify([s], list(Y), functions)
+
+    def evaluate(x):
+        vals = fn(x)
+        return np.array([np.broadcast_to(np.asarray(v, dtype=complex), np.shape(x)) for v in vals]).reshape(
+            (rows, cols) + np.shape(x))
+
+    return evaluate
 
 
 def _rational_poles(model, pvec, w_lo, w_hi, n_grid=4000):
@@ -319,6 +333,7 @@ class _Problem:
         # changes at the bodies' own poles without a jump of T's entries)
         counted = self.asm.conditioned if self.asm.conditioned is not None else self.asm
         self.ev_count = counted.cached("evaluator:numpy", lambda: NumpyEvaluator(counted))
+        self.ev_det = model._evaluator("numpy")
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]
@@ -404,6 +419,19 @@ class _Problem:
     #: above this many unknowns the counts next to a pole come from a pivoted L D L^T instead of
     #: 30-digit eigenvalues (whose cost grows as n^3 in software arithmetic)
     MP_MAX = 40
+
+    def det_sign(self, w, ref=0.0):
+        """``sign(det T_n(i w)) exp(log|det| - ref)`` of the numeric form (:meth:`Assembly.for_numerics`).
+
+        Its zeros between two cuts are the resonances; in the bordered form
+        a body's modes are zeros of its well-conditioned dynamic stiffness,
+        so a root is refined to full precision even where the count's
+        eigenvalue (reaction space, lever arms of millimetres) resolves it
+        only to 1e-4.  Returns ``(value, log|det|)``.
+        """
+        T = self.ev_det.matrices(np.array([1j * w]), self.pvec)["T"][0].real
+        sign, logabs = np.linalg.slogdet(T)
+        return float(sign * math.exp(max(-700.0, min(700.0, logabs - ref)))), float(logabs)
 
     def eig(self, w, k):
         if self._near_pole(np.array([w]))[0]:
@@ -543,7 +571,14 @@ def _undamped(prob, w_lo, w_hi, n_grid):
             if fb <= 0:
                 found.append((b, 1))
                 return
-            found.append((brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-15 * b, rtol=1e-15), 1))
+            # the eigenvalue brackets the root to 1e-9; the determinant polishes it to rounding
+            root = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-9 * b, rtol=1e-9)
+            lo, hi = max(a, root * (1 - 1e-8)), min(b, root * (1 + 1e-8))
+            polished = _polish(prob, lo, hi, root)
+            if polished == root:
+                polished = brentq(lambda x: prob.eig(x, k), lo, hi, xtol=1e-15 * b, rtol=1e-15) \
+                    if prob.eig(lo, k) * prob.eig(hi, k) < 0 else _polish(prob, a, b, root)
+            found.append((polished, 1))
             return
         if b - a <= 1e-13 * b or depth > 200:
             found.append((0.5 * (a + b), c))
@@ -566,6 +601,28 @@ def _undamped(prob, w_lo, w_hi, n_grid):
             isolate(w[i], w[i + 1], int(nw[i]), int(nw[i + 1]))
     found.sort()
     return found
+
+
+def _polish(prob, a, b, root):
+    """A simple root bracketed in ``(a, b)`` refined on ``det T`` of the numeric form (:meth:`_Problem.det_sign`).
+
+    The count's eigenvalue brackets the root correctly but, for modes whose
+    reactions differ by lever arms of millimetres (pitch of a body hung
+    1 mm above its centre of mass), places it only to about 1e-4; the
+    determinant of the bordered form changes sign at the same root and
+    resolves it to rounding.  ``root`` is kept if the determinant does not
+    change sign in the bracket (no bordered form, or a double root).
+    """
+    from scipy.optimize import brentq
+
+    try:
+        fa, ref = prob.det_sign(a)
+        fb, _ = prob.det_sign(b, ref)
+        if not (fa != 0 and fb != 0 and (fa > 0) != (fb > 0)):
+            return root
+        return brentq(lambda x: prob.det_sign(x, ref)[0], a, b, xtol=1e-15 * b, rtol=1e-15)
+    except (ValueError, np.linalg.LinAlgError):
+        return root
 
 
 def _logD(prob, s):
@@ -693,7 +750,8 @@ def _label(model, mode_s, Rs, shapes, asm, CR):
         _, d2, n2 = by_name[name].mode_label(info.get(name, {}), shape)
         if (d2, n2) == (dof, n):
             partners.append(name)
-    if len(partners) > 1:
+    if len(partners) > 1 and n is not None:
+        # (a body mode keeps its dominant body: the shares of the others are in Mode.energy)
         what = f"{dof} {n}" if n is not None else _dof_word(dof)
         text = f"{what}, collective: {', '.join(sorted(partners))}"
     family = _family(getattr(model, "mode_families", None), info, dom)

@@ -242,7 +242,7 @@ def _lu_products(T, n, A, k, CR, pout, H, transposed, flags, symmetric=False):
 
 
 def build_point_function(assembly, *, source="<model>", inputs=None, outputs=None, solver="lu",
-                         name=_FUNC_NAME, split=False, parts=False, fast=False):
+                         name=_FUNC_NAME, split=False, parts=False, fast=False, symmetric=False):
     """The CasADi function of one frequency point.
 
     Parameters
@@ -272,6 +272,12 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
         a last output ``bad``, nonzero where some ``|z|^2`` left the safe range
         and the point must be recomputed with ``fast=False`` (Smith's
         algorithm).
+    symmetric : bool
+        Use the symmetric elimination (:func:`~e2esus.backends.csolve.lu_solve`)
+        when ``T`` is symmetric: half the Schur updates, but GCC compiles
+        the result of a large model several times slower (each shared
+        update is used far from where it is computed), so it is off by
+        default (see ``benchmarks/RESULTS.md``).
 
     Returns
     -------
@@ -305,7 +311,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
     point = None
     if n and CR and A:
         if solver == "lu":
-            _lu_products(T, n, A, k, CR, pout, H, pout < k, flags, assembly.is_symmetric())
+            _lu_products(T, n, A, k, CR, pout, H, pout < k, flags, symmetric and assembly.is_symmetric())
         elif solver == "embed-sx":
             X = embedded_solve(T, n, A, k)
             for (r, b), x in X.items():
@@ -654,14 +660,21 @@ def _generate_code(fns, lockstep=()):
     code = cg.dump()
     for name, point, n in lockstep:
         ident = f"e2_lockstep_{_c_ident(name)}"
-        defs = lanes.lockstep_function(point, ident) if n == lanes.POINTS else None
-        if defs is not None:
+        large = point.n_instructions() > LARGE_FUNCTION
+        defs = lanes.lockstep_function(point, ident, base=not large) if n == lanes.POINTS else None
+        if defs is not None and not large:
             code = _replace_body(code, name, f"  (void)iw; (void)w; (void)mem;\n  return {ident}(arg, res);\n", defs)
+        elif defs is not None:
+            # only the wide variant: without it, CasADi's own code of the block runs
+            code = _replace_body(code, name, f"  if ({ident}(arg, res) == 0) return 0;\n", defs, keep=True)
     return code
 
 
-def _replace_body(code, name, body, defs):
-    """``code`` with the body of the function commented ``/* name:(...) */`` replaced, ``defs`` before it."""
+def _replace_body(code, name, body, defs, keep=False):
+    """``code`` with the body of the function commented ``/* name:(...) */`` replaced, ``defs`` before it.
+
+    With ``keep`` the new statements go before the old body instead of replacing it.
+    """
     lines = code.split("\n")
     marks = [a for a, ln in enumerate(lines) if ln.startswith(f"/* {name}:(")]
     if len(marks) != 1:
@@ -673,7 +686,8 @@ def _replace_body(code, name, body, defs):
         end = lines.index("}", head + 1)
     except ValueError:
         return code
-    out = lines[:marks[0]] + [defs] + lines[marks[0]:head + 1] + [body.rstrip("\n")] + lines[end:]
+    rest = lines[head + 1:] if keep else lines[end:]
+    out = lines[:marks[0]] + [defs] + lines[marks[0]:head + 1] + [body.rstrip("\n")] + rest
     return "\n".join(out)
 
 
@@ -930,6 +944,7 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
     cc_path = _usable_compiler(compiler, stacklevel=3) if backend == "compiled" else None
     if cc_path is None:
         backend = "casadi"
+    flags = large_function_flags(flags, parts.point.n_instructions())
     lib = None
     fresh = False
     fn, safe_fn = blk, safe_blk
@@ -958,6 +973,27 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
                          assembly.parameters, time.perf_counter() - t0, lib, point, source, safe_fn)
     ev.freshly_compiled = fresh
     return ev
+
+
+#: Point functions of more than this many instructions are compiled with ``-O1`` instead of ``-O3``.
+LARGE_FUNCTION = 20_000
+
+
+def large_function_flags(flags, n_instructions):
+    """The compiler flags for a point function of ``n_instructions`` (default flags only).
+
+    GCC's optimisation of one straight-line function grows much faster than
+    its length: for the 3-D quadruple suspension (79 000 instructions, the
+    lockstep variants twice that each) ``-O3`` takes about ten minutes and
+    ``-O1`` one to two, for code that runs 1.7 times slower (measured in
+    ``benchmarks/RESULTS.md``).  Such a function also gets only the wide
+    (AVX2) lockstep variant; without AVX2 CasADi's own scalar code runs.  Above :data:`LARGE_FUNCTION` instructions
+    the default ``-O3`` becomes ``-O1``; flags chosen by the caller are kept.
+    """
+    flags = tuple(flags)
+    if flags != COMPILE_FLAGS or int(n_instructions) <= LARGE_FUNCTION:
+        return flags
+    return tuple("-O1" if f == "-O3" else f for f in flags)
 
 
 # ----------------------------------------------------------------------------
@@ -1191,7 +1227,7 @@ def build_structure_parts(assembly, direction, *, source="<model>", fast=False, 
     H = {key: v for key, v in CX.items()}
     pivots = [] if fast else None
     if n and CR and A:
-        _lu_products(T, n, A, k, CR, pout, H, direction == "transposed", pivots, assembly.is_symmetric())
+        _lu_products(T, n, A, k, CR, pout, H, direction == "transposed", pivots, False)
 
     zero = ca.SX(0.0)
     flat = []

@@ -201,7 +201,7 @@ def lockstep_body(fn, n, lanes):
     return "\n".join(body) + "\n"
 
 
-def lockstep_function(fn, name):
+def lockstep_function(fn, name, base=True):
     """C definitions of ``name(arg, res)`` evaluating ``fn`` at :data:`POINTS` points in lockstep.
 
     Parameters
@@ -210,6 +210,10 @@ def lockstep_function(fn, name):
         An ``SX`` function (see :func:`lockstep_body`).
     name : str
         C identifier of the static function written.
+    base : bool
+        Also write the baseline (SSE2) variant.  Without it the function
+        returns -1 on a processor without the wide target, and the caller
+        runs other code.
 
     Returns
     -------
@@ -221,7 +225,10 @@ def lockstep_function(fn, name):
     if fn.n_in() == 0:
         return None
     base_l, base_n = _BASE
-    base = lockstep_body(fn, base_n, base_l)
+    with_base = base
+    if not with_base and _WIDE is None:
+        return None
+    base = lockstep_body(fn, base_n, base_l) if with_base else ""
     if base is None or POINTS % base_n:
         return None
     wide_code = ""
@@ -256,6 +263,16 @@ static int {name}_has_wide(void) {{
         shift_out = "".join(f"  r[{o}] = res[{o}] ? res[{o}] + {a * fn.nnz_out(o)} : 0;\n" for o in range(n_out))
         steps.append(f"  a[0] = arg[0] ? arg[0] + {a * in0} : 0;\n{shift_in}{shift_out}"
                      f"  {name}_base(a, r);\n")
+    if not with_base:
+        return f"""{wide_code}
+static int {name}(const double** arg, double** res) {{
+#ifdef E2_WIDE_{name}
+  if ({name}_has_wide()) return {name}_wide(arg, res);
+#endif
+  (void)arg; (void)res;
+  return -1;
+}}
+"""
     return f"""{prelude(base_l)}
 static int {name}_base(const double** arg, double** res) {{
 {base}}}

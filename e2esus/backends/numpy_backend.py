@@ -49,6 +49,50 @@ def sech(z):
 _MODULES = [{"coth": coth, "csch": csch, "sech": sech}, "numpy"]
 
 
+def shared_lambdify(args, exprs, functions=None):
+    """A numpy function of ``args`` returning the list ``exprs``, common sub-expressions computed once.
+
+    The same function :func:`sympy.lambdify` with ``cse=True`` writes, made
+    from the expressions' common sub-expressions directly: ``lambdify``
+    first walks every expression as a tree (``_imp_namespace``, dummify),
+    and the entries of a rigid body's accelerance share a 3 x 3 inverse
+    whose tree is thousands of times larger than its graph (100 s for the
+    3-D quadruple suspension, against a few here).
+
+    Parameters
+    ----------
+    args : sequence of sympy.Symbol
+        Arguments (the Laplace variable and the parameters).
+    exprs : sequence of sympy expressions
+        Results.
+    functions : dict, optional
+        Numeric implementations of undefined functions ``{name: callable}``.
+
+    Returns
+    -------
+    callable
+        ``f(*values) -> list`` of numpy values.
+    """
+    from sympy.printing.numpy import NumPyPrinter
+
+    class _Printer(NumPyPrinter):
+        # every Symbol gets a prefix: parameter names never meet numpy's
+        def _print_Symbol(self, expr):
+            return f"_v_{expr.name}"
+
+    reps, reduced = sp.cse([sp.sympify(e) for e in exprs], symbols=sp.numbered_symbols("_x"), optimizations=None)
+    printer = _Printer({"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True})
+    lines = [f"def _f({', '.join(printer.doprint(a) for a in args)}):"]
+    lines += [f"    {printer.doprint(sym)} = {printer.doprint(val)}" for sym, val in reps]
+    lines.append("    return [" + ", ".join(printer.doprint(e) for e in reduced) + "]")
+    namespace = {}
+    exec("from numpy import *", namespace)
+    namespace.update({"coth": coth, "csch": csch, "sech": sech, "numpy": np})
+    namespace.update(functions or {})
+    exec("\n".join(lines), namespace)
+    return namespace["_f"]
+
+
 def _solve_chunk(M):
     """``C_R T^{-1} A + C_X`` for a batch; an exactly singular ``T`` (an
     undamped system evaluated on a pole) gives an infinite response there."""
@@ -89,8 +133,7 @@ class NumpyEvaluator:
                         self._slots.append((key, i, k))
                         exprs.append(M[i, k])
         args = [assembly.s, *assembly.parameters]
-        modules = [{**getattr(assembly, "functions", {}), **_MODULES[0]}, "numpy"]
-        self._fn = sp.lambdify(args, exprs, modules=modules, cse=True, dummify=True) if exprs else None
+        self._fn = shared_lambdify(args, exprs, getattr(assembly, "functions", {})) if exprs else None
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).
