@@ -253,6 +253,8 @@ def _matrix_function(s, Y, functions):
 
     def evaluate(x):
         vals = fn(x)
+        if np.ndim(x) == 0:
+            return np.array(vals, dtype=complex).reshape(rows, cols)
         return np.array([np.broadcast_to(np.asarray(v, dtype=complex), np.shape(x)) for v in vals]).reshape(
             (rows, cols) + np.shape(x))
 
@@ -573,11 +575,9 @@ def _undamped(prob, w_lo, w_hi, n_grid):
                 return
             # the eigenvalue brackets the root to 1e-9; the determinant polishes it to rounding
             root = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-9 * b, rtol=1e-9)
-            lo, hi = max(a, root * (1 - 1e-8)), min(b, root * (1 + 1e-8))
-            polished = _polish(prob, lo, hi, root)
-            if polished == root:
-                polished = brentq(lambda x: prob.eig(x, k), lo, hi, xtol=1e-15 * b, rtol=1e-15) \
-                    if prob.eig(lo, k) * prob.eig(hi, k) < 0 else _polish(prob, a, b, root)
+            polished = _polish(prob, a, b, root)
+            if polished == root:       # no sign change of the determinant: refine on the eigenvalue
+                polished = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-15 * b, rtol=1e-15)
             found.append((polished, 1))
             return
         if b - a <= 1e-13 * b or depth > 200:
