@@ -100,6 +100,9 @@ class Assembly:
     conditioned: "Assembly | None" = None
     #: the numeric form bordered with the coordinates of low-rank elements (see :func:`_bordered`), or ``None``
     bordered: "Assembly | None" = None
+    #: of a numeric form: ``{joint reaction: [(unknown, coefficient), ...]}``, the joint reactions as
+    #: combinations of this form's first ``n`` unknowns (reactions not listed are unknowns themselves)
+    joint_map: dict = field(default_factory=dict, repr=False, compare=False)
     #: every element's :class:`~e2esus.elements.base.Stamp` in :attr:`s`, by element name
     stamps: dict = field(default_factory=dict, repr=False, compare=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
@@ -298,7 +301,7 @@ def _conditioned(elements, s, P, port_rows, n, build):
                 out[u] = f"{name}.mode{k}"
         return out
 
-    return build(inc, modal), rename, (inc, modal)
+    return build(inc, modal), rename, (inc, modal), qmap
 
 
 def _bordered(elements, stamps, n, build, incidence):
@@ -598,9 +601,10 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                  stamps=dict(stamps))
     cond = None
     if numeric is not None:
-        (Tn, An, CRn, CXn), names, _inc = numeric
+        (Tn, An, CRn, CXn), names, _inc, qmap = numeric
         cond = Assembly(T=_mat(Tn, (n, n)), A=_mat(An, (n, m)), C_R=_mat(CRn, (p_out, n)), C_X=_mat(CXn, (p_out, m)),
                         unknowns=tuple(names(unknowns)), blocks=blocks, **extra)
+        cond.joint_map = qmap
     border = None
     if bordered is not None:
         (Tb, Ab, CRb, CXb), extra_unknowns = bordered
@@ -609,6 +613,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         border = Assembly(T=_mat(Tb, (nb, nb)), A=_mat(Ab, (nb, m)), C_R=_mat(CRb, (p_out, nb)),
                           C_X=_mat(CXb, (p_out, m)), unknowns=tuple(base) + tuple(extra_unknowns),
                           blocks=blocks, **extra)
+        border.joint_map = cond.joint_map if cond is not None else {}
     return Assembly(
         T=_mat(T, (n, n)), A=_mat(A, (n, m)), C_R=_mat(CR, (p_out, n)), C_X=_mat(CX, (p_out, m)),
         unknowns=tuple(unknowns), blocks=blocks, conditioned=cond, bordered=border, **extra,

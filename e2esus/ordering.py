@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .errors import BackendError
 
-__all__ = ["pivot_order", "elimination_cost", "solve_cost"]
+__all__ = ["elimination_cost", "pivot_order", "solve_cost"]
 
 
 def pivot_order(pattern, n, cost=False):

@@ -436,7 +436,7 @@ class _Problem:
         return float(sign * math.exp(max(-700.0, min(700.0, logabs - ref)))), float(logabs)
 
     def eig(self, w, k):
-        if self._near_pole(np.array([w]))[0]:
+        if self.n <= self.MP_MAX and self._near_pole(np.array([w]))[0]:
             return float(self._mp_eigs(w)[k])
         return np.linalg.eigvalsh(self.K([w])[0])[k]
 
@@ -716,23 +716,26 @@ class _Shapes:
         return energy, info
 
 
-def _label(model, mode_s, Rs, shapes, asm, CR):
+def _label(model, mode_s, Rs, shapes, asm, CR, ys=None):
     """Label of a mode from its shape vectors ``Rs`` (reactions; several for a degenerate mode).
 
     The energies are summed over the vectors, so a degenerate mode is
     labelled by its whole eigenspace, whatever basis the null space has.
+    ``ys``: the output amplitudes of every vector, if not ``CR @ R``.
     """
+    if ys is None:
+        ys = [CR @ Rk for Rk in Rs]
     R = Rs[0]
-    y = CR @ R
+    y = ys[0]
     ymax = np.max(np.abs(y)) if y.size else 0.0
     shape = {}
     if ymax > 0:
         k = int(np.argmax(np.abs(y)))
         y = y / y[k]
         shape = {o: complex(v) for o, v in zip(asm.outputs, y)}
-    energy, info = shapes.energies(mode_s, R, dict(zip(asm.outputs, CR @ R)))
-    for Rk in Rs[1:]:
-        ek, _ = shapes.energies(mode_s, Rk, dict(zip(asm.outputs, CR @ Rk)))
+    energy, info = shapes.energies(mode_s, R, dict(zip(asm.outputs, ys[0])))
+    for Rk, yk in zip(Rs[1:], ys[1:]):
+        ek, _ = shapes.energies(mode_s, Rk, dict(zip(asm.outputs, yk)))
         total_k = sum(ek.values()) or 1.0
         total = sum(energy.values()) or 1.0
         for name, v in ek.items():       # each vector's energies normalised to the first's total
@@ -779,6 +782,34 @@ def _family(families, info, dominant):
     score = {name: sum(total.get(d, 0.0) for d in dofs) for name, dofs in families.items()}
     best = max(score, key=score.get)
     return best if score[best] > 0 else ""
+
+
+def _numeric_null_vectors(prob, s, mult):
+    """Mode shapes from the null space of the numeric (bordered) form at ``s``: joint reactions and outputs.
+
+    The bordered form keeps a body's coordinates as unknowns, so its null
+    vector is accurate where the joint form's (reactions differing by
+    lever arms of millimetres) mixes in a neighbouring mode; the joint
+    reactions follow from the conditioned form's change of unknowns
+    (:attr:`~e2esus.assembly.Assembly.joint_map`).
+    """
+    num = prob.asm.for_numerics()
+    M = prob.ev_det.matrices(np.array([s]), prob.pvec)
+    n = len(prob.asm.unknowns)
+    key = ("joint-map", tuple(float(x) for x in prob.pvec))
+    Q = getattr(prob, "_joint_q", {}).get(key)
+    if Q is None:
+        sub = {k: sp.Float(float(v)) for k, v in zip(prob.asm.parameters, prob.pvec)}
+        Q = np.zeros((n, M["T"].shape[1]))
+        for u in range(n):
+            for w, c in num.joint_map.get(u, [(u, 1)]):
+                Q[u, w] += float(sp.sympify(c).xreplace(sub))
+        prob._joint_q = {key: Q}
+    Rs, ys = [], []
+    for v in _null_vectors(M["T"][0], mult):
+        Rs.append(Q @ v)
+        ys.append(M["C_R"][0] @ v)
+    return Rs, ys
 
 
 def _null_vectors(T, mult):
@@ -874,6 +905,9 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             s_off = complex(0.0, abs(s.imag) * (1 + 1e-9))
             M = prob.matrices([s_off])
             label, el, dof, order, shape, frac, fam = _label(model, s_off, at_pole, sh, asm, M["C_R"][0])
+        elif sh is not None and asm.bordered is not None:
+            Rs, ys = _numeric_null_vectors(prob, s, mult)
+            label, el, dof, order, shape, frac, fam = _label(model, s, Rs, sh, asm, CR, ys)
         elif sh is not None:
             label, el, dof, order, shape, frac, fam = _label(model, s, _null_vectors(T, mult), sh, asm, CR)
         else:

@@ -6,9 +6,16 @@ import numpy as np
 
 from ..errors import ChannelError
 from ..progress import Reporter
-from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+from .common import (
+    add_band_args,
+    add_model_args,
+    check_band,
+    load_model_arg,
+    output_directory,
+    safe_output_path,
+)
 
-__all__ = ["register", "cmd_report", "report_pairs"]
+__all__ = ["cmd_report", "register", "report_pairs"]
 
 
 def report_pairs(model, given=None):
