@@ -51,9 +51,9 @@ def test_families_follow_the_symmetry(light_modes):
         allowed = members[m.family]
         other = max(abs(v) for ch, v in m.shape.items() if ch.rpartition(".")[2] not in allowed
                     and ch.count(".") == 1)
-        # (the mode shapes are null vectors of T in double precision: 1.1e-3 of leakage measured at worst; the
+        # (before inverse iteration, the null vectors of T from the SVD leaked up to 3e-3 across families; the
         # responses keep the families apart to 1e-12, test_each_family_stays_in_its_family)
-        assert other < 3e-3, (m.label, other)
+        assert other < 1e-9, (m.label, other)
 
 
 def test_nominal_wire_mass_shifts_are_of_the_order_of_the_wire_mass(quad, light_modes):

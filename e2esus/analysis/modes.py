@@ -806,7 +806,16 @@ def _numeric_null_vectors(prob, s, mult):
                 Q[u, w] += float(sp.sympify(c).xreplace(sub))
         prob._joint_q = {key: Q}
     Rs, ys = [], []
-    for v in _null_vectors(M["T"][0], mult):
+    T = M["T"][0]
+    for v in _null_vectors(T, mult):
+        if mult == 1:
+            # inverse iteration on the (nearly) singular T sharpens the SVD's null vector
+            try:
+                for _ in range(2):
+                    x = np.linalg.solve(T, v)
+                    v = x / np.linalg.norm(x)
+            except np.linalg.LinAlgError:
+                pass
         Rs.append(Q @ v)
         ys.append(M["C_R"][0] @ v)
     return Rs, ys
