@@ -117,23 +117,32 @@ def cmd_report(args):
         path = safe_output_path(out, f"{model.name}_{src}_to_{o}", ".png")
         save_figure(bp.figure, path)
         written.append(path)
-        bp.figure.clf()
+        _close(bp.figure)
     shapes = [m for m in table if m.family or m.dof in ("x", "y", "z", "roll", "pitch", "yaw")]
     if shapes:
         path = safe_output_path(out, model.name, "_mode_shapes.png")
-        save_figure(_shape_overview(shapes), path)
+        overview = _shape_overview(shapes)
+        save_figure(overview, path)
+        _close(overview)
         written.append(path)
         for k, m in enumerate(shapes, 1):
             msp = mode_shape_plot(m)
             path = safe_output_path(out, f"{model.name}_mode{k:02d}", ".png")
             save_figure(msp.figure, path)
             written.append(path)
-            msp.figure.clf()
+            _close(msp.figure)
     if not args.quiet:
         print(text, end="")
         for p in written:
             print(p)
     return 0
+
+
+def _close(fig):
+    """Release a saved figure (pyplot keeps every figure it made until closed)."""
+    from ..plot import _pyplot
+
+    _pyplot().close(fig)
 
 
 def _shape_overview(modes):
