@@ -109,7 +109,7 @@ class Model:
 
     def __init__(self, elements, joints, parameters, symbols=None, outputs=None, name="model",
                  description="", source="<model>", gravity="g", constraints=(), drives=None, derived=None,
-                 ground_reference=None):
+                 ground_reference=None, control=None):
         self.name = name
         self.description = description
         self.source = str(source)
@@ -148,8 +148,16 @@ class Model:
         self._check_symbols()
         self.check_parameters(self.parameter_values)
         self._assembly = None
+        self._mech = None
+        #: the mechanical parameters' names, in the order of the parameter vector
+        self._mech_names = list(self.symbols)
+        self._loop_names = []
+        #: the model's sensors, actuators and loops (:class:`~e2esus.control.Control`), or ``None``
+        self.control = None
         if self.ground_reference is not None:
             self._add_ground_drives()
+        if control is not None:
+            self._set_control(control)
 
     #: the structure drives made by :meth:`_add_ground_drives` (units m for the first three, rad for the rest)
     GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
@@ -192,10 +200,7 @@ class Model:
         ``"mixed"`` for a combination of inputs of different units."""
         if name in self._drive_units:
             return self._drive_units[name]
-        asm = self.assembly
-        asm_units = dict(zip(asm.inputs, asm.input_units))
-        u = {asm_units[ch] for ch in self.drives[name]}
-        return u.pop() if len(u) == 1 else "mixed"
+        return self._mech_drive_unit(name, self.mechanical_assembly)
 
     def _drive_weight(self, w, params=None):
         """A drive weight as a float, expressions evaluated with the parameter values."""
@@ -245,13 +250,25 @@ class Model:
     # -- parameters -------------------------------------------------------
     @property
     def parameter_names(self):
-        """Names of the parameters, in the order of the numeric parameter vector."""
-        return list(self.symbols)
+        """Names of the parameters (the mechanical ones, then the loops'), in the order of the parameter vector."""
+        return list(self._mech_names) + list(self._loop_names)
 
     def parameter_vector(self, params=None):
-        """Numeric parameter vector (SI units), with optional overrides ``{name: value}``."""
+        """Numeric parameter vector (SI units), with optional overrides ``{name: value}``.
+
+        Its order is that of :attr:`Assembly.parameters`: the mechanical
+        parameters, the derived quantities and statics tensions, then the
+        loops' parameters (gains, root frequencies).
+        """
         vals = self._merged(params)
-        return np.array([vals[k] for k in self.symbols] + self._aux.values(vals), dtype=float)
+        return np.array([vals[k] for k in self._mech_names] + self._aux.values(vals)
+                        + [vals[k] for k in self._loop_names], dtype=float)
+
+    def _all_values(self, vals):
+        """``{Symbol: value}`` of every parameter, derived quantity, tension and loop parameter."""
+        sub = self._aux.all_values(vals)
+        sub.update({self.symbols[k]: float(vals[k]) for k in self._loop_names})
+        return sub
 
     def _merged(self, params):
         vals = dict(self.parameter_values)
@@ -307,13 +324,121 @@ class Model:
 
     # -- channels -----------------------------------------------------------
     @property
+    def mechanical_assembly(self):
+        """The :class:`~e2esus.assembly.Assembly` of the mechanics alone, without loops (built on first use)."""
+        if self._mech is None:
+            self._mech = assemble(self.elements, self.joints,
+                                  [self.symbols[k] for k in self._mech_names] + self._aux.symbols,
+                                  outputs=self._requested_outputs, source=self.source, s=S)
+            self._mech.check_symbols(self.source)
+        return self._mech
+
+    @property
     def assembly(self):
-        """The symbolic :class:`~e2esus.assembly.Assembly` (built on first use)."""
+        """The symbolic :class:`~e2esus.assembly.Assembly`: with the loops closed if the model has any (built on first use)."""
         if self._assembly is None:
-            self._assembly = assemble(self.elements, self.joints, list(self.symbols.values()) + self._aux.symbols,
-                                      outputs=self._requested_outputs, source=self.source, s=S)
-            self._assembly.check_symbols(self.source)
+            mech = self.mechanical_assembly
+            if self.control is None:
+                self._assembly = mech
+            else:
+                from .control import close_loops
+
+                drives = {k: (v, self._mech_drive_unit(k, mech)) for k, v in self.drives.items()}
+                asm = close_loops(mech, self.control, drives, self.source)
+                asm.check_symbols(self.source)
+                self._assembly = asm
         return self._assembly
+
+    # -- loops ---------------------------------------------------------------
+    def _set_control(self, control):
+        """Install ``control`` (sensors, actuators, loops): its parameters join the model's."""
+        for k in self._loop_names:
+            self.symbols.pop(k, None)
+            self.parameter_values.pop(k, None)
+        self.symbols = dict(self.symbols)
+        self.parameter_values = dict(self.parameter_values)
+        self.constraints = [c for c in self.constraints if not c[0].startswith("loops.")]
+        self._loop_names = []
+        for sym, v in control.parameters.items():
+            name = str(sym)
+            if name in self.symbols:
+                raise ModelError(self.source, "loops", f"loop parameter {name!r} is already a parameter of the model")
+            self.symbols[name] = sym
+            self.parameter_values[name] = float(v)
+            self._loop_names.append(name)
+            if sym.is_positive:
+                self.constraints.append((f"loops.{name}", f"loop parameter {name!r}", sym, ">0"))
+        self.control = control
+        self._assembly = None
+
+    def with_control(self, control):
+        """A model with other sensors, actuators or loops, sharing this one's mechanical assembly.
+
+        Parameters
+        ----------
+        control : Control or None
+            The new loops (``None``: the bare mechanics).
+
+        Returns
+        -------
+        Model
+            The mechanical part (elements, statics, mechanical assembly and
+            its numeric forms) is not rebuilt; only the loop rows are added
+            (and compiled evaluators of the new closed loop built on use).
+        """
+        new = object.__new__(Model)
+        new.__dict__.update(self.__dict__)
+        new.symbols = dict(self.symbols)
+        new.parameter_values = dict(self.parameter_values)
+        new.constraints = list(self.constraints)
+        new._assembly = None
+        _ = self.mechanical_assembly
+        new._mech = self._mech
+        if control is None:
+            for k in self._loop_names:
+                new.symbols.pop(k, None)
+                new.parameter_values.pop(k, None)
+            new.constraints = [c for c in new.constraints if not c[0].startswith("loops.")]
+            new._loop_names, new.control = [], None
+        else:
+            new._set_control(control)
+        return new
+
+    @property
+    def plant(self):
+        """The model without its loops (the open-loop mechanics), sharing the mechanical assembly."""
+        return self if self.control is None else self.with_control(None)
+
+    def _mech_drive_unit(self, name, mech):
+        if name in self._drive_units:
+            return self._drive_units[name]
+        units = dict(zip(mech.inputs, mech.input_units))
+        u = {units[ch] for ch in self.drives[name]}
+        return u.pop() if len(u) == 1 else "mixed"
+
+    def open_loop_params(self, loops=True, params=None):
+        """Parameter overrides that open loops: their gains set to zero.
+
+        Parameters
+        ----------
+        loops : bool, str or list of str
+            ``True``: every loop; a name or names: those loops only.
+        params : dict, optional
+            Other overrides to keep.
+
+        Returns
+        -------
+        dict
+        """
+        out = dict(params or {})
+        if not loops:
+            return out
+        if self.control is None:
+            raise ModelError(self.source, "loops", "the model has no loops to open")
+        names = None if loops is True else ([loops] if isinstance(loops, str) else list(loops))
+        for g in self.control.gain_names(names):
+            out[g] = 0.0
+        return out
 
     @property
     def inputs(self):
@@ -373,7 +498,7 @@ class Model:
         """
         oi = self._index(output, "output")[0]
         ii = self._index(input, "input")[0]
-        values = None if symbolic else self._aux.all_values(self._merged(params))
+        values = None if symbolic else self._all_values(self._merged(params))
         return closed_form(self.assembly, oi, ii, values=values, simplify=simplify)
 
     # -- numeric responses ------------------------------------------------------
@@ -533,7 +658,7 @@ class Model:
         masses their mass; rigid bodies their moments of inertia and the
         restoring-torque matrix ``D`` (N m/rad).
         """
-        sub = self._aux.all_values(self._merged(params))
+        sub = self._all_values(self._merged(params))
 
         def num(e):
             return float(sp.sympify(e).xreplace(sub))

@@ -24,8 +24,9 @@ from .errors import ModelError, ParameterError
 
 __all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
 
-_TOP_KEYS = {"model", "parameters", "derived", "elements", "drives"}
-_MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity", "ground_reference", "mode_families", "report"}
+_TOP_KEYS = {"model", "parameters", "derived", "elements", "drives", "sensors", "actuators", "loops"}
+_MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity", "ground_reference", "mode_families", "report",
+               "extends"}
 
 
 def _read(path):
@@ -163,6 +164,9 @@ def build_from_dict(data, source="<model>", params=None):
     for k in model:
         if k not in _MODEL_KEYS:
             raise ModelError(path, f"model.{k}", f"unknown key (known: {', '.join(sorted(_MODEL_KEYS))})")
+    if "extends" in model:
+        raise ModelError(path, "model.extends", "is resolved when the file is loaded (load_model); "
+                         "build_from_dict takes the merged tables")
     values = _parameters(path, data)
     assumptions = _assumptions(data, values)
     symbols = {k: sp.Symbol(k, **assumptions.get(k, {"real": True})) for k in values}
@@ -264,9 +268,13 @@ def build_from_dict(data, source="<model>", params=None):
         stem = os.path.splitext(os.path.basename(str(path)))[0]
         name = "".join(c if c.isalnum() or c == "_" else "_" for c in stem) or "model"
         name = name if is_identifier(name) else f"m_{name}"
+    from .control import control_from_tables
+
+    control = control_from_tables(data, ctx, set(values) | set(derived or {}))
     m = Model(elements, joints, values, symbols=symbols, outputs=outputs, name=str(name),
               description=str(model.get("description", "")), source=path, gravity=gravity,
-              constraints=ctx.constraints, drives=drives, derived=derived, ground_reference=ground)
+              constraints=ctx.constraints, drives=drives, derived=derived, ground_reference=ground,
+              control=control)
     m.mode_families = {str(k): [str(d) for d in v] for k, v in (families or {}).items()}
     report = model.get("report", [])
     if not (isinstance(report, list) and all(isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p)
@@ -338,6 +346,54 @@ def resolve_model_path(path):
     return path
 
 
+def _extended(path, data, depth=0):
+    """``data`` merged onto the model it ``extends`` (``[model] extends = "NAME or path"``), recursively.
+
+    The base's tables are kept and the extension's entries added or
+    replaced: parameters, derived quantities, drives, sensors and
+    actuators by name; elements appended (an element of the same name
+    replaces the base's); ``connect`` appended; ``loops`` appended (same
+    name replaces); other ``[model]`` keys replaced.  A relative path is
+    read next to the extending file, else as a shipped model's name.
+    """
+    model = data.get("model", {}) if isinstance(data, dict) else {}
+    if not isinstance(model, dict) or "extends" not in model:
+        return data
+    base_name = model["extends"]
+    if not isinstance(base_name, str) or not base_name:
+        raise ModelError(path, "model.extends", f"must name a model file or a shipped model, got {base_name!r}")
+    if depth > 8:
+        raise ModelError(path, "model.extends", "extends more than 8 levels deep (a cycle?)")
+    near = os.path.join(os.path.dirname(os.path.abspath(path)), base_name)
+    base_path = near if os.path.isfile(near) else resolve_model_path(base_name)
+    if not os.path.isfile(base_path):
+        raise ModelError(path, "model.extends", f"no model file or shipped model {base_name!r}")
+    if os.path.abspath(base_path) == os.path.abspath(path):
+        raise ModelError(path, "model.extends", "a model cannot extend itself")
+    base = _extended(base_path, _read(base_path), depth + 1)
+    out = {k: (dict(v) if isinstance(v, dict) else list(v) if isinstance(v, list) else v) for k, v in base.items()}
+    for key, val in data.items():
+        if key == "model":
+            merged = dict(out.get("model", {}))
+            for mk, mv in val.items():
+                if mk == "extends":
+                    continue
+                if mk == "connect" and isinstance(mv, list):
+                    merged["connect"] = list(merged.get("connect", [])) + mv
+                else:
+                    merged[mk] = mv
+            out["model"] = merged
+        elif key in ("elements", "loops") and isinstance(val, list):
+            names = {e.get("name") for e in val if isinstance(e, dict)}
+            kept = [e for e in out.get(key, []) if not (isinstance(e, dict) and e.get("name") in names)]
+            out[key] = kept + val
+        elif isinstance(val, dict) and isinstance(out.get(key), dict):
+            out[key] = {**out[key], **val}
+        else:
+            out[key] = val
+    return out
+
+
 def load_model(path, params=None):
     """Load a model file, or a model shipped with the package by name.
 
@@ -366,7 +422,7 @@ def load_model(path, params=None):
     if "\x00" in os.fspath(path):
         raise ModelError(repr(os.fspath(path)), "file", "a file name cannot contain a NUL character")
     path = resolve_model_path(path)
-    data = _read(path)
+    data = _extended(path, _read(path))
     m = build_from_dict(data, source=path, params=params)
     _ = m.assembly  # validate the topology now (unconnected ports, channels)
     return m

@@ -280,7 +280,7 @@ class AuxParameters:
 
     def all_values(self, base_values):
         """``{Symbol: value}`` for the parameters, derived quantities and tensions."""
-        sub = {self.base[k]: float(v) for k, v in base_values.items()}
+        sub = {self.base[k]: float(v) for k, v in base_values.items() if k in self.base}
         sub.update(dict(zip(self.symbols, self.values(base_values))))
         return sub
 

@@ -125,6 +125,9 @@ class Mode:
     shape: dict = field(default_factory=dict)
     energy: dict = field(default_factory=dict)
     family: str = ""
+    #: of a closed-loop mode: the same mode's frequency (Hz) and Q with the loops open (``None`` otherwise)
+    open_frequency: float | None = None
+    open_q: float | None = None
 
     @property
     def damped(self) -> bool:
@@ -145,6 +148,9 @@ class Mode:
             "shape": {k: [v.real, v.imag] for k, v in self.shape.items()},
             "energy": self.energy,
             "family": self.family,
+            **({} if self.open_frequency is None else {
+                "open_loop_frequency_hz": self.open_frequency,
+                "open_loop_q": None if not math.isfinite(self.open_q) else self.open_q}),
         }
 
 
@@ -178,13 +184,20 @@ class ModeTable(list):
                            "modes": [m.as_dict() for m in self]}, indent=indent)
 
     def format(self):
-        """Plain-text table, one mode per line."""
+        """Plain-text table, one mode per line (closed-loop tables: open-loop f and Q as well)."""
         damped = any(m.damped for m in self)
-        head = f"{'#':>3}  {'f [Hz]':>16}" + (f"  {'Q':>10}" if damped else "") + "  mode"
-        lines = [head]
+        loops = any(m.open_frequency is not None for m in self)
+        head = f"{'#':>3}  {'f [Hz]':>16}" + (f"  {'Q':>10}" if damped else "")
+        if loops:
+            head = f"{'#':>3}  {'open f [Hz]':>14}  {'open Q':>10}  {'closed f [Hz]':>14}  {'closed Q':>10}"
+        lines = [head + "  mode"]
         for k, m in enumerate(self, 1):
             row = f"{k:>3}  {m.frequency:16.10g}"
-            if damped:
+            if loops:
+                of = f"{m.open_frequency:14.8g}" if m.open_frequency is not None else f"{'-':>14}"
+                oq = f"{m.open_q:10.4g}" if m.open_q is not None else f"{'-':>10}"
+                row = f"{k:>3}  {of}  {oq}  {m.frequency:14.8g}  {m.q:10.4g}"
+            elif damped:
                 row += f"  {m.q:10.4g}" if m.damped else f"  {'inf':>10}"
             lab = m.label + (f"  (x{m.multiplicity})" if m.multiplicity > 1 else "")
             lines.append(row + "  " + lab)
@@ -627,7 +640,11 @@ def _polish(prob, a, b, root):
 
 def _logD(prob, s):
     """``log D(s)`` with ``D = det T * prod (sinh z / z)^r`` (or ``cosh z``), complex."""
-    T = prob.T([s])[0]
+    if getattr(prob, "det_numeric", False):
+        # the numeric form (bordered: no poles at the bodies' own frequencies; loops as polynomial rows)
+        T = prob.ev_det.matrices(np.array([s], dtype=complex), prob.pvec)["T"][0]
+    else:
+        T = prob.T([s])[0]
     sign, logabs = np.linalg.slogdet(T)
     val = complex(logabs) + 1j * np.angle(sign)
     if prob.args:
@@ -826,6 +843,84 @@ def _null_vectors(T, mult):
     return [vh[-1 - j].conj() for j in range(mult)]
 
 
+def _follow(prob, p_from, p_to, s0, taken, steps_list=(1, 4, 16, 64)):
+    """Follow a root of ``D`` from parameters ``p_from`` to ``p_to`` (secant at every step).
+
+    Returns the root, or ``None`` if no step count converges to a root not in ``taken``.
+    """
+    # a repeated root (two equal filter poles) splits: its copies start a little apart
+    starts = [s0] + [s0 + d * abs(s0) for d in (0.01j, -0.01j, 0.01, -0.01, 0.03j, -0.03j)]
+    for start in starts:
+        for steps in steps_list:
+            s, ok = start, True
+            for alpha in np.linspace(0, 1, steps + 1)[1:]:
+                s, ok = _secant(prob.with_pvec(p_from + alpha * (p_to - p_from)), s)
+                if not ok or not np.isfinite(s):
+                    ok = False
+                    break
+            if ok and all(abs(s - r) > 1e-9 * abs(s) and abs(s - r.conjugate()) > 1e-9 * abs(s) for r in taken):
+                return complex(s)
+    return None
+
+
+def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
+    r"""Closed-loop poles: the undamped mechanical modes and the filters' poles, followed as loss and gain switch on.
+
+    The determinant of the closed-loop numeric form is
+    ``det T * prod_l D_l(s) * det(I - K P)`` (:mod:`e2esus.control`); with
+    the loop gains and the mechanical losses at zero its zeros are the
+    undamped modes of the plant (found by the count) and the roots of the
+    filters' denominators.  Each is followed by the complex secant on the
+    pole-free ``D(s)`` first while the mechanical losses switch on (the
+    open-loop modes, reported as ``open_frequency``/``open_q``), then while
+    the loop gains go from zero to their values.
+
+    Returns
+    -------
+    (list of (complex, int), dict)
+        The roots with their multiplicity, and ``{root: (open-loop root or
+        None, loop name or None)}``; a loop name marks a filter's pole.
+    """
+    plant = model.plant
+    params = dict(params or {})
+    mech_params = {k: v for k, v in params.items() if k in plant.symbols}
+    names = _damping_parameters(plant, damping)
+    gains = model.control.gain_names()
+    pvec = model.parameter_vector(params)
+    p_lossless = model.parameter_vector({**params, **{n: 0.0 for n in names}, **{g: 0.0 for g in gains}})
+    p_open = model.parameter_vector({**params, **{g: 0.0 for g in gains}})
+    prob0 = _Problem(plant, plant.parameter_vector({**mech_params, **{n: 0.0 for n in names}}))
+    if not _is_real(prob0, w_lo, w_hi):
+        raise ModelError(model.source, "modes.damping",
+                         "T(i omega) of the plant stays complex with the damping parameters set to zero; "
+                         "name them with damping=[...]")
+    seeds = [(1j * w, m, None) for w, m in _undamped(prob0, w_lo * 0.98, w_hi * 1.02, n_grid)]
+    sub = {sym: float(v) for sym, v in zip(model.assembly.parameters, pvec)}
+    for ln, lp in model.control.loops.items():
+        for r in lp.filter.pole_values(sub):
+            if r.imag >= 0 and w_lo * 0.98 <= abs(r) <= w_hi * 1.02:
+                # off the real axis a little, so that two real roots may meet and become a pair
+                seeds.append((complex(r.real, max(r.imag, 1e-6 * abs(r))), 1, ln))
+    prob.ranks = prob0.ranks
+    prob.det_numeric = True
+    roots, origin = [], {}
+    for s0, mult, loop in seeds:
+        s_open = s0 if loop is not None else _follow(prob, p_lossless, p_open, s0, [])
+        if s_open is None:
+            raise ModelError(model.source, "modes", f"open-loop search from the undamped mode at "
+                             f"{abs(s0) / (2 * math.pi):.6g} Hz did not converge")
+        s = _follow(prob, p_open, pvec, s_open, [r for r, _ in roots])
+        if s is None:
+            raise ModelError(model.source, "modes", f"closed-loop search from the open-loop mode at "
+                             f"{abs(s_open) / (2 * math.pi):.6g} Hz did not converge")
+        if s.imag < 0:
+            s = s.conjugate()
+        if w_lo <= abs(s) <= w_hi:
+            roots.append((s, mult))
+            origin[s] = (s_open if loop is None else None, loop)
+    return roots, origin
+
+
 def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes=True):
     """Resonances of ``model`` between ``fmin`` and ``fmax``.
 
@@ -866,7 +961,10 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
     w_lo, w_hi = 2 * math.pi * fmin, 2 * math.pi * fmax
     prob = _Problem(model, pvec)
     asm = model.assembly
-    if _is_real(prob, w_lo, w_hi):
+    origin = {}
+    if model.control is not None and model.control.loops:
+        roots, origin = _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid)
+    elif _is_real(prob, w_lo, w_hi):
         roots = [(1j * w, m) for w, m in _undamped(prob, w_lo, w_hi, n_grid)]
     else:
         names = _damping_parameters(model, damping)
@@ -921,6 +1019,15 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             label, el, dof, order, shape, frac, fam = _label(model, s, _null_vectors(T, mult), sh, asm, CR)
         else:
             label, el, dof, order, shape, frac, fam = "", "", "", None, {}, {}, ""
+        of, oq = None, None
+        if origin:
+            s_open, loop = origin.get(complex(s), (None, None))
+            if s_open is not None:
+                of = abs(s_open) / (2 * math.pi)
+                oq = abs(s_open) / (-2 * s_open.real) if s_open.real < 0 else math.inf
+            if loop is not None:
+                label, el, dof, order = f"filter pole of loop {loop}", loop, "filter", None
         table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
-                          order=order, multiplicity=mult, shape=shape, energy=frac, family=fam))
+                          order=order, multiplicity=mult, shape=shape, energy=frac, family=fam,
+                          open_frequency=of, open_q=oq))
     return ModeTable(table, fmin, fmax, model.name)
