@@ -89,10 +89,14 @@ class Sensor:
         ``{channel: weight}``; a channel is an output (``"top.x"``), an input
         (``"top.x"`` of a displacement source) or a drive (``"ground_x"``).
         Weights are numbers or sympy expressions of the parameters.
+    unit : str, optional
+        The signal's unit (``"m"`` or ``"rad"``); needed only when the
+        terms' channels have different units (a rotation times a lever arm).
     """
 
     name: str
     terms: dict
+    unit: str | None = None
 
 
 @dataclass(frozen=True)
@@ -414,8 +418,14 @@ class Control:
                 else:
                     raise ChannelError(source, f"sensors.{sn}.{ch}",
                                        "not an output channel, displacement input or drive of the model")
+            if sen.unit is not None:
+                if sen.unit not in ("m", "rad"):
+                    raise ModelError(source, f"sensors.{sn}.unit", f"must be \"m\" or \"rad\", got {sen.unit!r}")
+                s_units[sn] = sen.unit
+                continue
             if len(units) > 1:
-                raise ModelError(source, f"sensors.{sn}", f"mixes units {', '.join(sorted(units))}")
+                raise ModelError(source, f"sensors.{sn}", f"mixes channels in {', '.join(sorted(units))} "
+                                 "(weights with lever arms): say which unit the signal has, unit = \"m\"")
             s_units[sn] = units.pop()
         for an, act in self.actuators.items():
             if not act.terms:
@@ -471,8 +481,12 @@ def control_from_tables(data, ctx, reserved):
                 raise ModelError(path, f"{kind}.{nm}", f"names must be identifiers, got {nm!r}")
             if not isinstance(terms, dict) or not terms:
                 raise ModelError(path, f"{kind}.{nm}", f"must be a table of channel = weight, got {terms!r}")
-            out[nm] = cls(nm, {str(ch): ctx.expr(f"{kind}.{nm}.{ch}", w, f"weight of {ch!r} in {kind[:-1]} {nm!r}",
-                                                  rel=None) for ch, w in terms.items()})
+            unit = terms.get("unit") if kind == "sensors" else None
+            if unit is not None and not isinstance(unit, str):
+                raise ModelError(path, f"{kind}.{nm}.unit", f"must be \"m\" or \"rad\", got {unit!r}")
+            weights = {str(ch): ctx.expr(f"{kind}.{nm}.{ch}", w, f"weight of {ch!r} in {kind[:-1]} {nm!r}", rel=None)
+                       for ch, w in terms.items() if not (kind == "sensors" and ch == "unit")}
+            out[nm] = cls(nm, weights, unit) if kind == "sensors" else cls(nm, weights)
         return out
 
     sensors = combos("sensors", Sensor)

@@ -23,7 +23,9 @@ __all__ = [
     "StructurePlot",
     "bode_phase",
     "bode_plot",
+    "closed_open_plot",
     "error_plot",
+    "loop_gain_plot",
     "mark_modes",
     "rounding_zeros",
     "save_figure",
@@ -887,3 +889,94 @@ def mode_shape_plot(mode, bodies=None, ax=None, title=None):
     fig.suptitle(title or f"{mode.frequency:.5g} Hz: {mode.label}", fontsize="medium")
     fig.tight_layout()
     return ModeShapePlot(fig, list(ax), list(bodies))
+
+
+class LoopGainPlot:
+    """What :func:`loop_gain_plot` drew: the figure and its ``(magnitude, phase)`` axes."""
+
+    def __init__(self, figure, axes):
+        self.figure, self.axes = figure, axes
+
+
+def loop_gain_plot(reports, title=None):
+    """Open-loop Bode plot of loops with their unity-gain frequencies and margins marked.
+
+    Parameters
+    ----------
+    reports : list of LoopReport
+        From :func:`e2esus.analysis.loops.loop_reports` (nothing is recomputed).
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    LoopGainPlot
+        Magnitude ``|G|`` (dimensionless, log) and phase of ``G = -K P``
+        (degrees, wrapped to (-180, 180]) against frequency (Hz); a dot at
+        every unity-gain frequency, its phase margin in the legend, a cross
+        at every phase crossover with its gain margin.
+    """
+    plt = _pyplot()
+    fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5), height_ratios=[3, 2])
+    for k, r in enumerate(reports):
+        color = f"C{k % 10}"
+        pm = ", ".join(f"{p:.0f}°" for p in r.phase_margins) or "none"
+        gm = ", ".join(f"{g:.1f} dB" for g in r.gain_margins) or "none"
+        am.loglog(r.f, np.abs(r.G), color=color, label=f"{r.name}: PM {pm}; GM {gm}")
+        ph = np.degrees(np.angle(r.G))
+        ap.semilogx(*_break_wraps(r.f, ph), color=color)
+        for u in r.ugf:
+            am.plot([u], [1.0], "o", color=color, ms=5)
+            i = min(int(np.searchsorted(r.f, u)), len(r.f) - 1)
+            ap.plot([u], [ph[i]], "o", color=color, ms=5)
+        for x in r.phase_crossovers:
+            i = min(int(np.searchsorted(r.f, x)), len(r.f) - 1)
+            am.plot([x], [abs(r.G[i])], "x", color=color, ms=7)
+            ap.plot([x], [180.0], "x", color=color, ms=7)
+    am.axhline(1.0, color="0.4", lw=0.8, ls="--")
+    for y in (-180, 180):
+        ap.axhline(y, color="0.4", lw=0.8, ls="--")
+    am.set_ylabel("|G| = |K P|")
+    ap.set_ylabel("phase of G [deg]")
+    ap.set_xlabel("frequency [Hz]")
+    ap.set_ylim(-185, 185)
+    ap.set_yticks(range(-180, 181, 90))
+    for a in (am, ap):
+        a.grid(True, which="both", alpha=0.3)
+    am.legend(fontsize="x-small", loc="best")
+    am.set_title(title or "open-loop gains (dots: unity gain; crosses: phase crossover)")
+    fig.tight_layout()
+    return LoopGainPlot(fig, (am, ap))
+
+
+def closed_open_plot(closed, opened, pairs=None, title=None):
+    """Closed-loop and open-loop responses overlaid (magnitude and phase).
+
+    Parameters
+    ----------
+    closed, opened : FrequencyResponse
+        The same channels and frequencies, with the loops closed and open.
+    pairs : list of (str, str), optional
+        ``(output, input)`` pairs (default all).
+    title : str, optional
+
+    Returns
+    -------
+    BodePlot
+        Solid lines closed loop, dashed open loop; one axes pair per unit.
+    """
+    bp = bode_plot(closed, pairs=pairs, title=title, label_fmt="{output} / {input} (closed)", zero_floor=None)
+    pairs = [tuple(p) for p in (pairs or list(opened.pairs()))]
+    groups = {}
+    for p in pairs:
+        groups.setdefault(opened.unit(*p), []).append(p)
+    for unit, ps in groups.items():
+        if unit not in bp.groups:
+            continue
+        am, ap = bp.groups[unit]
+        for k, (o, i) in enumerate(ps):
+            h = opened.H[:, opened.outputs.index(o), opened.inputs.index(i)]
+            am.loglog(opened.f, np.abs(h), ls="--", color=f"C{k % 10}", alpha=0.7, label=f"{o} / {i} (open)")
+            ap.semilogx(*_break_wraps(opened.f, np.degrees(np.angle(h))), ls="--", color=f"C{k % 10}", alpha=0.7)
+        am.legend(fontsize="x-small")
+    return bp

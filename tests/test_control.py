@@ -237,3 +237,45 @@ def test_control_from_python(model):
     b = model.frequency_response(F, ["mass2.x"], ["top.x"], backend="numpy")
     assert np.max(np.abs(a - b) / np.abs(b)) < 1e-13
     assert sp.Symbol("v_gain", real=True) in m2.assembly.parameters
+
+
+def test_margins_against_python_control():
+    from e2esus.analysis.loops import margins
+
+    L = ct.tf([40.0], [1.0, 6.0, 11.0, 6.0]) * ct.tf([1.0, 0.5], [1.0, 0.0])
+    gm, pm, _, wpc, wgc, _ = ct.stability_margins(L, returnall=False)
+
+    def fun(f):
+        return np.squeeze(L(2j * np.pi * np.asarray(f)))
+
+    m = margins(fun, np.geomspace(1e-3, 100, 400))
+    assert len(m["ugf"]) == 1 and abs(m["ugf"][0] - wgc / (2 * np.pi)) < 1e-9 * m["ugf"][0]
+    assert abs(m["phase_margins"][0] - pm) < 1e-7
+    assert len(m["phase_crossovers"]) == 1 and abs(m["phase_crossovers"][0] - wpc / (2 * np.pi)) < 1e-9
+    assert abs(m["gain_margins"][0] - 20 * np.log10(gm)) < 1e-7
+
+
+def test_loop_gain_and_return_difference_against_mpmath(model):
+    from e2esus.analysis.loops import loop_reports, open_loop_gain, return_difference
+
+    f = np.array([0.2, 0.5, 1.0, 3.0, 30.0])
+    G = open_loop_gain(model, "damp", f, backend="numpy")
+    D = return_difference(model, f, backend="numpy")
+    with mpmath.workdps(30):
+        for k, fk in enumerate(f):
+            s = mpmath.mpc(0, 2 * mpmath.pi * fk)
+            ref = complex(-K_ref(s) * dpref.plant(s, V)[0, 1])
+            assert abs(G[k] - ref) < 1e-10 * abs(ref)
+            assert abs(D[k] - (1 + ref)) < 1e-10 * abs(1 + ref)
+    rep = loop_reports(model, 0.05, 100, 800)[0]
+    assert len(rep.ugf) == 4                      # twice around each pendulum resonance
+    for u in rep.ugf:
+        assert abs(abs(open_loop_gain(model, "damp", [u], backend="numpy")[0]) - 1) < 1e-9
+    assert all(0 < p <= 180 for p in rep.phase_margins)
+    # one phase crossover, near the two 30 Hz poles: G real and negative there in the mpmath model
+    assert len(rep.phase_crossovers) == 1 and abs(rep.phase_crossovers[0] - 30.0) < 0.1
+    with mpmath.workdps(30):
+        s = mpmath.mpc(0, 2 * mpmath.pi * rep.phase_crossovers[0])
+        ref = complex(-K_ref(s) * dpref.plant(s, V)[0, 1])
+    assert ref.real < 0 and abs(ref.imag) < 1e-9 * abs(ref)
+    assert abs(rep.gain_margins[0] + 20 * np.log10(abs(ref))) < 1e-8

@@ -646,6 +646,9 @@ def _logD(prob, s):
     else:
         T = prob.T([s])[0]
     sign, logabs = np.linalg.slogdet(T)
+    if logabs == -np.inf and getattr(prob, "deflate", ()):
+        # exactly on a root of a divided-out denominator (its loop's rows vanish): 0/0, evaluated beside it
+        return _logD(prob, s * (1 + 1e-10))
     val = complex(logabs) + 1j * np.angle(sign)
     if prob.args:
         z = prob.z([s])[:, 0]
@@ -654,6 +657,9 @@ def _logD(prob, s):
                 continue
             f = np.sinh(zk) / zk if kind == "sinh" else np.cosh(zk)
             val += r * np.log(f)
+    for coeffs in getattr(prob, "deflate", ()):
+        # an open loop's denominator is an exact factor of det T: divided out (its roots stay put)
+        val -= np.log(complex(np.polyval(coeffs, s)))
     return val
 
 
@@ -843,23 +849,66 @@ def _null_vectors(T, mult):
     return [vh[-1 - j].conj() for j in range(mult)]
 
 
-def _follow(prob, p_from, p_to, s0, taken, steps_list=(1, 4, 16, 64)):
-    """Follow a root of ``D`` from parameters ``p_from`` to ``p_to`` (secant at every step).
+def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
+    """Follow a root of ``D`` from parameters ``p_from`` to ``p_to``: predictor-corrector continuation.
 
-    Returns the root, or ``None`` if no step count converges to a root not in ``taken``.
+    The parameters move along the straight line in adaptive steps; each
+    step predicts the root by linear extrapolation of the last two and
+    corrects it with the complex secant.  A step is accepted only if the
+    corrected root lies within ``max_move * |s|`` of the prediction (so the
+    path cannot jump to a neighbouring root), otherwise it is halved.
+
+    Returns the root, or ``None`` if the step falls below ``h_min`` or the
+    end point is a root already in ``taken``.
     """
+    def distinct(s):
+        return all(abs(s - r) > 1e-9 * abs(s) and abs(s - r.conjugate()) > 1e-9 * abs(s) for r in taken)
+
     # a repeated root (two equal filter poles) splits: its copies start a little apart
-    starts = [s0] + [s0 + d * abs(s0) for d in (0.01j, -0.01j, 0.01, -0.01, 0.03j, -0.03j)]
+    starts = [s0] + [s0 + d * abs(s0) for d in (0.01j, -0.01j, 0.01, -0.01)]
     for start in starts:
-        for steps in steps_list:
-            s, ok = start, True
-            for alpha in np.linspace(0, 1, steps + 1)[1:]:
-                s, ok = _secant(prob.with_pvec(p_from + alpha * (p_to - p_from)), s)
-                if not ok or not np.isfinite(s):
-                    ok = False
+        s, ok = _secant(prob.with_pvec(p_from), start)
+        if not ok:
+            continue
+        # the first prediction is the start itself: from a multiple root, the side it was pushed to
+        alpha, h, prev, first = 0.0, 0.25, None, complex(start)
+        while alpha < 1.0:
+            h = min(h, 1.0 - alpha)
+            pred = (first if prev is None else s + (s - prev[1]) * h / prev[0])
+            a_new = alpha + h if alpha + h < 1.0 - 1e-12 else 1.0
+            s_new, ok = _secant(prob.with_pvec(p_from + a_new * (p_to - p_from)), pred)
+            if ok and np.isfinite(s_new) and abs(s_new - pred) <= max_move * abs(pred):
+                # reversible: from the new root the secant at the old parameters returns to the old root
+                # (a step that jumped to a neighbouring root's path would return to that path instead)
+                back, ok = _secant(prob.with_pvec(p_from + alpha * (p_to - p_from)), s_new)
+                ok = ok and abs(back - s) <= 0.1 * abs(s_new - s) + 1e-9 * abs(s)
+            else:
+                ok = False
+            if ok:
+                prev = (a_new - alpha, s)
+                s, alpha = complex(s_new), a_new
+                h *= 2.0
+            else:
+                h *= 0.5
+                if h < h_min:
                     break
-            if ok and all(abs(s - r) > 1e-9 * abs(s) and abs(s - r.conjugate()) > 1e-9 * abs(s) for r in taken):
-                return complex(s)
+        if alpha >= 1.0 and distinct(s):
+            return complex(s)
+        if alpha < 1.0 and abs(s.imag) < 0.3 * abs(s) and depth < 3:
+            # stuck where a pair meets on the real axis (the mode becomes overdamped): a little further
+            # on, the pair is two real roots; follow each (a real root stays real) and keep a new one
+            p_mid = p_from + min(1.0, alpha + 0.02) * (p_to - p_from)
+            reals = []
+            for d in (0.0, 0.02, -0.02, 0.05, -0.05, 0.1, -0.1, 0.2, -0.2):
+                r, ok = _secant(prob.with_pvec(p_mid), complex(s.real * (1 + d), 0.0))
+                if ok and np.isfinite(r) and abs(r.imag) <= 1e-9 * abs(r) and abs(r - s) < 0.5 * abs(s) \
+                        and all(abs(r - q) > 1e-7 * abs(r) for q in reals):
+                    reals.append(complex(r.real, 0.0))
+            for r in reals:
+                end = _follow(prob, p_mid, p_to, r, taken, max_move, h_min, depth + 1)
+                if end is not None:
+                    return end
+            return None
     return None
 
 
@@ -889,35 +938,80 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     pvec = model.parameter_vector(params)
     p_lossless = model.parameter_vector({**params, **{n: 0.0 for n in names}, **{g: 0.0 for g in gains}})
     p_open = model.parameter_vector({**params, **{g: 0.0 for g in gains}})
-    prob0 = _Problem(plant, plant.parameter_vector({**mech_params, **{n: 0.0 for n in names}}))
-    if not _is_real(prob0, w_lo, w_hi):
-        raise ModelError(model.source, "modes.damping",
-                         "T(i omega) of the plant stays complex with the damping parameters set to zero; "
-                         "name them with damping=[...]")
-    seeds = [(1j * w, m, None) for w, m in _undamped(prob0, w_lo * 0.98, w_hi * 1.02, n_grid)]
+    p_plant = plant.parameter_vector({**mech_params, **{n: 0.0 for n in names}})
+
+    def plant_modes():
+        prob0 = _Problem(plant, p_plant)
+        if not _is_real(prob0, w_lo, w_hi):
+            raise ModelError(model.source, "modes.damping",
+                             "T(i omega) of the plant stays complex with the damping parameters set to zero; "
+                             "name them with damping=[...]")
+        return _undamped(prob0, w_lo * 0.98, w_hi * 1.02, n_grid), prob0.ranks
+
+    # the plant's undamped modes do not depend on the loops: kept on its assembly (a gain scan finds them once)
+    key = ("modes:plant-undamped", tuple(float(x) for x in p_plant), w_lo, w_hi, n_grid)
+    undamped, ranks = plant.assembly.cached(key, plant_modes)
+    seeds = [(1j * w, m, None) for w, m in undamped]
     sub = {sym: float(v) for sym, v in zip(model.assembly.parameters, pvec)}
     for ln, lp in model.control.loops.items():
         for r in lp.filter.pole_values(sub):
             if r.imag >= 0 and w_lo * 0.98 <= abs(r) <= w_hi * 1.02:
                 # off the real axis a little, so that two real roots may meet and become a pair
                 seeds.append((complex(r.real, max(r.imag, 1e-6 * abs(r))), 1, ln))
-    prob.ranks = prob0.ranks
+    prob.ranks = ranks
     prob.det_numeric = True
     roots, origin = [], {}
+    from .. import assembly
+
+    order = list(model.control.loops)
+    pnames = [str(x) for x in model.assembly.parameters]
+    gidx = [pnames.index(g) for g in gains]
+    dens = [[complex(c) for c in sp.Poly(model.control.loops[ln].filter.den.xreplace(
+        {k: sp.Float(v) for k, v in sub.items()}), assembly.S).all_coeffs()] for ln in order]
+
+    def filter_path(i, s, taken):
+        """Loop ``i``'s filter pole: the loops switched on one after the other from loop ``i``; the
+        denominators of the loops still open divided out, so that equal filters in several loops
+        (a root of multiplicity several at zero gain) do not mix."""
+        p_cur = p_open.copy()
+        for j in range(i):
+            p_cur[gidx[j]] = pvec[gidx[j]]
+        for j in range(i, len(order)):
+            p_next = p_cur.copy()
+            p_next[gidx[j]] = pvec[gidx[j]]
+            stage = prob.with_pvec(p_cur)
+            stage.deflate = [dens[k] for k in range(j + 1, len(order))]
+            s = _follow(stage, p_cur, p_next, s, taken)
+            if s is None:
+                return None
+            p_cur = p_next
+        return s
+
     for s0, mult, loop in seeds:
         s_open = s0 if loop is not None else _follow(prob, p_lossless, p_open, s0, [])
         if s_open is None:
             raise ModelError(model.source, "modes", f"open-loop search from the undamped mode at "
                              f"{abs(s0) / (2 * math.pi):.6g} Hz did not converge")
-        s = _follow(prob, p_open, pvec, s_open, [r for r, _ in roots])
+        taken = [r for r, _ in roots]
+        if loop is not None:
+            s = filter_path(order.index(loop), s_open, taken)
+        else:
+            s = _follow(prob, p_open, pvec, s_open, taken)
         if s is None:
             raise ModelError(model.source, "modes", f"closed-loop search from the open-loop mode at "
                              f"{abs(s_open) / (2 * math.pi):.6g} Hz did not converge")
         if s.imag < 0:
             s = s.conjugate()
-        if w_lo <= abs(s) <= w_hi:
-            roots.append((s, mult))
-            origin[s] = (s_open if loop is None else None, loop)
+        found = [s]
+        if loop is None and abs(s.imag) <= 1e-9 * abs(s) and abs(s_open.imag) > 1e-9 * abs(s_open):
+            # an overdamped mode: the pair became two real roots; the conjugate's path ends at the other
+            other = _follow(prob, p_open, pvec, s_open.conjugate(), [r for r, _ in roots] + [s])
+            if other is not None and abs(other.imag) <= 1e-9 * abs(other):
+                found.append(complex(other.real, 0.0))
+        for s in found:
+            if w_lo <= abs(s) <= w_hi:
+                roots.append((s, mult))
+                origin[s] = (s_open if loop is None else None, loop)
     return roots, origin
 
 

@@ -36,11 +36,34 @@ def cmd_modes(args):
     model = load_model_arg(args)
     with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
         table = model.modes(args.fmin, args.fmax, damping=args.damping)
+    reports = None
+    if model.control is not None and model.control.loops:
+        from ..analysis.loops import loop_reports
+
+        with rep.status("stability margins of the loops"):
+            reports = loop_reports(model, fmin=min(args.fmin, 0.01), fmax=max(args.fmax, 100.0))
     if args.json:
-        print(table.to_json())
+        if reports is None:
+            print(table.to_json())
+        else:
+            import json
+
+            data = json.loads(table.to_json())
+            data["loops"] = [r.as_dict() for r in reports]
+            print(json.dumps(data, indent=2))
     else:
-        print(f"{model.name}: {len(table)} resonance(s) in {args.fmin:g}-{args.fmax:g} Hz")
+        print(f"{model.name}: {len(table)} resonance(s) in {args.fmin:g}-{args.fmax:g} Hz"
+              + (" (closed loop; open-loop f and Q beside)" if reports is not None else ""))
         print(table.format())
+        if reports is not None:
+            from ..analysis.loops import stability
+            from .loops import margins_text
+
+            ok, bad = stability(table)
+            print("\nstability margins (each loop, the others open):")
+            print(margins_text(reports))
+            print("closed loop stable in the band" if ok else
+                  "UNSTABLE: " + ", ".join(f"{m.frequency:.6g} Hz ({m.label})" for m in bad))
     return 0
 
 

@@ -1,0 +1,311 @@
+r"""Loop analysis: open-loop gains, unity-gain frequencies, stability margins, the multi-loop return difference.
+
+Conventions (:mod:`e2esus.control`): a loop feeds ``u = K y``; the plant
+seen by loop ``l`` is ``P_l = y_{s(l)} / n_{a(l)}``, the response of its
+sensor to a force at its actuator (``sensor.S / actuator_noise.A``) with the
+loop itself open.  Its **open-loop gain** is
+
+.. math::  G_l(f) = -K_l(2\pi i f)\,P_l(2\pi i f) ,
+
+so that the closed loop's sensitivity is ``1/(1 + G_l)`` and the margins
+have their usual meaning: at a **unity-gain frequency** (``|G| = 1``) the
+**phase margin** is the angle between ``G`` and the critical point ``-1``,
+``180° - |arg G|`` with ``arg G`` in (-180°, 180°] (0 to 180°: a velocity
+damper on a resonance crosses unity gain twice with ``arg G`` near
+``±90°``, margins near 90°, whatever the sign convention of the phase); where
+``G`` is real and negative (phase crossover) the **gain margin** is
+``-20 log10 |G|`` dB.  The other loops are open (``others="open"``: each
+loop on the bare mechanics) or closed (``"closed"``: the gain a commissioner
+measures by injecting into one loop while the others run).
+
+The loops together are stable when every root of the **return
+difference** ``det(I + G)``, ``G = -K P`` over all loops, lies in the left
+half plane; with ``P`` the exact plant these are the closed-loop poles the
+mode finder follows (:func:`e2esus.analysis.modes.find_modes`), whose real
+parts :func:`stability` reports.  On the imaginary axis
+:func:`return_difference` gives the curve for a generalised Nyquist plot.
+
+Unity-gain and phase-crossover frequencies are bracketed on a log grid and
+refined with Brent's method on the exact responses (not interpolated).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ChannelError, ModelError
+
+__all__ = ["LoopReport", "filter_response", "plant_response", "open_loop_gain", "margins", "loop_reports",
+           "return_difference", "stability"]
+
+
+def _loop(model, name):
+    if model.control is None or not model.control.loops:
+        raise ModelError(model.source, "loops", "the model has no loops")
+    if name not in model.control.loops:
+        raise ChannelError(model.source, "loops", f"unknown loop {name!r} (known: {', '.join(model.control.loops)})")
+    return model.control.loops[name]
+
+
+def filter_response(model, loop, f, params=None):
+    """``K(2 pi i f)`` of a loop's filter with the model's parameter values.
+
+    Parameters
+    ----------
+    model : Model
+    loop : str
+        Loop name.
+    f : array_like
+        Frequencies, Hz.
+    params : dict, optional
+        Parameter overrides (SI; gains in the loop's units).
+
+    Returns
+    -------
+    ndarray
+        Complex, actuator unit per sensor unit (N/m, N m/rad ...).
+    """
+    import sympy as sp
+
+    from ..assembly import S
+
+    lp = _loop(model, loop)
+    vals = model._all_values(model._merged(params))
+    e = lp.filter.expr
+    syms = sorted(e.free_symbols - {S}, key=str)
+    fn = model.assembly.cached(("loops:filter", loop), lambda: sp.lambdify([S, *syms], e, modules="numpy"))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    return np.asarray(fn(2j * np.pi * f, *[vals[x] for x in syms]), dtype=complex) * np.ones(f.shape)
+
+
+def _open_params(model, loop, others, params):
+    if others not in ("open", "closed"):
+        raise ModelError(model.source, "loops", f"others must be 'open' or 'closed', got {others!r}")
+    return model.open_loop_params(True if others == "open" else [loop], params)
+
+
+def plant_response(model, loop, f, others="open", params=None, backend="compiled"):
+    """``P_l``: the response of loop ``loop``'s sensor to a force at its actuator, the loop open.
+
+    Returns
+    -------
+    ndarray
+        Complex, sensor unit per actuator unit (m/N, rad/(N m)).
+    """
+    lp = _loop(model, loop)
+    p = _open_params(model, loop, others, params)
+    H = model.frequency_response(f, [f"sensor.{lp.sensor}"], [f"actuator_noise.{lp.actuator}"], backend=backend,
+                                 params=p)
+    return H[:, 0, 0]
+
+
+def open_loop_gain(model, loop, f, others="open", params=None, backend="compiled"):
+    """Open-loop gain ``G = -K P`` of one loop at frequencies ``f`` (Hz), dimensionless.
+
+    Parameters
+    ----------
+    model : Model
+    loop : str
+        Loop name.
+    f : array_like
+        Frequencies, Hz.
+    others : {"open", "closed"}
+        The other loops open (the loop on the bare mechanics) or closed.
+    params : dict, optional
+        Parameter overrides.
+    backend : str
+        Backend of the plant responses.
+
+    Returns
+    -------
+    ndarray
+        Complex ``G(f)``.
+    """
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    return -filter_response(model, loop, f, params) * plant_response(model, loop, f, others, params, backend)
+
+
+@dataclass
+class LoopReport:
+    """Open-loop gain and margins of one loop.
+
+    Attributes
+    ----------
+    name : str
+        Loop name.
+    f : ndarray
+        Frequencies of :attr:`G`, Hz.
+    G : ndarray
+        Open-loop gain ``-K P`` (complex, dimensionless).
+    ugf : list of float
+        Unity-gain frequencies, Hz.
+    phase_margins : list of float
+        Phase margin at each unity-gain frequency, degrees.
+    phase_crossovers : list of float
+        Frequencies where ``G`` is real and negative, Hz.
+    gain_margins : list of float
+        ``-20 log10 |G|`` at each phase crossover, dB.
+    """
+
+    name: str
+    f: np.ndarray
+    G: np.ndarray
+    ugf: list = field(default_factory=list)
+    phase_margins: list = field(default_factory=list)
+    phase_crossovers: list = field(default_factory=list)
+    gain_margins: list = field(default_factory=list)
+
+    @property
+    def phase_margin(self):
+        """The smallest phase margin (degrees), ``inf`` without a unity-gain frequency."""
+        return min(self.phase_margins, default=math.inf)
+
+    @property
+    def gain_margin(self):
+        """The smallest gain margin (dB) over the phase crossovers with ``|G| < 1``... of all of them; ``inf`` if none."""
+        return min((abs(g) for g in self.gain_margins), default=math.inf)
+
+    def as_dict(self):
+        """JSON-ready summary (no curve)."""
+        def fin(v):
+            return None if not math.isfinite(v) else float(v)
+        return {"loop": self.name, "ugf_hz": self.ugf, "phase_margins_deg": self.phase_margins,
+                "phase_crossovers_hz": self.phase_crossovers, "gain_margins_db": self.gain_margins,
+                "phase_margin_deg": fin(self.phase_margin), "gain_margin_db": fin(self.gain_margin)}
+
+
+def margins(fun, f):
+    """Unity-gain frequencies, phase margins, phase crossovers and gain margins of a gain function.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(f) -> complex array``: the open-loop gain at frequencies ``f`` (Hz).
+    f : ndarray
+        Log grid (Hz) that brackets the crossings.
+
+    Returns
+    -------
+    dict
+        ``ugf``, ``phase_margins`` (deg), ``phase_crossovers``, ``gain_margins`` (dB), each a list,
+        and ``G`` (the gain on ``f``).
+    """
+    from scipy.optimize import brentq
+
+    f = np.asarray(f, dtype=float)
+    user = fun
+
+    def fun(x):
+        return np.atleast_1d(np.asarray(user(x), dtype=complex))
+
+    G = fun(f)
+    out = {"G": G, "ugf": [], "phase_margins": [], "phase_crossovers": [], "gain_margins": []}
+    lg = np.log(np.abs(G))
+
+    def mag(x):
+        return float(np.log(np.abs(fun(np.array([x]))[0])))
+
+    for i in np.nonzero(np.sign(lg[:-1]) * np.sign(lg[1:]) < 0)[0]:
+        x = brentq(mag, f[i], f[i + 1], xtol=1e-14 * f[i + 1], rtol=1e-13)
+        g = complex(fun(np.array([x]))[0])
+        out["ugf"].append(float(x))
+        out["phase_margins"].append(float(180.0 - abs(math.degrees(np.angle(g)))))
+    # phase crossovers: Im G changes sign with Re G < 0
+    im = G.imag
+
+    def imag(x):
+        return float(fun(np.array([x]))[0].imag)
+
+    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
+        if G[i].real >= 0 and G[i + 1].real >= 0:
+            continue
+        x = brentq(imag, f[i], f[i + 1], xtol=1e-14 * f[i + 1], rtol=1e-13)
+        g = complex(fun(np.array([x]))[0])
+        if g.real < 0:
+            out["phase_crossovers"].append(float(x))
+            out["gain_margins"].append(float(-20 * math.log10(abs(g))))
+    return out
+
+
+def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", params=None, backend="numpy"):
+    """:class:`LoopReport` of every loop of the model.
+
+    Parameters
+    ----------
+    model : Model
+    fmin, fmax : float
+        Band of the curves and of the crossing search, Hz.
+    points : int
+        Log-spaced points of the bracketing grid.
+    others, params
+        As for :func:`open_loop_gain`.
+    backend : str
+        Backend of the plant responses (default ``"numpy"``: nothing to
+        compile, and the crossings are refined point by point).
+
+    Returns
+    -------
+    list of LoopReport
+    """
+    if model.control is None or not model.control.loops:
+        raise ModelError(model.source, "loops", "the model has no loops")
+    f = np.geomspace(fmin, fmax, int(points))
+    out = []
+    for name in model.control.loops:
+        def fun(x, name=name):
+            return open_loop_gain(model, name, x, others, params, backend)
+        m = margins(fun, f)
+        out.append(LoopReport(name, f, m["G"], m["ugf"], m["phase_margins"], m["phase_crossovers"],
+                              m["gain_margins"]))
+    return out
+
+
+def return_difference(model, f, params=None, backend="compiled"):
+    """``det(I + G)`` of all loops together on the imaginary axis, ``G = -K P`` (loops x loops).
+
+    ``P[l, k]`` is the response of loop ``l``'s sensor to loop ``k``'s
+    output (a force at its actuator) with every loop open.
+
+    Returns
+    -------
+    ndarray
+        Complex, ``(len(f),)``; its curve for ``f`` from 0 to infinity is
+        the generalised Nyquist plot.
+    """
+    if model.control is None or not model.control.loops:
+        raise ModelError(model.source, "loops", "the model has no loops")
+    names = list(model.control.loops)
+    loops = [model.control.loops[n] for n in names]
+    sens = list(dict.fromkeys(f"sensor.{lp.sensor}" for lp in loops))
+    acts = list(dict.fromkeys(f"actuator_noise.{lp.actuator}" for lp in loops))
+    f = np.atleast_1d(np.asarray(f, dtype=float))
+    H = model.frequency_response(f, sens, acts, backend=backend, params=model.open_loop_params(True, params))
+    K = np.array([filter_response(model, n, f, params) for n in names])          # (loops, f)
+    P = np.empty((f.size, len(loops), len(loops)), dtype=complex)
+    for i, li in enumerate(loops):
+        for k, lk in enumerate(loops):
+            P[:, i, k] = H[:, sens.index(f"sensor.{li.sensor}"), acts.index(f"actuator_noise.{lk.actuator}")]
+    G = -K.T[:, :, None] * P
+    return np.linalg.det(np.eye(len(loops))[None] + G)
+
+
+def stability(table):
+    """Stability of the closed loop from a closed-loop mode table.
+
+    Parameters
+    ----------
+    table : ModeTable
+        Closed-loop modes (:meth:`Model.modes` of a model with loops).
+
+    Returns
+    -------
+    (bool, list)
+        ``True`` if every root has a negative real part (beyond rounding,
+        ``Re s < -1e-9 |s|`` counts as damped, ``|Re s| <= 1e-9 |s|`` as
+        undamped), and the modes that are not damped.
+    """
+    bad = [m for m in table if m.s.real > 1e-9 * abs(m.s)]
+    return (not bad), bad

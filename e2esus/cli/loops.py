@@ -1,0 +1,148 @@
+"""The ``e2esus loops`` subcommand: open-loop gains, margins, closed- and open-loop responses of a model's loops."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ..errors import ChannelError, ModelError
+from ..progress import Reporter
+from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+
+__all__ = ["cmd_loops", "register", "margins_text"]
+
+
+def margins_text(reports):
+    """The margins of every loop as a plain-text table (one line per loop).
+
+    Parameters
+    ----------
+    reports : list of LoopReport
+
+    Returns
+    -------
+    str
+    """
+    lines = [f"{'loop':<16} {'unity gain [Hz]':<24} {'phase margin [deg]':<22} {'gain margin [dB]':<22}"]
+    for r in reports:
+        ugf = ", ".join(f"{u:.4g}" for u in r.ugf) or "-"
+        pm = ", ".join(f"{p:.1f}" for p in r.phase_margins) or "-"
+        gm = ", ".join(f"{g:.1f} at {x:.3g} Hz" for g, x in zip(r.gain_margins, r.phase_crossovers)) or "-"
+        lines.append(f"{r.name:<16} {ugf:<24} {pm:<22} {gm:<22}")
+    return "\n".join(lines)
+
+
+def cmd_loops(args):
+    """Run ``e2esus loops``: margins table, open-loop gain plot, closed- vs open-loop responses.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments: ``out`` directory, band ``fmin``/``fmax`` (Hz),
+        ``points``, ``others`` (``open``/``closed``), ``pair``
+        (``INPUT:OUTPUT``, repeatable) and ``quiet``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.E2esusError
+        A model without loops, an invalid band or pair, an output file outside ``--out``.
+    """
+    from ..analysis.loops import loop_reports
+    from ..plot import closed_open_plot, loop_gain_plot, save_figure
+    from ..response import atomic_write
+
+    check_band(args.fmin, args.fmax, args.model)
+    if args.points < 10:
+        raise ChannelError(args.model, "--points", f"must be at least 10, got {args.points}")
+    rep = Reporter(quiet=args.quiet)
+    model = load_model_arg(args)
+    if model.control is None or not model.control.loops:
+        raise ModelError(model.source, "loops", "the model has no loops ([[loops]] tables)")
+    out = output_directory(args.out)
+    with rep.status(f"open-loop gains of {len(model.control.loops)} loop(s)"):
+        reports = loop_reports(model, args.fmin, args.fmax, args.points, others=args.others, backend=args.backend)
+    text = f"{model.name}: loops with the other loops {args.others}\n{margins_text(reports)}\n"
+    written = []
+    path = safe_output_path(out, model.name, "_loops.json")
+    atomic_write(path, lambda fh: fh.write(json.dumps({"model": model.name, "others": args.others,
+                                                       "loops": [r.as_dict() for r in reports]}, indent=2) + "\n"))
+    written.append(path)
+    path = safe_output_path(out, model.name, "_loop_gains.csv")
+    f = reports[0].f
+
+    def csv(fh):
+        cols = ["f_hz"] + [f"{r.name}_{part}" for r in reports for part in ("re", "im")]
+        fh.write(",".join(cols) + "\n")
+        for k in range(len(f)):
+            fh.write(",".join([repr(float(f[k]))] + [repr(float(v)) for r in reports
+                                                      for v in (r.G[k].real, r.G[k].imag)]) + "\n")
+
+    atomic_write(path, csv)
+    written.append(path)
+    lg = loop_gain_plot(reports, title=f"{model.name}: open-loop gains G = -K P (others {args.others})")
+    path = safe_output_path(out, model.name, "_loop_gains.png")
+    save_figure(lg.figure, path)
+    written.append(path)
+    _close(lg.figure)
+    pairs = []
+    for text_pair in args.pair or []:
+        src, sep, o = text_pair.partition(":")
+        if not sep or src not in model.inputs or o not in model.outputs:
+            raise ChannelError(model.source, "--pair", f"must be INPUT:OUTPUT of the model, got {text_pair!r}")
+        pairs.append((o, src))
+    if not pairs:
+        first = next(iter(model.control.loops.values()))
+        pairs = [(model.outputs[0], f"actuator_noise.{first.actuator}"),
+                 (f"sensor.{first.sensor}", f"actuator_noise.{first.actuator}")]
+    outs = list(dict.fromkeys(o for o, _ in pairs))
+    ins = list(dict.fromkeys(i for _, i in pairs))
+    fr = np.geomspace(args.fmin, args.fmax, args.points)
+    closed = model.sweep(fr, outs, ins, backend=args.backend)
+    opened = model.sweep(fr, outs, ins, backend=args.backend, params=model.open_loop_params())
+    bp = closed_open_plot(closed, opened, pairs=pairs, title=f"{model.name}: closed (solid) and open (dashed) loop")
+    path = safe_output_path(out, model.name, "_closed_vs_open.png")
+    save_figure(bp.figure, path)
+    written.append(path)
+    _close(bp.figure)
+    if not args.quiet:
+        print(text, end="")
+        for p in written:
+            print(p)
+    return 0
+
+
+def _close(fig):
+    from ..plot import _pyplot
+
+    _pyplot().close(fig)
+
+
+def register(subparsers):
+    """Add the ``loops`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    lp = subparsers.add_parser("loops", help="open-loop gains, unity-gain frequencies and margins of the loops; "
+                                             "closed- vs open-loop responses")
+    add_model_args(lp)
+    add_band_args(lp, fmin=0.01, fmax=100.0)
+    lp.add_argument("--out", required=True, help="output directory")
+    lp.add_argument("--points", type=int, default=2000, help="log-spaced points (default 2000)")
+    lp.add_argument("--others", choices=["open", "closed"], default="open",
+                    help="the other loops open (default) or closed while one loop's gain is measured")
+    lp.add_argument("--pair", action="append", metavar="INPUT:OUTPUT",
+                    help="a closed- vs open-loop response to draw (repeatable; default the first loop's "
+                         "actuator noise to the first output and to its sensor)")
+    lp.add_argument("--backend", default="numpy", choices=["compiled", "casadi", "numpy"],
+                    help="backend of the responses (default numpy: nothing to compile)")
+    lp.add_argument("--quiet", action="store_true", help="print nothing on success")
+    lp.set_defaults(func=cmd_loops)
