@@ -279,3 +279,54 @@ def test_loop_gain_and_return_difference_against_mpmath(model):
         ref = complex(-K_ref(s) * dpref.plant(s, V)[0, 1])
     assert ref.real < 0 and abs(ref.imag) < 1e-9 * abs(ref)
     assert abs(rep.gain_margins[0] + 20 * np.log10(abs(ref))) < 1e-8
+
+
+def test_closed_loop_statespace(model):
+    from e2esus.analysis.loops import closed_loop_statespace
+
+    outs, ins = ["mass2.x", "sensor.top_x"], ["top.x", "sensor_noise.top_x"]
+    ss, fit = closed_loop_statespace(model, 0.05, 50.0, outs, ins, tol=1e-6, points=600)
+    f = np.geomspace(0.05, 50.0, 97)
+    exact = model.frequency_response(f, outs, ins, backend="numpy")
+    got = np.moveaxis(np.asarray(ss(2j * np.pi * f)), -1, 0)
+    assert np.max(np.abs(got - exact) / np.abs(exact)) < 3e-6
+    # minimal: in the band, two states per pendulum mode and one per filter pole, at the mode finder's
+    # poles (the rest, above the band, stand for the violin modes' tail)
+    p = np.sort_complex(ss.poles())
+    inband = p[np.abs(p) < 2 * np.pi * 50.0]
+    assert len(inband) == 6 and ss.nstates <= 12
+    table = model.modes(0.05, 50.0)
+    for m in table:
+        # resonances are pinned by the fit to 1e-11 (measured 3e-12, 4e-11); the filter's real poles, broad
+        # features of Q = 1/2 that a 1e-6 response error hardly constrains, to 1e-4 (measured 5e-5, 1.1e-4)
+        tol = 1e-9 if m.dof != "filter" else 3e-4
+        assert np.min(np.abs(p - m.s)) < tol * abs(m.s), (m.label, m.s)
+
+
+def _cli(args, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "e2esus.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_cli_loops_and_modes(tmp_path):
+    import json
+
+    (tmp_path / "dp.toml").write_text(DAMPED)
+    r = _cli(["loops", "dp.toml", "--out", "out", "--fmin", "0.05", "--fmax", "100", "--points", "400"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((tmp_path / "out" / "dp_damped_loops.json").read_text())
+    assert data["loops"][0]["loop"] == "damp" and len(data["loops"][0]["ugf_hz"]) == 4
+    assert {"dp_damped_loop_gains.png", "dp_damped_closed_vs_open.png", "dp_damped_loop_gains.csv"} <= \
+        set(p.name for p in (tmp_path / "out").iterdir())
+    r = _cli(["modes", "dp.toml", "--fmax", "100", "--quiet"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "open Q" in r.stdout and "phase margin" in r.stdout and "closed loop stable" in r.stdout
+    # a model without loops, a bad pair: one line, exit 2, nothing written
+    r = _cli(["loops", "double_pendulum", "--out", "none"], tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "no loops" in r.stderr
+    r = _cli(["loops", "dp.toml", "--out", "bad", "--pair", "nothing:mass1.x", "--points", "50"], tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--pair" in r.stderr
+    assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").iterdir())

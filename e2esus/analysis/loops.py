@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import ChannelError, ModelError
 
 __all__ = ["LoopReport", "filter_response", "plant_response", "open_loop_gain", "margins", "loop_reports",
-           "return_difference", "stability"]
+           "return_difference", "stability", "closed_loop_statespace"]
 
 
 def _loop(model, name):
@@ -309,3 +309,43 @@ def stability(table):
     """
     bad = [m for m in table if m.s.real > 1e-9 * abs(m.s)]
     return (not bad), bad
+
+
+def closed_loop_statespace(model, fmin, fmax, outputs=None, inputs=None, tol=1e-6, points=1500, params=None,
+                           open_loop=False):
+    """The closed loop (or, with ``open_loop``, the plant) as a minimal :class:`control.StateSpace`.
+
+    The exact closed-loop responses are fitted with common poles and
+    realised minimally (:func:`e2esus.analysis.statespace.fit_statespace`;
+    two states per mode seen by the channels, one per real pole such as a
+    filter's), for time-domain simulation or further design in python-control.
+
+    Parameters
+    ----------
+    model : Model
+        A model with loops.
+    fmin, fmax : float
+        Band of the fit, Hz.
+    outputs, inputs : list of str, optional
+        Channels (default all); e.g. ``["tm.x", "sensor.top_x"]`` and
+        ``["susp_yp.x", "sensor_noise.top_x"]`` (inputs, not drives).
+    tol : float
+        Relative error allowed on every channel.
+    points : int
+        Log-spaced fit frequencies.
+    params : dict, optional
+        Parameter overrides (gains ...).
+    open_loop : bool
+        Fit the responses with every loop open instead.
+
+    Returns
+    -------
+    (control.StateSpace, StateSpaceFit)
+        The realisation (rad/s; ``.`` in channel names becomes ``_``) and the
+        fit with its measured error (:meth:`StateSpaceFit.summary`).
+    """
+    from .statespace import fit_statespace
+
+    p = model.open_loop_params(True, params) if open_loop else params
+    fit = fit_statespace(model, fmin, fmax, outputs=outputs, inputs=inputs, points=points, tol=tol, params=p)
+    return fit.statespace(), fit

@@ -64,6 +64,12 @@ def cmd_loops(args):
     model = load_model_arg(args)
     if model.control is None or not model.control.loops:
         raise ModelError(model.source, "loops", "the model has no loops ([[loops]] tables)")
+    pairs = []
+    for text_pair in args.pair or []:
+        src, sep, o = text_pair.partition(":")
+        if not sep or src not in model.inputs or o not in model.outputs:
+            raise ChannelError(model.source, "--pair", f"must be INPUT:OUTPUT of the model, got {text_pair!r}")
+        pairs.append((o, src))
     out = output_directory(args.out)
     with rep.status(f"open-loop gains of {len(model.control.loops)} loop(s)"):
         reports = loop_reports(model, args.fmin, args.fmax, args.points, others=args.others, backend=args.backend)
@@ -90,12 +96,6 @@ def cmd_loops(args):
     save_figure(lg.figure, path)
     written.append(path)
     _close(lg.figure)
-    pairs = []
-    for text_pair in args.pair or []:
-        src, sep, o = text_pair.partition(":")
-        if not sep or src not in model.inputs or o not in model.outputs:
-            raise ChannelError(model.source, "--pair", f"must be INPUT:OUTPUT of the model, got {text_pair!r}")
-        pairs.append((o, src))
     if not pairs:
         first = next(iter(model.control.loops.values()))
         pairs = [(model.outputs[0], f"actuator_noise.{first.actuator}"),
