@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import ChannelError, ModelError
 
 __all__ = ["LoopReport", "filter_response", "plant_response", "open_loop_gain", "margins", "loop_reports",
-           "return_difference", "stability", "closed_loop_statespace"]
+           "return_difference", "stability", "closed_loop_statespace", "margins_text"]
 
 
 def _loop(model, name):
@@ -349,3 +349,23 @@ def closed_loop_statespace(model, fmin, fmax, outputs=None, inputs=None, tol=1e-
     p = model.open_loop_params(True, params) if open_loop else params
     fit = fit_statespace(model, fmin, fmax, outputs=outputs, inputs=inputs, points=points, tol=tol, params=p)
     return fit.statespace(), fit
+
+
+def margins_text(reports):
+    """The margins of every loop as a plain-text table (one line per loop).
+
+    Parameters
+    ----------
+    reports : list of LoopReport
+
+    Returns
+    -------
+    str
+    """
+    lines = [f"{'loop':<16} {'unity gain [Hz]':<24} {'phase margin [deg]':<22} {'gain margin [dB]':<22}"]
+    for r in reports:
+        ugf = ", ".join(f"{u:.4g}" for u in r.ugf) or "-"
+        pm = ", ".join(f"{p:.1f}" for p in r.phase_margins) or "-"
+        gm = ", ".join(f"{g:.1f} at {x:.3g} Hz" for g, x in zip(r.gain_margins, r.phase_crossovers)) or "-"
+        lines.append(f"{r.name:<16} {ugf:<24} {pm:<22} {gm:<22}")
+    return "\n".join(lines)

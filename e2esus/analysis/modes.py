@@ -855,8 +855,12 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
     The parameters move along the straight line in adaptive steps; each
     step predicts the root by linear extrapolation of the last two and
     corrects it with the complex secant.  A step is accepted only if the
-    corrected root lies within ``max_move * |s|`` of the prediction (so the
-    path cannot jump to a neighbouring root), otherwise it is halved.
+    corrected root lies within ``max_move * |s|`` of the prediction and the
+    secant from it at the previous parameters returns to the previous root
+    (so the path cannot jump to a neighbouring root's), otherwise it is
+    halved.  Where a complex pair meets on the real axis (a mode becoming
+    overdamped) the step cannot pass; the path continues from the two real
+    roots just beyond.
 
     Returns the root, or ``None`` if the step falls below ``h_min`` or the
     end point is a root already in ``taken``.
@@ -864,9 +868,14 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
     def distinct(s):
         return all(abs(s - r) > 1e-9 * abs(s) and abs(s - r.conjugate()) > 1e-9 * abs(s) for r in taken)
 
-    # a repeated root (two equal filter poles) splits: its copies start a little apart
-    starts = [s0] + [s0 + d * abs(s0) for d in (0.01j, -0.01j, 0.01, -0.01)]
-    for start in starts:
+    ended_taken = False
+
+    # a repeated root (two equal filter poles) splits: its copies start a little apart (tried only when the
+    # path from the root itself ends at a root found already)
+    starts = [s0] + ([s0 + d * abs(s0) for d in (0.01j, -0.01j, 0.01, -0.01)] if depth == 0 else [])
+    for k, start in enumerate(starts):
+        if k == 1 and not ended_taken:
+            break
         s, ok = _secant(prob.with_pvec(p_from), start)
         if not ok:
             continue
@@ -894,6 +903,7 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
                     break
         if alpha >= 1.0 and distinct(s):
             return complex(s)
+        ended_taken = alpha >= 1.0
         if alpha < 1.0 and abs(s.imag) < 0.3 * abs(s) and depth < 3:
             # stuck where a pair meets on the real axis (the mode becomes overdamped): a little further
             # on, the pair is two real roots; follow each (a real root stays real) and keep a new one

@@ -10,27 +10,7 @@ from ..errors import ChannelError, ModelError
 from ..progress import Reporter
 from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
 
-__all__ = ["cmd_loops", "register", "margins_text"]
-
-
-def margins_text(reports):
-    """The margins of every loop as a plain-text table (one line per loop).
-
-    Parameters
-    ----------
-    reports : list of LoopReport
-
-    Returns
-    -------
-    str
-    """
-    lines = [f"{'loop':<16} {'unity gain [Hz]':<24} {'phase margin [deg]':<22} {'gain margin [dB]':<22}"]
-    for r in reports:
-        ugf = ", ".join(f"{u:.4g}" for u in r.ugf) or "-"
-        pm = ", ".join(f"{p:.1f}" for p in r.phase_margins) or "-"
-        gm = ", ".join(f"{g:.1f} at {x:.3g} Hz" for g, x in zip(r.gain_margins, r.phase_crossovers)) or "-"
-        lines.append(f"{r.name:<16} {ugf:<24} {pm:<22} {gm:<22}")
-    return "\n".join(lines)
+__all__ = ["cmd_loops", "register"]
 
 
 def cmd_loops(args):
@@ -53,7 +33,7 @@ def cmd_loops(args):
     e2esus.errors.E2esusError
         A model without loops, an invalid band or pair, an output file outside ``--out``.
     """
-    from ..analysis.loops import loop_reports
+    from ..analysis.loops import loop_reports, margins_text
     from ..plot import closed_open_plot, loop_gain_plot, save_figure
     from ..response import atomic_write
 

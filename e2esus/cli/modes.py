@@ -56,8 +56,7 @@ def cmd_modes(args):
               + (" (closed loop; open-loop f and Q beside)" if reports is not None else ""))
         print(table.format())
         if reports is not None:
-            from ..analysis.loops import stability
-            from .loops import margins_text
+            from ..analysis.loops import margins_text, stability
 
             ok, bad = stability(table)
             print("\nstability margins (each loop, the others open):")
