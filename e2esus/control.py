@@ -382,6 +382,23 @@ class Control:
         """A copy with ``actuator`` added or replaced."""
         return Control(dict(self.sensors), {**self.actuators, actuator.name: actuator}, dict(self.loops))
 
+    def structure_drives(self, outputs, inputs):
+        """The drives the sensors read (terms that are neither outputs nor inputs), in order of first use.
+
+        A sensor term naming a drive (``ground_x``) reads the structure's
+        motion itself: the closed loop gets an input ``structure.NAME`` that
+        feeds only the sensors, and the model's drive ``NAME`` moves it with
+        weight 1 together with its mechanical inputs.  (The structure's
+        rotation about an axis through every suspension point moves no
+        mechanical input, but it moves a sensor mounted at a lever arm.)
+        """
+        out = []
+        for sen in self.sensors.values():
+            for ch in sen.terms:
+                if ch not in outputs and ch not in inputs and ch not in out:
+                    out.append(ch)
+        return out
+
     def gain_names(self, loops=None):
         """Names of the gain parameters of ``loops`` (default all)."""
         names = self.loops if loops is None else loops
@@ -563,7 +580,9 @@ def close_loops(mech, control, drives, source="<model>"):
     Assembly
         Unknowns ``R`` (as in ``mech``), then ``loop.NAME`` (each loop's
         output, N) and ``sensor.NAME``; inputs ``mech.inputs`` then
-        ``actuator_noise.NAME`` and ``sensor_noise.NAME``; outputs
+        ``actuator_noise.NAME``, ``sensor_noise.NAME`` and ``structure.DRIVE``
+        (the structure's motion the sensors read, see
+        :meth:`Control.structure_drives`); outputs
         ``mech.outputs`` then ``sensor.NAME`` and ``actuator.NAME``.
         Parameters: ``mech.parameters`` then the loops' own.
     """
@@ -581,6 +600,8 @@ def close_loops(mech, control, drives, source="<model>"):
             Ca[inputs.index(ch), a] += w
     Wo = sp.zeros(len(sens), len(outputs))
     Wi = sp.zeros(len(sens), m)
+    structure = control.structure_drives(outputs, inputs)     # drives the sensors read directly
+    Ws = sp.zeros(len(sens), len(structure))
     for k, sn in enumerate(sens):
         for ch, w in control.sensors[sn].terms.items():
             if ch in outputs:
@@ -588,8 +609,7 @@ def close_loops(mech, control, drives, source="<model>"):
             elif ch in inputs:
                 Wi[k, inputs.index(ch)] += w
             else:
-                for ich, dw in drives[ch][0].items():
-                    Wi[k, inputs.index(ich)] += w * dw
+                Ws[k, structure.index(ch)] += w
     Lmap = sp.zeros(len(acts), len(loops))
     Ssel = sp.zeros(len(loops), len(sens))
     for l, ln in enumerate(loops):
@@ -616,20 +636,21 @@ def close_loops(mech, control, drives, source="<model>"):
         T[n + nl:, :n] = -Wo * F.C_R
         T[n + nl:, n:n + nl] = -EC * Lmap
         T[n + nl:, n + nl:] = sp.eye(ns)
-        na = len(acts)
-        A = sp.zeros(n + nl + ns, m + na + ns)
+        na, nst = len(acts), len(structure)
+        A = sp.zeros(n + nl + ns, m + na + ns + nst)
         A[:n, :m] = F.A
         A[:n, m:m + na] = AC
         A[n + nl:, :m] = E
         A[n + nl:, m:m + na] = EC
-        A[n + nl:, m + na:] = sp.eye(ns)
+        A[n + nl:, m + na:m + na + ns] = sp.eye(ns)
+        A[n + nl:, m + na + ns:] = Ws
         p = len(outputs)
         CR = sp.zeros(p + ns + na, n + nl + ns)
         CR[:p, :n] = F.C_R
         CR[:p, n:n + nl] = F.C_X * Ca * Lmap
         CR[p:p + ns, n + nl:] = sp.eye(ns)
         CR[p + ns:, n:n + nl] = Lmap
-        CX = sp.zeros(p + ns + na, m + na + ns)
+        CX = sp.zeros(p + ns + na, m + na + ns + nst)
         CX[:p, :m] = F.C_X
         CX[:p, m:m + na] = F.C_X * Ca
         CX[p + ns:, m:m + na] = sp.eye(na)
@@ -637,11 +658,12 @@ def close_loops(mech, control, drives, source="<model>"):
             T=T, A=A, C_R=CR, C_X=CX, s=F.s, parameters=params,
             unknowns=tuple(F.unknowns) + tuple(f"loop.{ln}" for ln in loops) + tuple(f"sensor.{sn}" for sn in sens),
             inputs=tuple(inputs) + tuple(f"actuator_noise.{an}" for an in acts)
-            + tuple(f"sensor_noise.{sn}" for sn in sens),
+            + tuple(f"sensor_noise.{sn}" for sn in sens) + tuple(f"structure.{d}" for d in structure),
             outputs=tuple(outputs) + tuple(f"sensor.{sn}" for sn in sens) + tuple(f"actuator.{an}" for an in acts),
             blocks=F.blocks, output_units=tuple(F.output_units) + tuple(s_units[sn] for sn in sens)
             + tuple(a_units[an] for an in acts),
-            input_units=tuple(F.input_units) + tuple(a_units[an] for an in acts) + tuple(s_units[sn] for sn in sens),
+            input_units=tuple(F.input_units) + tuple(a_units[an] for an in acts) + tuple(s_units[sn] for sn in sens)
+            + tuple(drives[d][1] for d in structure),
             functions=F.functions, stamps=F.stamps)
         new.joint_map = F.joint_map
         return new

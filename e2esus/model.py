@@ -370,6 +370,13 @@ class Model:
                 self.constraints.append((f"loops.{name}", f"loop parameter {name!r}", sym, ">0"))
         self.control = control
         self._assembly = None
+        # a drive a sensor reads also moves that sensor's structure reference (close_loops)
+        self.drives = {k: {ch: w for ch, w in v.items() if not ch.startswith("structure.")}
+                       for k, v in self.drives.items()}
+        for d in control.structure_drives(list(self.mechanical_assembly.outputs), list(self.mechanical_assembly.inputs)):
+            if d not in self.drives:
+                raise ModelError(self.source, "sensors", f"{d!r} is not an output channel, input or drive of the model")
+            self.drives[d] = {**self.drives[d], f"structure.{d}": 1.0}
 
     def with_control(self, control):
         """A model with other sensors, actuators or loops, sharing this one's mechanical assembly.
@@ -400,6 +407,8 @@ class Model:
                 new.parameter_values.pop(k, None)
             new.constraints = [c for c in new.constraints if not c[0].startswith("loops.")]
             new._loop_names, new.control = [], None
+            new.drives = {k: {ch: w for ch, w in v.items() if not ch.startswith("structure.")}
+                          for k, v in self.drives.items()}
         else:
             new._set_control(control)
         return new
@@ -413,7 +422,7 @@ class Model:
         if name in self._drive_units:
             return self._drive_units[name]
         units = dict(zip(mech.inputs, mech.input_units))
-        u = {units[ch] for ch in self.drives[name]}
+        u = {units[ch] for ch in self.drives[name] if not ch.startswith("structure.")}
         return u.pop() if len(u) == 1 else "mixed"
 
     def open_loop_params(self, loops=True, params=None):
@@ -725,4 +734,5 @@ class Model:
         )
 
     def __repr__(self):
-        return f"Model({self.name!r}, {len(self.elements)} elements, {len(self.joints)} joints)"
+        loops = f", {len(self.control.loops)} loops" if self.control is not None and self.control.loops else ""
+        return f"Model({self.name!r}, {len(self.elements)} elements, {len(self.joints)} joints{loops})"

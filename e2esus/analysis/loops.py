@@ -303,11 +303,11 @@ def stability(table):
     Returns
     -------
     (bool, list)
-        ``True`` if every root has a negative real part (beyond rounding,
-        ``Re s < -1e-9 |s|`` counts as damped, ``|Re s| <= 1e-9 |s|`` as
-        undamped), and the modes that are not damped.
+        ``True`` if no root has a positive real part beyond rounding
+        (``Re s > 1e-12 |s|``; the roots are refined to about 1e-13), and the
+        modes that grow.
     """
-    bad = [m for m in table if m.s.real > 1e-9 * abs(m.s)]
+    bad = [m for m in table if m.s.real > 1e-12 * abs(m.s)]
     return (not bad), bad
 
 
@@ -351,6 +351,11 @@ def closed_loop_statespace(model, fmin, fmax, outputs=None, inputs=None, tol=1e-
     return fit.statespace(), fit
 
 
+#: gain margins larger than this (dB) are counted but not listed by :func:`margins_text`: the phase of a
+#: lightly damped plant turns through 180° at every resonance and anti-resonance, where |G| is huge or tiny
+GM_SHOWN_DB = 60.0
+
+
 def margins_text(reports):
     """The margins of every loop as a plain-text table (one line per loop).
 
@@ -366,6 +371,9 @@ def margins_text(reports):
     for r in reports:
         ugf = ", ".join(f"{u:.4g}" for u in r.ugf) or "-"
         pm = ", ".join(f"{p:.1f}" for p in r.phase_margins) or "-"
-        gm = ", ".join(f"{g:.1f} at {x:.3g} Hz" for g, x in zip(r.gain_margins, r.phase_crossovers)) or "-"
+        shown = [(g, x) for g, x in zip(r.gain_margins, r.phase_crossovers) if abs(g) <= GM_SHOWN_DB]
+        gm = ", ".join(f"{g:.1f} at {x:.3g} Hz" for g, x in shown) or "-"
+        if len(shown) < len(r.gain_margins):
+            gm += f" (+{len(r.gain_margins) - len(shown)} beyond ±{GM_SHOWN_DB:g} dB at resonances)"
         lines.append(f"{r.name:<16} {ugf:<24} {pm:<22} {gm:<22}")
     return "\n".join(lines)

@@ -849,7 +849,7 @@ def _null_vectors(T, mult):
     return [vh[-1 - j].conj() for j in range(mult)]
 
 
-def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
+def _follow(prob, p_from, p_to, s0, taken, max_move=0.1, h_min=1e-3, depth=0):
     """Follow a root of ``D`` from parameters ``p_from`` to ``p_to``: predictor-corrector continuation.
 
     The parameters move along the straight line in adaptive steps; each
@@ -890,7 +890,9 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
                 # reversible: from the new root the secant at the old parameters returns to the old root
                 # (a step that jumped to a neighbouring root's path would return to that path instead)
                 back, ok = _secant(prob.with_pvec(p_from + alpha * (p_to - p_from)), s_new)
-                ok = ok and abs(back - s) <= 0.1 * abs(s_new - s) + 1e-9 * abs(s)
+                # (to well within the distance of any other root: 1e-4 relative, still far above the
+                # secant's accuracy at a double root, about 1e-8)
+                ok = ok and abs(back - s) <= min(0.1 * abs(s_new - s), 1e-4 * abs(s)) + 1e-12 * abs(s)
             else:
                 ok = False
             if ok:
@@ -899,7 +901,8 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.03, h_min=1e-3, depth=0):
                 h *= 2.0
             else:
                 h *= 0.5
-                if h < h_min:
+                # near the real axis a shrinking step means a pair about to meet there: split it now
+                if h < h_min or (h < 30 * h_min and abs(s.imag) < 0.1 * abs(s) and depth < 3):
                     break
         if alpha >= 1.0 and distinct(s):
             return complex(s)
@@ -979,10 +982,19 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     dens = [[complex(c) for c in sp.Poly(model.control.loops[ln].filter.den.xreplace(
         {k: sp.Float(v) for k, v in sub.items()}), assembly.S).all_coeffs()] for ln in order]
 
-    def filter_path(i, s, taken):
-        """Loop ``i``'s filter pole: the loops switched on one after the other from loop ``i``; the
-        denominators of the loops still open divided out, so that equal filters in several loops
-        (a root of multiplicity several at zero gain) do not mix."""
+    at_stage = [[] for _ in order]       # the roots found at the end of each stage, for distinctness
+
+    def staged(i, s):
+        """Follow a root while the loops switch on one after the other, from loop ``i``.
+
+        The denominators of the loops still open are divided out, so that
+        equal filters in several loops (a root of multiplicity several at
+        zero gain) do not mix; and modes that only one loop moves (those of
+        another symmetry family) stay put while the others switch on, so a
+        path never has to pass close to a root of an unrelated family.
+        A mechanical mode starts at loop 0, a filter's pole at its own loop
+        (before, it does not move).
+        """
         p_cur = p_open.copy()
         for j in range(i):
             p_cur[gidx[j]] = pvec[gidx[j]]
@@ -991,10 +1003,13 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             p_next[gidx[j]] = pvec[gidx[j]]
             stage = prob.with_pvec(p_cur)
             stage.deflate = [dens[k] for k in range(j + 1, len(order))]
-            s = _follow(stage, p_cur, p_next, s, taken)
-            if s is None:
+            nxt = _follow(stage, p_cur, p_next, s, at_stage[j])
+            if nxt is None:         # once more with finer steps (a path through a crowded region)
+                nxt = _follow(stage, p_cur, p_next, s, at_stage[j], max_move=0.02, h_min=1e-5)
+            if nxt is None:
                 return None
-            p_cur = p_next
+            at_stage[j].append(nxt)
+            s, p_cur = nxt, p_next
         return s
 
     for s0, mult, loop in seeds:
@@ -1002,11 +1017,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         if s_open is None:
             raise ModelError(model.source, "modes", f"open-loop search from the undamped mode at "
                              f"{abs(s0) / (2 * math.pi):.6g} Hz did not converge")
-        taken = [r for r, _ in roots]
-        if loop is not None:
-            s = filter_path(order.index(loop), s_open, taken)
-        else:
-            s = _follow(prob, p_open, pvec, s_open, taken)
+        s = staged(0 if loop is None else order.index(loop), s_open)
         if s is None:
             raise ModelError(model.source, "modes", f"closed-loop search from the open-loop mode at "
                              f"{abs(s_open) / (2 * math.pi):.6g} Hz did not converge")
@@ -1128,7 +1139,8 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             s_open, loop = origin.get(complex(s), (None, None))
             if s_open is not None:
                 of = abs(s_open) / (2 * math.pi)
-                oq = abs(s_open) / (-2 * s_open.real) if s_open.real < 0 else math.inf
+                # a lossless plant: its roots are on the axis to rounding (|Re s| ~ 1e-24 |s|)
+                oq = abs(s_open) / (-2 * s_open.real) if s_open.real < -1e-12 * abs(s_open) else math.inf
             if loop is not None:
                 label, el, dof, order = f"filter pole of loop {loop}", loop, "filter", None
         table.append(Mode(frequency=abs(s) / (2 * math.pi), q=q, s=complex(s), label=label, element=el, dof=dof,
