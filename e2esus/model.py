@@ -375,7 +375,9 @@ class Model:
                        for k, v in self.drives.items()}
         for d in control.structure_drives(list(self.mechanical_assembly.outputs), list(self.mechanical_assembly.inputs)):
             if d not in self.drives:
-                raise ModelError(self.source, "sensors", f"{d!r} is not an output channel, input or drive of the model")
+                sn = next(n for n, sen in control.sensors.items() if d in sen.terms)
+                raise ChannelError(self.source, f"sensors.{sn}.{d}",
+                                   "not an output channel, displacement input or drive of the model")
             self.drives[d] = {**self.drives[d], f"structure.{d}": 1.0}
 
     def with_control(self, control):
