@@ -382,6 +382,25 @@ class Control:
         """A copy with ``actuator`` added or replaced."""
         return Control(dict(self.sensors), {**self.actuators, actuator.name: actuator}, dict(self.loops))
 
+    def describe(self):
+        """JSON-ready summary: every sensor's and actuator's terms and every loop's filter (as given).
+
+        Returns
+        -------
+        dict
+            ``{"sensors": {name: {channel: weight}}, "actuators": ..., "loops": {name: {...}}}``
+            with weights as text.
+        """
+        loops = {}
+        for n, lp in self.loops.items():
+            f = lp.filter
+            loops[n] = {"sensor": lp.sensor, "actuator": lp.actuator, "zeros_hz": [str(z) for z in f.zeros],
+                        "poles_hz": [str(p) for p in f.poles], "gain": str(f.gain), "norm_hz": f.norm_hz,
+                        "parameters": {str(k): v for k, v in f.parameters.items()}}
+        return {"sensors": {n: {ch: str(w) for ch, w in s.terms.items()} for n, s in self.sensors.items()},
+                "actuators": {n: {ch: str(w) for ch, w in a.terms.items()} for n, a in self.actuators.items()},
+                "loops": loops}
+
     def structure_drives(self, outputs, inputs):
         """The drives the sensors read (terms that are neither outputs nor inputs), in order of first use.
 

@@ -920,9 +920,10 @@ def loop_gain_plot(reports, title=None):
     fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5), height_ratios=[3, 2])
     for k, r in enumerate(reports):
         color = f"C{k % 10}"
-        pm = ", ".join(f"{p:.0f}°" for p in r.phase_margins) or "none"
-        gm = ", ".join(f"{g:.1f} dB" for g in r.gain_margins) or "none"
-        am.loglog(r.f, np.abs(r.G), color=color, label=f"{r.name}: PM {pm}; GM {gm}")
+        pm = f"{min(r.phase_margins):.0f}°" if r.phase_margins else "none"
+        gms = [g for g in r.gain_margins if abs(g) <= 60.0]
+        gm = ", ".join(f"{g:.1f} dB" for g in gms) or "none"
+        am.loglog(r.f, np.abs(r.G), color=color, label=f"{r.name}: min PM {pm}; GM {gm}")
         ph = np.degrees(np.angle(r.G))
         ap.semilogx(*_break_wraps(r.f, ph), color=color)
         for u in r.ugf:
@@ -943,9 +944,10 @@ def loop_gain_plot(reports, title=None):
     ap.set_yticks(range(-180, 181, 90))
     for a in (am, ap):
         a.grid(True, which="both", alpha=0.3)
-    am.legend(fontsize="x-small", loc="best")
     am.set_title(title or "open-loop gains (dots: unity gain; crosses: phase crossover)")
-    fig.tight_layout()
+    fig.legend(*am.get_legend_handles_labels(), fontsize="x-small", loc="lower center",
+               ncol=2 if len(reports) > 3 else 1, frameon=False)
+    fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(reports) + 1) // (2 if len(reports) > 3 else 1)), 1, 1))
     return LoopGainPlot(fig, (am, ap))
 
 
@@ -976,6 +978,11 @@ def closed_open_plot(closed, opened, pairs=None, title=None):
         am, ap = bp.groups[unit]
         for k, (o, i) in enumerate(ps):
             h = opened.H[:, opened.outputs.index(o), opened.inputs.index(i)]
+            hc = closed.H[:, closed.outputs.index(o), closed.inputs.index(i)]
+            if np.max(np.abs(h)) <= ZERO_FLOOR * np.max(np.abs(hc)):
+                # zero to rounding with the loops open (a sensor noise reaches nothing without its loop)
+                am.plot([], [], ls="--", color=f"C{k % 10}", label=f"{o} / {i} (open): zero")
+                continue
             am.loglog(opened.f, np.abs(h), ls="--", color=f"C{k % 10}", alpha=0.7, label=f"{o} / {i} (open)")
             ap.semilogx(*_break_wraps(opened.f, np.degrees(np.angle(h))), ls="--", color=f"C{k % 10}", alpha=0.7)
         am.legend(fontsize="x-small")

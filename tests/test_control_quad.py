@@ -48,3 +48,16 @@ def test_sensor_noise_reaches_the_test_mass_below_1e_3(quad):
     opened = np.abs(quad.drive_response(f, "ground_x", ["top.x"], backend="numpy",
                                         params=quad.open_loop_params())[:, 0])
     assert closed.max() < 0.2 * opened.max()
+
+
+def test_info_json_of_the_damped_quad(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "e2esus.cli", "info", "aligo_quad_3d_damped", "--json"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["drives"]["ground_x"]["structure.ground_x"] == 1.0
+    assert data["control"]["loops"]["damp_x"]["sensor"] == "top_x"

@@ -45,7 +45,8 @@ def cmd_info(args):
         "reactions": list(model.assembly.unknowns),
         "derived": model.derived(),
         "elements": model.element_data(),
-        "drives": model.drives,
+        "drives": {d: {ch: model._drive_weight(w) for ch, w in combo.items()} for d, combo in model.drives.items()},
+        "control": None if model.control is None else model.control.describe(),
     }
     if args.json:
         print(json.dumps(info, indent=2))
@@ -62,6 +63,16 @@ def cmd_info(args):
         print("derived: " + ", ".join(f"{k}={v:.6g}" for k, v in info["derived"].items()))
     if model.drives:
         print("drives:  " + ", ".join(model.drives))
+    if info["control"] is not None:
+        ctl = info["control"]
+        print("sensors: " + ", ".join(f"{n} = " + " + ".join(f"{w}*{ch}" for ch, w in terms.items())
+                                      for n, terms in ctl["sensors"].items()))
+        print("actuators: " + ", ".join(f"{n} = " + " + ".join(f"{w}*{ch}" for ch, w in terms.items())
+                                        for n, terms in ctl["actuators"].items()))
+        for n, lp in ctl["loops"].items():
+            norm = f" at {lp['norm_hz']:g} Hz" if lp["norm_hz"] is not None else ""
+            print(f"loop {n}: {lp['sensor']} -> {lp['actuator']}, zeros {lp['zeros_hz']} Hz, poles {lp['poles_hz']} Hz, "
+                  f"gain {lp['gain']}{norm}")
     print("elements:")
     for el, d in info["elements"].items():
         items = []
