@@ -1,6 +1,6 @@
 """Benchmark of feedback loops: a gain scan that never recompiles, and the closed loop's cost.
 
-Measures, in one run, for the damped double pendulum (``tests/test_control.py``'s model) and, with
+Measures, in one run, for the damped double pendulum (``double_pendulum_damped``) and, with
 ``--quad``, the damped 3-D quad (``aligo_quad_3d_damped``, its top-mass longitudinal loop):
 
 * the first closed-loop sweep through the compiled backend (generate + compile + load, a fresh cache);
@@ -25,23 +25,7 @@ import time
 
 import numpy as np
 
-DAMPED = """
-[model]
-extends = "double_pendulum"
-name = "dp_damped"
-[sensors]
-top_x = { "mass1.x" = 1, "top.x" = -1 }
-[actuators]
-top_x = { "force1.x" = 1 }
-[[loops]]
-name = "damp"
-sensor = "top_x"
-actuator = "top_x"
-zeros = [0]
-poles = [30, 30]
-gain = -1000.0
-norm_hz = 1.0
-"""
+
 
 
 def scan(model, loop, output, inp, gains, points, label):
@@ -93,10 +77,7 @@ def main(argv=None):
     print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["XDG_CACHE_HOME"] = os.path.join(tmp, "cache")      # a cold compile
-        path = os.path.join(tmp, "dp_damped.toml")
-        with open(path, "w") as fh:
-            fh.write(DAMPED)
-        m = load_model(path)
+        m = load_model("double_pendulum_damped")
         per = scan(m, "damp", "mass2.x", "top.x", args.gains, args.points, "damped double pendulum")
         f = np.geomspace(0.05, 100.0, args.points)
         plant = m.plant

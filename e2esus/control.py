@@ -71,7 +71,7 @@ import sympy as sp
 
 from .errors import ChannelError, ModelError
 
-__all__ = ["Sensor", "Actuator", "Filter", "Loop", "Control", "zpk", "close_loops", "control_from_tables"]
+__all__ = ["Actuator", "Control", "Filter", "Loop", "Sensor", "close_loops", "control_from_tables", "zpk"]
 
 _TWO_PI = 2 * sp.pi
 
@@ -148,8 +148,6 @@ class Filter:
     @property
     def expr(self):
         """``K(s)`` as one sympy expression."""
-        from .assembly import S
-
         return self.gain * self.scale * self.num / self.den
 
     def __call__(self, f, values=None):
@@ -550,12 +548,12 @@ def control_from_tables(data, ctx, reserved):
             if not isinstance(raw[key], str):
                 raise ModelError(path, f"loops.{nm}.{key}", f"must be a {key} name, got {raw[key]!r}")
 
-        def value(v, key):
+        def value(v, key, nm=nm):
             if isinstance(v, str):
                 return ctx.expr(f"loops.{nm}.{key}", v, f"{key} of loop {nm!r}", rel=None)
             return v
 
-        def rootlist(items, key):
+        def rootlist(items, key, nm=nm, value=value):
             if not isinstance(items, list):
                 raise ModelError(path, f"loops.{nm}.{key}", f"must be a list of frequencies (Hz), got {items!r}")
             out = []

@@ -23,6 +23,7 @@ __all__ = [
     "StructurePlot",
     "bode_phase",
     "bode_plot",
+    "close_figure",
     "closed_open_plot",
     "error_plot",
     "loop_gain_plot",
@@ -818,6 +819,11 @@ def mark_modes(ax, modes, color="0.5", label=False, fmin=None, fmax=None):
             continue
         out.append(ax.axvline(m.frequency, color=color, ls=":", lw=0.8, label=m.label if label else None))
     return out
+
+
+def close_figure(fig):
+    """Release a figure once saved (pyplot keeps every figure it made until it is closed)."""
+    _pyplot().close(fig)
 
 
 def save_figure(fig, path, dpi=120):

@@ -22,27 +22,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dpref
+from importlib.resources import files
 from e2esus import load_model
 from e2esus.control import Actuator, Control, Loop, Sensor, zpk
 from e2esus.errors import ModelError
 
-DAMPED = """
-[model]
-extends = "double_pendulum"
-name = "dp_damped"
-[sensors]
-top_x = { "mass1.x" = 1, "top.x" = -1 }
-[actuators]
-top_x = { "force1.x" = 1 }
-[[loops]]
-name = "damp"
-sensor = "top_x"
-actuator = "top_x"
-zeros = [0]
-poles = [30, 30]
-gain = -1000.0
-norm_hz = 1.0
-"""
+DAMPED = (files("e2esus") / "models" / "double_pendulum_damped.toml").read_text()
 
 V = dict(dpref.DEFAULTS)
 
@@ -317,9 +302,10 @@ def test_cli_loops_and_modes(tmp_path):
     (tmp_path / "dp.toml").write_text(DAMPED)
     r = _cli(["loops", "dp.toml", "--out", "out", "--fmin", "0.05", "--fmax", "100", "--points", "400"], tmp_path)
     assert r.returncode == 0, r.stderr
-    data = json.loads((tmp_path / "out" / "dp_damped_loops.json").read_text())
+    data = json.loads((tmp_path / "out" / "double_pendulum_damped_loops.json").read_text())
     assert data["loops"][0]["loop"] == "damp" and len(data["loops"][0]["ugf_hz"]) == 4
-    assert {"dp_damped_loop_gains.png", "dp_damped_closed_vs_open.png", "dp_damped_loop_gains.csv"} <= \
+    assert {"double_pendulum_damped_loop_gains.png", "double_pendulum_damped_closed_vs_open.png",
+            "double_pendulum_damped_loop_gains.csv"} <= \
         set(p.name for p in (tmp_path / "out").iterdir())
     r = _cli(["modes", "dp.toml", "--fmax", "100", "--quiet"], tmp_path)
     assert r.returncode == 0, r.stderr

@@ -38,8 +38,18 @@ import numpy as np
 
 from ..errors import ChannelError, ModelError
 
-__all__ = ["LoopReport", "filter_response", "plant_response", "open_loop_gain", "margins", "loop_reports",
-           "return_difference", "stability", "closed_loop_statespace", "margins_text"]
+__all__ = [
+    "LoopReport",
+    "closed_loop_statespace",
+    "filter_response",
+    "loop_reports",
+    "margins",
+    "margins_text",
+    "open_loop_gain",
+    "plant_response",
+    "return_difference",
+    "stability",
+]
 
 
 def _loop(model, name):

@@ -8,7 +8,14 @@ import numpy as np
 
 from ..errors import ChannelError, ModelError
 from ..progress import Reporter
-from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+from .common import (
+    add_band_args,
+    add_model_args,
+    check_band,
+    load_model_arg,
+    output_directory,
+    safe_output_path,
+)
 
 __all__ = ["cmd_loops", "register"]
 
@@ -34,7 +41,7 @@ def cmd_loops(args):
         A model without loops, an invalid band or pair, an output file outside ``--out``.
     """
     from ..analysis.loops import loop_reports, margins_text
-    from ..plot import closed_open_plot, loop_gain_plot, save_figure
+    from ..plot import close_figure, closed_open_plot, loop_gain_plot, save_figure
     from ..response import atomic_write
 
     check_band(args.fmin, args.fmax, args.model)
@@ -75,7 +82,7 @@ def cmd_loops(args):
     path = safe_output_path(out, model.name, "_loop_gains.png")
     save_figure(lg.figure, path)
     written.append(path)
-    _close(lg.figure)
+    close_figure(lg.figure)
     if not pairs:
         first = next(iter(model.control.loops.values()))
         pairs = [(model.outputs[0], f"actuator_noise.{first.actuator}"),
@@ -89,18 +96,12 @@ def cmd_loops(args):
     path = safe_output_path(out, model.name, "_closed_vs_open.png")
     save_figure(bp.figure, path)
     written.append(path)
-    _close(bp.figure)
+    close_figure(bp.figure)
     if not args.quiet:
         print(text, end="")
         for p in written:
             print(p)
     return 0
-
-
-def _close(fig):
-    from ..plot import _pyplot
-
-    _pyplot().close(fig)
 
 
 def register(subparsers):

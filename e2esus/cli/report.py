@@ -75,7 +75,7 @@ def cmd_report(args):
         Invalid model, band or pair; an output file would not be inside ``--out``.
     """
     from ..analysis.grid import resonance_grid
-    from ..plot import bode_plot, mark_modes, mode_shape_plot, save_figure
+    from ..plot import bode_plot, close_figure, mark_modes, mode_shape_plot, save_figure
     from ..response import FrequencyResponse, atomic_write
 
     check_band(args.fmin, args.fmax, args.model)
@@ -117,32 +117,25 @@ def cmd_report(args):
         path = safe_output_path(out, f"{model.name}_{src}_to_{o}", ".png")
         save_figure(bp.figure, path)
         written.append(path)
-        _close(bp.figure)
+        close_figure(bp.figure)
     shapes = [m for m in table if m.family or m.dof in ("x", "y", "z", "roll", "pitch", "yaw")]
     if shapes:
         path = safe_output_path(out, model.name, "_mode_shapes.png")
         overview = _shape_overview(shapes)
         save_figure(overview, path)
-        _close(overview)
+        close_figure(overview)
         written.append(path)
         for k, m in enumerate(shapes, 1):
             msp = mode_shape_plot(m)
             path = safe_output_path(out, f"{model.name}_mode{k:02d}", ".png")
             save_figure(msp.figure, path)
             written.append(path)
-            _close(msp.figure)
+            close_figure(msp.figure)
     if not args.quiet:
         print(text, end="")
         for p in written:
             print(p)
     return 0
-
-
-def _close(fig):
-    """Release a saved figure (pyplot keeps every figure it made until closed)."""
-    from ..plot import _pyplot
-
-    _pyplot().close(fig)
 
 
 def _shape_overview(modes):
