@@ -316,3 +316,21 @@ def test_cli_loops_and_modes(tmp_path):
     r = _cli(["loops", "dp.toml", "--out", "bad", "--pair", "nothing:mass1.x", "--points", "50"], tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--pair" in r.stderr
     assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").iterdir())
+
+
+def test_margins_bracket_both_flanks_of_a_sharp_resonance():
+    """A velocity damper on one resonance of Q 1e5: a 40-point grid steps over its 1e-5-wide peak."""
+    from e2esus.analysis.loops import margins
+
+    w0, q, c = 2 * np.pi * 1.0, 1e5, 0.05
+
+    def G(f):
+        s = 2j * np.pi * np.asarray(f)
+        return c * s / (s**2 + w0 / q * s + w0**2) * w0       # -K P with K = -c s, P = w0/(s^2 + ...)
+
+    m = margins(G, np.geomspace(0.1, 10.0, 40))
+    # |G| = 1 where c w0 w = |w0^2 - w^2 + i w0 w/q|: w^2 -+ c w0 w - w0^2 = 0 (the 1/q term is negligible)
+    ref = sorted(((np.sqrt(c**2 * w0**2 + 4 * w0**2) + sg * c * w0) / 2) / (2 * np.pi) for sg in (-1, 1))
+    assert len(m["ugf"]) == 2
+    assert np.allclose(m["ugf"], ref, rtol=1e-8)
+    assert all(abs(p - 90.0) < 2.0 for p in m["phase_margins"])

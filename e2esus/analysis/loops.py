@@ -25,7 +25,8 @@ mode finder follows (:func:`e2esus.analysis.modes.find_modes`), whose real
 parts :func:`stability` reports.  On the imaginary axis
 :func:`return_difference` gives the curve for a generalised Nyquist plot.
 
-Unity-gain and phase-crossover frequencies are bracketed on a log grid and
+Unity-gain and phase-crossover frequencies are bracketed on a log grid,
+subdivided where the gain jumps (the flanks of sharp resonances), and
 refined with Brent's method on the exact responses (not interpolated).
 """
 
@@ -187,7 +188,7 @@ class LoopReport:
                 "phase_margin_deg": fin(self.phase_margin), "gain_margin_db": fin(self.gain_margin)}
 
 
-def margins(fun, f):
+def margins(fun, f, refine=16):
     """Unity-gain frequencies, phase margins, phase crossovers and gain margins of a gain function.
 
     Parameters
@@ -195,13 +196,18 @@ def margins(fun, f):
     fun : callable
         ``fun(f) -> complex array``: the open-loop gain at frequencies ``f`` (Hz).
     f : ndarray
-        Log grid (Hz) that brackets the crossings.
+        Log grid (Hz); intervals over which ``|G|`` changes by more than a
+        factor 2 or its phase by more than 30° are halved (in ``log f``) up
+        to ``refine`` times, so that the crossings on both flanks of a sharp
+        resonance are bracketed (a resonance of Q 1e5 is 1e-5 wide).
+    refine : int
+        Subdivision levels.
 
     Returns
     -------
     dict
         ``ugf``, ``phase_margins`` (deg), ``phase_crossovers``, ``gain_margins`` (dB), each a list,
-        and ``G`` (the gain on ``f``).
+        and ``f``, ``G`` (the refined grid and the gain on it).
     """
     from scipy.optimize import brentq
 
@@ -212,7 +218,20 @@ def margins(fun, f):
         return np.atleast_1d(np.asarray(user(x), dtype=complex))
 
     G = fun(f)
-    out = {"G": G, "ugf": [], "phase_margins": [], "phase_crossovers": [], "gain_margins": []}
+    # a lightly damped resonance is narrower than any log grid: subdivide every interval over which |G|
+    # changes by more than a factor 2 or the phase by more than 30 degrees (a few levels, all intervals of
+    # a level in one call), so that the pair of crossings around each peak is bracketed
+    for _ in range(refine):
+        with np.errstate(divide="ignore"):
+            jump = np.abs(np.diff(np.log(np.abs(G)))) > math.log(2.0)
+        turn = np.abs(np.angle(G[1:] / np.where(G[:-1] == 0, 1, G[:-1]))) > math.radians(30.0)
+        split = np.nonzero(jump | turn)[0]
+        if not len(split):
+            break
+        mids = np.sqrt(f[split] * f[split + 1])
+        f = np.insert(f, split + 1, mids)
+        G = np.insert(G, split + 1, fun(mids))
+    out = {"G": G, "f": f, "ugf": [], "phase_margins": [], "phase_crossovers": [], "gain_margins": []}
     lg = np.log(np.abs(G))
 
     def mag(x):
@@ -268,7 +287,7 @@ def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", param
         def fun(x, name=name):
             return open_loop_gain(model, name, x, others, params, backend)
         m = margins(fun, f)
-        out.append(LoopReport(name, f, m["G"], m["ugf"], m["phase_margins"], m["phase_crossovers"],
+        out.append(LoopReport(name, m["f"], m["G"], m["ugf"], m["phase_margins"], m["phase_crossovers"],
                               m["gain_margins"]))
     return out
 

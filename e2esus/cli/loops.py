@@ -67,14 +67,13 @@ def cmd_loops(args):
                                                        "loops": [r.as_dict() for r in reports]}, indent=2) + "\n"))
     written.append(path)
     path = safe_output_path(out, model.name, "_loop_gains.csv")
-    f = reports[0].f
 
     def csv(fh):
-        cols = ["f_hz"] + [f"{r.name}_{part}" for r in reports for part in ("re", "im")]
-        fh.write(",".join(cols) + "\n")
-        for k in range(len(f)):
-            fh.write(",".join([repr(float(f[k]))] + [repr(float(v)) for r in reports
-                                                      for v in (r.G[k].real, r.G[k].imag)]) + "\n")
+        # long format: every loop has its own refined grid
+        fh.write("loop,f_hz,re,im\n")
+        for r in reports:
+            for fk, g in zip(r.f, r.G):
+                fh.write(f"{r.name},{float(fk)!r},{float(g.real)!r},{float(g.imag)!r}\n")
 
     atomic_write(path, csv)
     written.append(path)
