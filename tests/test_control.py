@@ -334,3 +334,15 @@ def test_margins_bracket_both_flanks_of_a_sharp_resonance():
     assert len(m["ugf"]) == 2
     assert np.allclose(m["ugf"], ref, rtol=1e-8)
     assert all(abs(p - 90.0) < 2.0 for p in m["phase_margins"])
+
+
+def test_loop_reports_with_the_plant_resonances(model):
+    """A 20-point grid misses the lossless-like peaks; the plant's mode frequencies bring their crossings back."""
+    from e2esus.analysis.loops import loop_reports
+
+    coarse = loop_reports(model, 0.05, 100, 20)[0]
+    table = model.modes(0.05, 100)
+    helped = loop_reports(model, 0.05, 100, 20, resonances=[m.open_frequency for m in table])[0]
+    fine = loop_reports(model, 0.05, 100, 800)[0]
+    assert len(helped.ugf) == len(fine.ugf) == 4 and len(coarse.ugf) <= 4
+    assert np.allclose(helped.ugf, fine.ugf, rtol=1e-10)

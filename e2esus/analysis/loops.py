@@ -259,7 +259,8 @@ def margins(fun, f, refine=16):
     return out
 
 
-def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", params=None, backend="numpy"):
+def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", params=None, backend="numpy",
+                 resonances=None):
     """:class:`LoopReport` of every loop of the model.
 
     Parameters
@@ -274,6 +275,11 @@ def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", param
     backend : str
         Backend of the plant responses (default ``"numpy"``: nothing to
         compile, and the crossings are refined point by point).
+    resonances : sequence of float, optional
+        Frequencies (Hz) of the plant's lightly damped modes (e.g. the
+        ``open_frequency`` of a closed-loop mode table): points at
+        ``f (1 +- 1e-7)`` are added, so that a peak narrower than the grid
+        and invisible at its points still brackets its pair of crossings.
 
     Returns
     -------
@@ -282,6 +288,9 @@ def loop_reports(model, fmin=0.01, fmax=100.0, points=2000, others="open", param
     if model.control is None or not model.control.loops:
         raise ModelError(model.source, "loops", "the model has no loops")
     f = np.geomspace(fmin, fmax, int(points))
+    if resonances:
+        r = np.asarray([x for x in resonances if x is not None and fmin < x < fmax], dtype=float)
+        f = np.unique(np.concatenate([f, r * (1 - 1e-7), r * (1 + 1e-7)]))
     out = []
     for name in model.control.loops:
         def fun(x, name=name):
