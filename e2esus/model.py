@@ -350,15 +350,23 @@ class Model:
         return self._assembly
 
     # -- loops ---------------------------------------------------------------
+    def _clear_control(self):
+        """Remove the loops: their parameters, constraints and the drives' ``structure.*`` entries.
+
+        Builds new dicts and lists, never changing the ones a model this one
+        was copied from still holds.
+        """
+        loop = set(self._loop_names)
+        self.symbols = {k: v for k, v in self.symbols.items() if k not in loop}
+        self.parameter_values = {k: v for k, v in self.parameter_values.items() if k not in loop}
+        self.constraints = [c for c in self.constraints if not c[0].startswith("loops.")]
+        self.drives = {k: {ch: w for ch, w in v.items() if not ch.startswith("structure.")}
+                       for k, v in self.drives.items()}
+        self._loop_names, self.control, self._assembly = [], None, None
+
     def _set_control(self, control):
         """Install ``control`` (sensors, actuators, loops): its parameters join the model's."""
-        for k in self._loop_names:
-            self.symbols.pop(k, None)
-            self.parameter_values.pop(k, None)
-        self.symbols = dict(self.symbols)
-        self.parameter_values = dict(self.parameter_values)
-        self.constraints = [c for c in self.constraints if not c[0].startswith("loops.")]
-        self._loop_names = []
+        self._clear_control()
         for sym, v in control.parameters.items():
             name = str(sym)
             if name in self.symbols:
@@ -369,10 +377,7 @@ class Model:
             if sym.is_positive:
                 self.constraints.append((f"loops.{name}", f"loop parameter {name!r}", sym, ">0"))
         self.control = control
-        self._assembly = None
         # a drive a sensor reads also moves that sensor's structure reference (close_loops)
-        self.drives = {k: {ch: w for ch, w in v.items() if not ch.startswith("structure.")}
-                       for k, v in self.drives.items()}
         for d in control.structure_drives(list(self.mechanical_assembly.outputs), list(self.mechanical_assembly.inputs)):
             if d not in self.drives:
                 sn = next(n for n, sen in control.sensors.items() if d in sen.terms)
@@ -395,22 +400,11 @@ class Model:
             its numeric forms) is not rebuilt; only the loop rows are added
             (and compiled evaluators of the new closed loop built on use).
         """
+        _ = self.mechanical_assembly
         new = object.__new__(Model)
         new.__dict__.update(self.__dict__)
-        new.symbols = dict(self.symbols)
-        new.parameter_values = dict(self.parameter_values)
-        new.constraints = list(self.constraints)
-        new._assembly = None
-        _ = self.mechanical_assembly
-        new._mech = self._mech
         if control is None:
-            for k in self._loop_names:
-                new.symbols.pop(k, None)
-                new.parameter_values.pop(k, None)
-            new.constraints = [c for c in new.constraints if not c[0].startswith("loops.")]
-            new._loop_names, new.control = [], None
-            new.drives = {k: {ch: w for ch, w in v.items() if not ch.startswith("structure.")}
-                          for k, v in self.drives.items()}
+            new._clear_control()
         else:
             new._set_control(control)
         return new
