@@ -135,7 +135,8 @@ class Model:
         self._requested_outputs = None if outputs is None else list(outputs)
         check_ports(self.given_elements, self.joints, self.source)
         gsym = self.symbols.get(self.gravity)
-        resolved = hanging_tensions(self.given_elements, self.joints, gsym, self.gravity, self.source)
+        switched = self._loss_switches(self.given_elements)
+        resolved = hanging_tensions(switched, self.joints, gsym, self.gravity, self.source)
         # values first (real, finite, signs), with the derived quantities; then the statics
         self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
                                   derived, self.source, statics=False)
@@ -158,6 +159,35 @@ class Model:
             self._add_ground_drives()
         if control is not None:
             self._set_control(control)
+
+    #: prefix of the loss switches: parameter ``loss__NAME`` multiplies every dissipation of element ``NAME``
+    LOSS_SWITCH = "loss__"
+
+    def _loss_switches(self, elements):
+        """The elements with a loss switch parameter ``loss__NAME`` (value 1) on each dissipative one.
+
+        The switches are parameters like any other (the compiled evaluators
+        take them as inputs), so the thermal-noise breakdown turns every
+        element's losses on alone without building anything new.
+        """
+        #: ``{element name: switch parameter name}``
+        self.loss_switches = {}
+        out = []
+        for el in elements:
+            if not el.dissipative():
+                out.append(el)
+                continue
+            name = f"{self.LOSS_SWITCH}{el.name}"
+            if name in self.symbols:
+                raise ModelError(self.source, f"parameters.{name}",
+                                 f"is the loss switch of element {el.name!r}; choose another parameter name")
+            sym = sp.Symbol(name, nonnegative=True)
+            self.symbols[name] = sym
+            self.parameter_values[name] = 1.0
+            self.constraints.append((f"parameters.{name}", f"loss switch of {el.name!r}", sym, ">=0"))
+            self.loss_switches[el.name] = name
+            out.append(el.with_loss_scale(sym))
+        return out
 
     #: the structure drives made by :meth:`_add_ground_drives` (units m for the first three, rad for the rest)
     GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
@@ -643,6 +673,23 @@ class Model:
         from .analysis.modes import find_modes
 
         return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes)
+
+    def thermal_noise(self, f, output, temperature=None, params=None, backend="compiled", breakdown=True):
+        """Thermal displacement noise (m/sqrt(Hz)) of an output from the fluctuation-dissipation theorem.
+
+        ``S_x = 4 k_B T |Im H_xF| / omega`` with ``H_xF`` the driving-point
+        compliance of the force conjugate to ``output`` (a channel or a
+        weighted combination ``{channel: weight}``), total and by element.
+        See :func:`e2esus.analysis.noise.thermal_noise`.
+
+        Returns
+        -------
+        ~e2esus.analysis.noise.ThermalNoise
+        """
+        from .analysis.noise import thermal_noise
+
+        return thermal_noise(self, f, output, temperature=temperature, params=params, backend=backend,
+                             breakdown=breakdown)
 
     # -- derived quantities ------------------------------------------------------
     def derived(self, params=None):

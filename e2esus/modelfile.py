@@ -24,7 +24,7 @@ from .errors import ModelError, ParameterError
 
 __all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
 
-_TOP_KEYS = {"model", "parameters", "derived", "elements", "drives", "sensors", "actuators", "loops"}
+_TOP_KEYS = {"model", "parameters", "derived", "elements", "drives", "sensors", "actuators", "loops", "materials"}
 _MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity", "ground_reference", "mode_families", "report",
                "extends"}
 
@@ -67,6 +67,85 @@ def _parameters(path, data):
             raise ParameterError(path, f"parameters.{k}", f"value {v!r} is not finite")
         values[k] = float(v)
     return values
+
+
+_POSITIVE_MATERIAL_KEYS = {"density", "youngs_modulus", "temperature"}
+
+
+def _materials(path, data, values):
+    """The materials the elements name: ``({name: Material}, {parameter: value}, {parameter: assumptions})``.
+
+    The shipped materials (:func:`e2esus.loss.shipped_materials`), with any
+    key overridden and new materials added by the ``[materials.NAME]``
+    tables.  Every key of a material an element uses becomes a parameter
+    ``NAME_KEY`` (SI units), so that it can be varied like any other.
+    """
+    from .loss import MATERIAL_KEYS, SIGNED_KEYS, Material
+
+    table = data.get("materials", {})
+    if not isinstance(table, dict):
+        raise ModelError(path, "materials", "must be a table of [materials.NAME] tables")
+    known = shipped_materials_cached()
+    merged = {k: dict(v) for k, v in known.items()}
+    for name, props in table.items():
+        if not is_identifier(name):
+            raise ModelError(path, f"materials.{name}", "material names must be identifiers")
+        if not isinstance(props, dict):
+            raise ModelError(path, f"materials.{name}", "must be a table of key = number")
+        for k, v in props.items():
+            if k not in MATERIAL_KEYS:
+                raise ModelError(path, f"materials.{name}.{k}",
+                                 f"unknown material key (known: {', '.join(MATERIAL_KEYS)})")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ModelError(path, f"materials.{name}.{k}", f"must be a finite number, got {v!r}")
+            if k not in SIGNED_KEYS and v < 0:
+                raise ModelError(path, f"materials.{name}.{k}", f"must not be negative, got {v!r}")
+            if k in _POSITIVE_MATERIAL_KEYS and v == 0:
+                raise ModelError(path, f"materials.{name}.{k}", f"must be positive, got {v!r}")
+        merged.setdefault(name, {}).update({k: float(v) for k, v in props.items()})
+    used = []
+    for raw in data.get("elements", []) if isinstance(data.get("elements"), list) else []:
+        if isinstance(raw, dict) and "material" in raw:
+            m = raw["material"]
+            if isinstance(m, str) and m in merged and m not in used:
+                used.append(m)
+    out, vals, assume = {}, {}, {}
+    for name in used:
+        props = merged[name]
+        for k, (_unit, _doc, default) in MATERIAL_KEYS.items():
+            if k not in props:
+                if default is None:
+                    raise ModelError(path, f"materials.{name}.{k}", "missing required material key")
+                props[k] = default
+        if (props["alpha"] or props["beta"]) and not (props["specific_heat"] > 0 and props["conductivity"] > 0):
+            bad = "specific_heat" if not props["specific_heat"] > 0 else "conductivity"
+            raise ModelError(path, f"materials.{name}.{bad}",
+                             f"must be positive for the thermoelastic loss (alpha or beta is set), got {props[bad]!r}")
+        syms = {}
+        for k, v in props.items():
+            pname = f"{name}_{k}"
+            if pname in values:
+                raise ParameterError(path, f"parameters.{pname}",
+                                     f"clashes with the parameter of material {name!r} key {k!r}; "
+                                     f"set it in [materials.{name}] instead")
+            vals[pname] = v
+            assume[pname] = ({"positive": True} if k in _POSITIVE_MATERIAL_KEYS else
+                             {"real": True} if k in SIGNED_KEYS else {"nonnegative": True})
+            syms[k] = pname
+        out[name] = syms
+    return out, vals, assume
+
+
+_SHIPPED_MATERIALS = []
+
+
+def shipped_materials_cached():
+    """:func:`e2esus.loss.shipped_materials`, read once per process."""
+    if not _SHIPPED_MATERIALS:
+        from .loss import shipped_materials
+
+        _SHIPPED_MATERIALS.append(shipped_materials())
+    return _SHIPPED_MATERIALS[0]
 
 
 def _assumptions(data, values):
@@ -169,8 +248,14 @@ def build_from_dict(data, source="<model>", params=None):
                          "build_from_dict takes the merged tables")
     values = _parameters(path, data)
     assumptions = _assumptions(data, values)
+    mat_names, mat_values, mat_assume = _materials(path, data, values)
+    values.update(mat_values)
+    assumptions.update(mat_assume)
     symbols = {k: sp.Symbol(k, **assumptions.get(k, {"real": True})) for k in values}
-    ctx = TableContext(path, dict(symbols))
+    from .loss import Material
+
+    materials = {name: Material(name, {k: symbols[p] for k, p in props.items()}) for name, props in mat_names.items()}
+    ctx = TableContext(path, dict(symbols), materials=materials)
     derived = _derived(path, data, ctx)
 
     elements_raw = data.get("elements", [])

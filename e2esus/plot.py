@@ -28,6 +28,7 @@ __all__ = [
     "error_plot",
     "loop_gain_plot",
     "mark_modes",
+    "noise_budget_plot",
     "rounding_zeros",
     "save_figure",
     "signed_plot",
@@ -993,3 +994,56 @@ def closed_open_plot(closed, opened, pairs=None, title=None):
             ap.semilogx(*_break_wraps(opened.f, np.degrees(np.angle(h))), ls="--", color=f"C{k % 10}", alpha=0.7)
         am.legend(fontsize="x-small")
     return bp
+
+
+class NoiseBudgetPlot:
+    """What :func:`noise_budget_plot` drew: the figure and its axes."""
+
+    def __init__(self, figure, axes):
+        self.figure, self.axes = figure, axes
+
+
+def noise_budget_plot(noise, title=None, max_terms=12, others=()):
+    """Log-log amplitude spectral density of a thermal noise: the total and one curve per contribution.
+
+    Parameters
+    ----------
+    noise : ThermalNoise
+        From :meth:`e2esus.model.Model.thermal_noise` (nothing is recomputed).
+    title : str, optional
+    max_terms : int
+        Contributions drawn individually (the largest by their maximum over
+        the band); the rest are summed incoherently into one "other" curve.
+    others : sequence of (label, f, asd)
+        Further curves (e.g. a reference model's total), drawn dashed.
+
+    Returns
+    -------
+    NoiseBudgetPlot
+        ASD in ``noise.unit`` against frequency (Hz): the total thick and
+        black, the sum of the contributions dotted, each contribution thin.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    items = sorted(noise.contributions.items(), key=lambda kv: -float(np.max(kv[1])))
+    shown, rest = items[:max_terms], items[max_terms:]
+    for k, (name, asd) in enumerate(shown):
+        ax.loglog(noise.f, asd, lw=1.1, color=f"C{k % 10}", label=name)
+    if rest:
+        ax.loglog(noise.f, np.sqrt(sum(a**2 for _, a in rest)), lw=1.1, color="0.6",
+                  label=f"{len(rest)} others")
+    for label, f, asd in others:
+        ax.loglog(f, asd, lw=1.4, ls="--", color="0.35", label=label)
+    ax.loglog(noise.f, noise.total, lw=2.4, color="k", label="total")
+    if noise.contributions:
+        ax.loglog(noise.f, noise.sum_of_contributions, lw=1.0, ls=":", color="w", label="sum of contributions")
+    lo = float(np.min(noise.total[noise.total > 0])) if np.any(noise.total > 0) else 1e-30
+    ax.set_ylim(lo * 1e-3, float(np.max(noise.total)) * 3)
+    ax.set_xlim(noise.f[0], noise.f[-1])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(f"amplitude spectral density [{noise.unit}]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(title or f"thermal noise of {noise._dof()} ({noise.model})")
+    ax.legend(fontsize="x-small", ncol=2, loc="upper right")
+    fig.tight_layout()
+    return NoiseBudgetPlot(fig, ax)

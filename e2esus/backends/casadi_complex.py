@@ -372,7 +372,34 @@ def hyperbolic_kernel(z: CSX):
     # expm1(-2a - 2ib) = em2 cos 2b - 2 sin^2 b  - i exp(-2a) sin 2b
     q_re = two_s2 - em2 * (1.0 - two_s2)
     q_im = (e * e) * (2.0 * sb * cb)
-    return HyperbolicKernel(sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb))
+    return HyperbolicKernel(sgn, CSX(q_re, q_im), CSX(e * cb, -e * sb), z=(a, e, em2, sb, cb))
+
+
+def _componentwise(k, which, fallback):
+    """``which`` of the kernel's argument from :meth:`HyperbolicKernel.parts` where ``|Re z| <= 20``, else ``fallback()``."""
+    if k.z is None:
+        return fallback()
+    sa, ch, sb, cb, small = k.parts()
+    if which == "tanh":
+        num, den = (sa * ch, sb * cb), sa * sa + cb * cb
+    elif which == "coth":
+        num, den = (sa * ch, -(sb * cb)), sa * sa + sb * sb
+    elif which == "csch":
+        num, den = (sa * cb, -(ch * sb)), sa * sa + sb * sb
+    elif which == "sech":
+        num, den = (ch * cb, -(sa * sb)), sa * sa + cb * cb
+    elif which == "sinh":
+        num, den = (sa * cb, ch * sb), None
+    else:
+        num, den = (ch * cb, sa * sb), None
+    if den is not None:
+        inv = 1.0 / den
+        num = (num[0] * inv, num[1] * inv)
+        small = ca.logic_and(small, den >= 1e-280)      # |z| ~ 1e-150 and below: the kernel's expm1 is exact
+    far = fallback()
+    if which in ("tanh", "coth", "csch", "sinh"):
+        num = (k.sgn * num[0], k.sgn * num[1])      # odd: f(z) = sgn f(w)
+    return CSX(ca.if_else(small, num[0], far.re), ca.if_else(small, num[1], far.im))
 
 
 def _odd(sgn, v: CSX) -> CSX:
@@ -384,10 +411,13 @@ def _odd(sgn, v: CSX) -> CSX:
 class HyperbolicKernel:
     """``(sgn, q, e1)`` of :func:`hyperbolic_kernel`, with shared reciprocals."""
 
-    __slots__ = ("sgn", "q", "e1", "_inv_q", "_inv_p", "_inv_e1", "reciprocal")
+    __slots__ = ("sgn", "q", "e1", "_inv_q", "_inv_p", "_inv_e1", "reciprocal", "z", "_parts")
 
-    def __init__(self, sgn, q, e1):
+    def __init__(self, sgn, q, e1, z=None):
         self.sgn, self.q, self.e1 = sgn, q, e1
+        #: ``(a, exp(-a), expm1(-2a), sin b, cos b)`` of a general complex argument ``w = a + i b`` (see :meth:`parts`)
+        self.z = z
+        self._parts = None
         self._inv_q = self._inv_p = self._inv_e1 = None
         #: the reciprocal used for ``1/q`` etc. (replaceable, e.g. by a range-checked one)
         self.reciprocal = recip
@@ -414,6 +444,27 @@ class HyperbolicKernel:
             self._inv_p = self.reciprocal(self.p)
         return self._inv_p
 
+    def parts(self):
+        """``(sinh a, cosh a, sin b, cos b, small)`` of ``w = sgn z = a + i b`` (``a >= 0``).
+
+        The component formulas built from them, e.g.
+        ``tanh w = (sinh a cosh a + i sin b cos b)/(sinh^2 a + cos^2 b)``,
+        give each component to its own relative accuracy: the denominators
+        are sums of squares.  The quotient ``q/(2 - q)`` of the kernel
+        instead forms ``Re tanh z`` as ``(1 - |exp(-2 z)|^2)/|2 - q|^2``, a
+        difference of numbers near 1 that loses ``1/|a|`` in relative
+        accuracy when ``|a| << 1`` -- exactly the small dissipative part of
+        a lightly damped wire's ``tanh(s' l/2)``, which the
+        fluctuation-dissipation theorem needs.  ``small`` is ``|a| <= 20``:
+        beyond it the kernel is used (``exp(-2|a|)`` is below 1e-17 there).
+        """
+        if self._parts is None:
+            # of w = sgn z (Re w = a >= 0), from the kernel's own exp(-a), expm1(-2a), sin b, cos b
+            a, e, em2, sb, cb = self.z
+            inv_2e = 1.0 / (2.0 * e)
+            self._parts = (-em2 * inv_2e, (2.0 + em2) * inv_2e, sb, cb, a <= 20.0)
+        return self._parts
+
     @property
     def inv_2e1(self) -> CSX:
         """``1/(2 exp(-w))``."""
@@ -425,37 +476,37 @@ class HyperbolicKernel:
 def tanh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic tangent, ``q/(2-q)``."""
     k = kernel or hyperbolic_kernel(z)
-    return _odd(k.sgn, mul(k.q, k.inv_p))
+    return _componentwise(k, "tanh", lambda: _odd(k.sgn, mul(k.q, k.inv_p)))
 
 
 def coth(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cotangent, ``(2-q)/q``."""
     k = kernel or hyperbolic_kernel(z)
-    return _odd(k.sgn, mul(k.p, k.inv_q))
+    return _componentwise(k, "coth", lambda: _odd(k.sgn, mul(k.p, k.inv_q)))
 
 
 def csch(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cosecant, ``2 exp(-w)/q``."""
     k = kernel or hyperbolic_kernel(z)
-    return _odd(k.sgn, mul(scale(k.e1, 2.0), k.inv_q))
+    return _componentwise(k, "csch", lambda: _odd(k.sgn, mul(scale(k.e1, 2.0), k.inv_q)))
 
 
 def sech(z: CSX, kernel=None) -> CSX:
     """Hyperbolic secant, ``2 exp(-w)/(2-q)``."""
     k = kernel or hyperbolic_kernel(z)
-    return mul(scale(k.e1, 2.0), k.inv_p)
+    return _componentwise(k, "sech", lambda: mul(scale(k.e1, 2.0), k.inv_p))
 
 
 def sinh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic sine, ``q/(2 exp(-w))`` (overflows only where ``sinh`` does)."""
     k = kernel or hyperbolic_kernel(z)
-    return _odd(k.sgn, mul(k.q, k.inv_2e1))
+    return _componentwise(k, "sinh", lambda: _odd(k.sgn, mul(k.q, k.inv_2e1)))
 
 
 def cosh(z: CSX, kernel=None) -> CSX:
     """Hyperbolic cosine, ``(2-q)/(2 exp(-w))``."""
     k = kernel or hyperbolic_kernel(z)
-    return mul(k.p, k.inv_2e1)
+    return _componentwise(k, "cosh", lambda: mul(k.p, k.inv_2e1))
 
 
 def _times_i(z: CSX) -> CSX:

@@ -440,6 +440,33 @@ class Element:
         """
         return set()
 
+    # -- losses and thermal noise ------------------------------------------
+    def dissipative(self) -> bool:
+        """True if the element dissipates energy (a loss angle or damping rate not identically zero)."""
+        return False
+
+    def with_loss_scale(self, scale):
+        """A copy whose every dissipation (loss angles, damping rates) is multiplied by ``scale``.
+
+        The model gives each dissipative element a switch parameter
+        ``loss__NAME`` (1 on, 0 off) through this hook; the thermal-noise
+        breakdown (:mod:`e2esus.analysis.noise`) turns the elements' losses
+        on one at a time with it.  Elements without losses return ``self``.
+        """
+        return self
+
+    def loss_temperature(self):
+        """Temperature (K, sympy expression) of the element's losses, or ``None`` for the default."""
+        return None
+
+    def conjugate_inputs(self) -> dict:
+        """``{output channel: input channel}``: the generalised force input conjugate to each displacement output.
+
+        The fluctuation-dissipation theorem drives an output's conjugate
+        force to obtain its thermal noise.
+        """
+        return {}
+
     def info(self, num):
         """Derived quantities for ``e2esus info`` (SI units), or ``None`` for nothing to report.
 

@@ -67,9 +67,10 @@ import math
 
 import sympy as sp
 
+from ..loss import FREQUENCY, Loss
 from .base import Element, JointCompliance, Stamp, register
 from .mass import XYZ
-from .table import Key
+from .table import LOSS_KEYS, Key
 
 __all__ = ["Blade", "cantilever_receptance"]
 
@@ -152,13 +153,15 @@ class Blade(Element):
     keys = (
         Key("carries", "", "wire ends the tip holds, e.g. [\"wire1.top\", \"wire2.top\"]", required=True),
         Key("stiffness", "N/m", "tip stiffness k of a massless blade", sign=">0"),
-        Key("loss_angle", "rad", "loss angle phi: stiffness k (1 + i phi) on the imaginary axis", default=0, sign=">=0"),
+        Key("loss_angle", "rad", "loss angle phi: stiffness k (1 + i phi) on the imaginary axis; a number or an "
+            "expression of the parameters and of f (Hz); default the material's loss", default=0, sign=">=0"),
         Key("axis", "", "unit vector [x, y, z] (GRF) of the tip's motion (default the vertical [0, 0, 1])"),
         Key("length", "m", "length of a distributed blade (Euler-Bernoulli beam)", sign=">0"),
         Key("width", "m", "width of a distributed blade", sign=">0"),
         Key("thickness", "m", "thickness of a distributed blade", sign=">0"),
         Key("youngs_modulus", "Pa", "Young's modulus of a distributed blade", sign=">0"),
         Key("density", "kg/m^3", "density of a distributed blade", sign=">0"),
+        *LOSS_KEYS,
     )
 
     @classmethod
@@ -169,19 +172,22 @@ class Blade(Element):
         if len(set(carries)) != len(carries):
             raise ctx.err("carries", f"lists a wire end twice: {carries!r}")
         ports = tuple(tuple(c.rsplit(".", 1)) for c in carries)
+        material = ctx.material(table)
+        from_material = {"youngs_modulus", "density"} if material is not None else set()
         beam_keys = [k for k in _BEAM if k in table]
         if ("stiffness" in table) == bool(beam_keys):
             raise ctx.err("stiffness", "give either stiffness (N/m) or a distributed blade's "
                           + ", ".join(_BEAM))
         beam = None
         if beam_keys:
-            missing = [k for k in _BEAM if k not in table]
+            missing = [k for k in _BEAM if k not in table and k not in from_material]
             if missing:
-                raise ctx.err(missing[0], f"a distributed blade needs {', '.join(_BEAM)}")
-            beam = {k: ctx.value(table, k) for k in _BEAM}
+                raise ctx.err(missing[0], f"a distributed blade needs {', '.join(_BEAM)} (or a material)")
+            beam = {k: ctx.material_value(table, k, material) for k in _BEAM}
         axis = ctx.vector("axis", table["axis"], f"axis of {name!r}") if "axis" in table else None
+        loss = ctx.loss(table, material, "plate" if beam else None, beam["thickness"] if beam else None)
         return cls(name, ports, stiffness=ctx.value(table, "stiffness") if "stiffness" in table else None,
-                   loss_angle=ctx.value(table, "loss_angle"), axis=axis, beam=beam)
+                   loss_angle=loss, axis=axis, beam=beam)
 
     def __init__(self, name, carries, stiffness=None, loss_angle=0, axis=None, beam=None):
         super().__init__(name)
@@ -192,7 +198,8 @@ class Blade(Element):
             raise ValueError("give either stiffness or beam")
         self.stiffness = None if stiffness is None else sp.sympify(stiffness)
         self.beam = None if beam is None else {k: sp.sympify(beam[k]) for k in _BEAM}
-        self.loss_angle = sp.sympify(loss_angle)
+        #: the loss of the blade's stiffness (:class:`~e2esus.loss.Loss`)
+        self.loss = Loss.of(loss_angle)
         self.axis = sp.Matrix([0, 0, 1]) if axis is None else sp.Matrix([sp.sympify(c) for c in axis])
         #: static load (N) along the axis, a Symbol set by the statics (``None`` before)
         self.load = None
@@ -201,16 +208,36 @@ class Blade(Element):
     def served_ports(self):
         return self.carries
 
+    @property
+    def loss_angle(self):
+        """The structural (or user-given) part of the loss angle, rad."""
+        return self.loss.structural
+
     def symbols(self):
-        exprs = [self.loss_angle, *self.axis]
+        exprs = [*self.axis]
         exprs += [self.stiffness] if self.stiffness is not None else list(self.beam.values())
-        out = set()
+        out = set(self.loss.free_symbols())
         for e in exprs:
             out |= e.free_symbols
         return out
 
     def damping_symbols(self):
-        return set(self.loss_angle.free_symbols)
+        own = set(self.loss.structural.free_symbols) - {FREQUENCY} if self.loss.material is None else set()
+        return own | self.loss.switch_symbols()
+
+    def dissipative(self):
+        return not self.loss.is_zero
+
+    def with_loss_scale(self, scale):
+        return self.replace(loss=self.loss.scaled(scale))
+
+    def loss_temperature(self):
+        if self.loss.temperature is not None:
+            return self.loss.temperature
+        return self.loss.material["temperature"] if self.loss.material is not None else None
+
+    def _phi(self, s):
+        return self.loss.angle(s)
 
     def mass(self):
         if self.beam is None:
@@ -228,8 +255,8 @@ class Blade(Element):
     def compliance(self, s):
         """Tip compliance ``C(s)`` along the axis, m/N."""
         if self.beam is None:
-            return 1 / (self.stiffness * (1 + sp.I * self.loss_angle)) if self.loss_angle != 0 else 1 / self.stiffness
-        return cantilever_receptance(s, *(self.beam[k] for k in _BEAM), loss_angle=self.loss_angle)
+            return 1 / (self.stiffness * (1 + sp.I * self._phi(s))) if not self.loss.is_zero else 1 / self.stiffness
+        return cantilever_receptance(s, *(self.beam[k] for k in _BEAM), loss_angle=self._phi(s))
 
     # -- statics ------------------------------------------------------------
     def statics_rows(self, g, loads):
@@ -245,8 +272,8 @@ class Blade(Element):
 
     def info(self, num):
         k = num(self.static_stiffness())
-        out = {"carries": [f"{e}.{p}" for e, p in self.carries], "stiffness": k,
-               "loss_angle": num(self.loss_angle), "axis": [num(c) for c in self.axis]}
+        out = {"carries": [f"{e}.{p}" for e, p in self.carries], "stiffness": k, "axis": [num(c) for c in self.axis]}
+        out.update(self.loss.describe(num))
         if self.load is not None:
             load = num(self.load)
             out["load"] = load
@@ -292,7 +319,7 @@ class Blade(Element):
                 C[3 * i:3 * i + 3, 3 * k:3 * k + 3] = block
         V = sp.Matrix.vstack(*([e] * n))
         K = sp.Matrix([[1 / self.compliance(s)]]) if self.beam is not None else \
-            sp.Matrix([[self.stiffness * (1 + sp.I * self.loss_angle) if self.loss_angle != 0 else self.stiffness]])
+            sp.Matrix([[self.stiffness * (1 + sp.I * self._phi(s)) if not self.loss.is_zero else self.stiffness]])
         return Stamp(Y=sp.zeros(0, 0), B=sp.zeros(0, 0), joint_compliance=JointCompliance(self.carries, C, V=V, K=K))
 
 

@@ -81,6 +81,11 @@ class PointMass(Element):
     def port_outputs(self):
         return {f"{self.name}.{d}": ("p", d) for d in self.dofs}
 
+    def conjugate_inputs(self):
+        if self.force is None:
+            return {}
+        return {f"{self.name}.{d}": f"{self.force}.{d}" for d in self.dofs}
+
     def symbols(self):
         syms = set(self.m.free_symbols)
         if self.position is not None:

@@ -219,6 +219,13 @@ class RigidBody(Element):
     def port_outputs(self):
         return {f"{self.name}.{p}.{d}": (p, d) for p in self.port_names for d in _XYZ}
 
+    def conjugate_inputs(self):
+        # a force point's force drives its displacement; the CM force and the torques drive the CM and the angles
+        out = {f"{self.name}.{f}.{d}": f"{f}.{d}" for f in self.forces for d in _XYZ}
+        if self.actuators:
+            out.update({f"{self.name}.{d}": f"{self.name}.{d}" for d in _XYZ + ANGLES})
+        return out
+
     def symbols(self):
         syms = set(self.m.free_symbols)
         exprs = list(self.inertia) + list(self.position) + list(self.rotation)

@@ -119,6 +119,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..loss import Loss
 from .table import Key
 from .wire import Wire, string_compliances
 
@@ -202,17 +203,20 @@ class StiffWire(Wire):
             default="clamped"),
         Key("youngs_modulus", "Pa", "Young's modulus", sign=">0"),
         Key("second_moment", "m^4", "second moment of area", sign=">0"),
-        Key("loss_angle", "", "loss angle", default=0, sign=">=0"),
+        Key("loss_angle", "rad", "loss angle of the bending stiffness: a number or an expression of the "
+            "parameters and of f (Hz); default the material's loss (bulk, surface and thermoelastic)",
+            default=0, sign=">=0"),
     )
     own_keys_note = "(the ideal string has no bending stiffness)"
 
     @classmethod
     def from_wire_table(cls, ctx, name, table, common):
         radius = common.pop("radius")
+        material = common.pop("material")
         ends = ctx.choice(table, "ends", END_CONDITIONS, "clamped")
-        if "youngs_modulus" not in table:
-            raise ctx.err("youngs_modulus", 'missing required key for transverse = "stiff" (Pa)')
-        E = ctx.value(table, "youngs_modulus")
+        if "youngs_modulus" not in table and material is None:
+            raise ctx.err("youngs_modulus", 'missing required key for transverse = "stiff" (Pa), or give a material')
+        E = ctx.material_value(table, "youngs_modulus", material)
         if "second_moment" in table:
             inertia = ctx.value(table, "second_moment")
         elif radius is not None:
@@ -220,8 +224,10 @@ class StiffWire(Wire):
         else:
             raise ctx.err("second_moment",
                           "give second_moment (m^4) or radius/diameter for the bending stiffness of a stiff wire")
-        return cls(name, youngs_modulus=E, second_moment=inertia, loss_angle=ctx.value(table, "loss_angle"),
-                   ends=ends, **common)
+        loss = ctx.loss(table, material, "round" if radius is not None else None,
+                        None if radius is None else 2 * radius)
+        return cls(name, youngs_modulus=E, second_moment=inertia, loss_angle=loss, ends=ends, radius=radius,
+                   **common)
 
     def info(self, num):
         out = super().info(num)
@@ -229,37 +235,75 @@ class StiffWire(Wire):
             "ends": self.ends,
             "youngs_modulus": num(self.youngs_modulus),
             "second_moment": num(self.second_moment),
-            "loss_angle": num(self.loss_angle),
             "flexural_length": num(self.flexural_length()),
             "violin_estimate_hz": [num(self.violin_frequency(n)) for n in (1, 2, 3)],
             "violin_loss_estimate": [num(self.violin_loss_angle(n)) for n in (1, 2, 3)],
         })
+        out.update(self.loss.describe(num, self.stress()))
         return out
 
     def __init__(self, name, length, linear_density, youngs_modulus, second_moment, loss_angle=0,
-                 gamma_over_rho=0, tension=None, count=1, ends="clamped"):
-        super().__init__(name, length, linear_density, gamma_over_rho, tension=tension, count=count)
+                 gamma_over_rho=0, tension=None, count=1, ends="clamped", radius=None, temperature=None):
+        super().__init__(name, length, linear_density, gamma_over_rho, tension=tension, count=count,
+                         temperature=temperature)
         if ends not in END_CONDITIONS:
             raise ValueError(f"ends must be one of {', '.join(END_CONDITIONS)}, got {ends!r}")
         self.ends = ends
         self.youngs_modulus = sp.sympify(youngs_modulus)
         self.second_moment = sp.sympify(second_moment)
-        self.loss_angle = sp.sympify(loss_angle)
+        self.radius = None if radius is None else sp.sympify(radius)
+        #: the loss of the bending stiffness (:class:`~e2esus.loss.Loss`)
+        self.loss = Loss.of(loss_angle)
+
+    @property
+    def loss_angle(self):
+        """The structural (or user-given) part of the loss angle, rad; see :attr:`loss` for the rest."""
+        return self.loss.structural
 
     def damping_symbols(self):
-        return super().damping_symbols() | set(self.loss_angle.free_symbols)
+        from ..loss import FREQUENCY
+
+        own = set(self.loss.structural.free_symbols) - {FREQUENCY} if self.loss.material is None else set()
+        return super().damping_symbols() | self.loss.switch_symbols() | own
+
+    def dissipative(self):
+        return super().dissipative() or not self.loss.is_zero
+
+    def with_loss_scale(self, scale):
+        return self.replace(gamma_over_rho=self.gamma_over_rho * scale, loss=self.loss.scaled(scale))
+
+    def loss_temperature(self):
+        if self.loss.temperature is not None:
+            return self.loss.temperature
+        if self.loss.material is not None:
+            return self.loss.material["temperature"]
+        return self.temperature
 
     def symbols(self):
-        syms = super().symbols()
-        for e in (self.youngs_modulus, self.second_moment, self.loss_angle):
-            syms |= e.free_symbols
+        syms = super().symbols() | self.loss.free_symbols()
+        for e in (self.youngs_modulus, self.second_moment, self.radius):
+            if e is not None:
+                syms |= e.free_symbols
         return syms
 
     # -- derived quantities ----------------------------------------------
-    def bending_stiffness(self, lossy=True):
-        """Bending stiffness ``E I`` of one wire (N m^2); complex ``E (1 + i phi) I`` if ``lossy``."""
-        E = complex_modulus(self.youngs_modulus, self.loss_angle) if lossy else self.youngs_modulus
-        return E * self.second_moment
+    def stress(self):
+        """Static stress ``T/(pi r^2)`` (Pa) along one wire (0 if the radius is not known)."""
+        if self.radius is None or self.tension is None:
+            return sp.Integer(0)
+        return self.tension / (sp.pi * self.radius**2)
+
+    def bending_stiffness(self, lossy=True, s=None):
+        """Bending stiffness ``E I`` of one wire (N m^2); complex ``E (1 + i phi(s)) I`` if ``lossy``.
+
+        ``s`` (rad/s) is needed when the loss depends on the frequency.
+        """
+        if not lossy or self.loss.is_zero:
+            return self.youngs_modulus * self.second_moment
+        if s is None:
+            s = sp.I       # a constant loss does not depend on it; the structural estimate otherwise
+        phi = self.loss.angle(s, self.stress())
+        return self.youngs_modulus * (1 + sp.I * phi) * self.second_moment
 
     def flexural_length(self):
         """Flexural length ``d = sqrt(E I / T)`` in m (real modulus)."""
@@ -287,16 +331,17 @@ class StiffWire(Wire):
         by the ratio of bending to total elastic energy.
         """
         x = self.flexural_length() / self.length
+        phi = sp.re(self.loss.angle(sp.I * 2 * sp.pi * self.violin_frequency(n), self.stress()))
         if self.ends == "pinned":
-            return self.loss_angle * (n * sp.pi * x) ** 2 / (1 + (n * sp.pi * x) ** 2)
-        return self.loss_angle * 2 * x * (1 + n**2 * sp.pi**2 * x / 2)
+            return phi * (n * sp.pi * x) ** 2 / (1 + (n * sp.pi * x) ** 2)
+        return phi * 2 * x * (1 + n**2 * sp.pi**2 * x / 2)
 
     # -- Green's function -------------------------------------------------
     def roots(self, s):
         """``(Delta, lambda_1, lambda_2)`` of one wire at ``s`` (N, 1/m, 1/m); see the module notes."""
         self._need_tension()
         T = self.tension
-        EI = self.bending_stiffness()
+        EI = self.bending_stiffness(s=s)
         P = self.rho * (s**2 + self.gamma_over_rho * s)
         delta = sp.sqrt(T**2 - 4 * EI * P)
         lam1 = sp.sqrt((T + delta) / (2 * EI))
@@ -314,7 +359,7 @@ class StiffWire(Wire):
             ce = (sp.coth(l2 * h) / l2 - 1 / (t1 * l1)) / delta
             co = (sp.tanh(l2 * h) / l2 - t1 / l1) / delta
         else:
-            EI = self.bending_stiffness()
+            EI = self.bending_stiffness(s=s)
             P = self.rho * (s**2 + self.gamma_over_rho * s)
             xe = EI * (l1**2 * sp.tanh(l2 * h) / l2 - l2**2 * t1 / l1)
             xo = EI * (l1**2 * sp.coth(l2 * h) / l2 - l2**2 / (t1 * l1))

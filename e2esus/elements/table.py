@@ -32,7 +32,7 @@ import sympy as sp
 
 from ..errors import ModelError, ParameterError
 
-__all__ = ["Key", "TableContext", "IDENTIFIER", "is_identifier", "SIGNS", "RESERVED", "reserved_reason"]
+__all__ = ["Key", "TableContext", "LOSS_KEYS", "IDENTIFIER", "is_identifier", "SIGNS", "RESERVED", "reserved_reason"]
 
 #: what model files accept as a name (parameters, elements, ports, points, channels)
 IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -104,6 +104,13 @@ class Key:
             raise ValueError(f"key {self.name!r}: sign must be one of {SIGNS}, got {self.sign!r}")
 
 
+#: keys of every element with a loss: the material it is made of and its temperature
+LOSS_KEYS = (
+    Key("material", "-", "material (shipped or [materials.NAME]): default density, Young's modulus and loss"),
+    Key("temperature", "K", "temperature (default the material's, else 290 K)", sign=">0"),
+)
+
+
 class TableContext:
     """What an element's ``from_table`` reads its values through.
 
@@ -124,9 +131,11 @@ class TableContext:
         reading; the model checks them for every parameter set.
     """
 
-    def __init__(self, source, symbols, model_file=None):
+    def __init__(self, source, symbols, model_file=None, materials=None):
         self.source = source
         self.symbols = symbols
+        #: ``{name: Material}`` an element's ``material`` key may name (:mod:`e2esus.loss`)
+        self.materials = dict(materials or {})
         self.model_file = source if model_file is None else model_file
         self.constraints = []
         self._table_key = ""
@@ -209,6 +218,57 @@ class TableContext:
             self.constraints.append((key, what, e, "real"))
         return e
 
+    def frequency_expr(self, key, value, what, rel=">=0"):
+        """Like :meth:`expr`, but the expression may also use ``f``, the frequency in Hz.
+
+        The sign constraint is recorded only for an expression free of ``f``
+        (one that depends on the frequency is checked where it is used).
+        """
+        from ..loss import FREQUENCY
+
+        if not isinstance(value, str) or "f" not in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", value):
+            return self.expr(key, value, what, rel=rel)
+        saved = self.symbols
+        self.symbols = {**saved, "f": FREQUENCY}
+        try:
+            return self.expr(key, value, what, rel=None)
+        finally:
+            self.symbols = saved
+
+    def material(self, table, key="material"):
+        """The :class:`~e2esus.loss.Material` named by key ``key`` of ``table`` (``None`` if absent)."""
+        name = table.get(key)
+        if name is None:
+            return None
+        if not isinstance(name, str) or name not in self.materials:
+            raise self.err(key, f"unknown material {name!r} (known: {', '.join(sorted(self.materials)) or 'none'})")
+        return self.materials[name]
+
+    def material_value(self, table, k, material, prop=None):
+        """Key ``k`` of ``table``, or the material's property ``prop`` (default ``k``) when absent."""
+        if k in table or material is None:
+            return self.value(table, k)
+        return material[prop or k]
+
+    def loss(self, table, material=None, geometry=None, size=None, key="loss_angle"):
+        """The element's :class:`~e2esus.loss.Loss`.
+
+        An explicit ``loss_angle`` (a number or an expression of the
+        parameters and of ``f`` in Hz) is the whole loss; otherwise the
+        material's bulk loss with its surface and thermoelastic terms for
+        the cross-section ``geometry`` of diameter or thickness ``size`` (m).
+        The element's ``temperature`` key, if declared and given, replaces
+        the material's temperature.
+        """
+        from ..loss import Loss
+
+        temperature = self.value(table, "temperature") if "temperature" in table else None
+        if key in table or material is None:
+            raw = table.get(key, self._spec(key).default)
+            return Loss(structural=self.frequency_expr(key, raw, self.what(key)), temperature=temperature)
+        return Loss(structural=material["loss_angle"], material=material, geometry=geometry, size=size,
+                    temperature=temperature)
+
     def _spec(self, k):
         try:
             return self._keys[k]
@@ -275,7 +335,7 @@ class TableContext:
             raise self.err(k, f"{k} must be one of {', '.join(repr(o) for o in options)}, got {v!r}")
         return v
 
-    def section(self, table, linear_density="linear_density"):
+    def section(self, table, linear_density="linear_density", material=None):
         """Linear density and cross-section of a wire-like member.
 
         Accepts either ``linear_density`` (kg/m) or ``density`` (kg/m^3) with
@@ -299,6 +359,8 @@ class TableContext:
             if "density" in table:
                 raise self.err(linear_density, "give either linear_density or radius/diameter and density")
             return self.value(table, linear_density), radius
+        if "density" not in table and material is not None and radius is not None:
+            return sp.pi * radius**2 * material["density"], radius
         if "density" not in table:
             if radius is None:
                 raise self.err("density", "missing: give density (kg/m^3) with radius or diameter, "

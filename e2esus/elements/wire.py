@@ -76,7 +76,7 @@ import numpy as np
 import sympy as sp
 
 from .base import Element, Stamp, register
-from .table import Key
+from .table import LOSS_KEYS, Key
 
 __all__ = ["Wire", "string_compliances", "string_conditioned", "string_profile", "WIRE_KEYS", "MAX_MODES"]
 
@@ -185,6 +185,7 @@ class Wire(Element):
         Key("gamma_over_rho", "1/s", "gamma_over_rho", default=0, sign=">=0"),
         Key("count", "", "number of identical wires in parallel", default=1),
         Key("transverse", "-", 'transverse model: "string" (ideal) or "stiff" (bending)', default="string"),
+        *LOSS_KEYS,
     )
 
     @classmethod
@@ -198,11 +199,15 @@ class Wire(Element):
     @classmethod
     def from_table(cls, ctx, name, table):
         length = ctx.value(table, "length")
-        rho, radius = ctx.section(table)
+        material = ctx.material(table)
+        rho, radius = ctx.section(table, material=material)
         common = dict(length=length, linear_density=rho, radius=radius,
                       gamma_over_rho=ctx.value(table, "gamma_over_rho"),
                       tension=ctx.value(table, "tension"),
-                      count=ctx.integer(table, "count", default=1, what="count"))
+                      count=ctx.integer(table, "count", default=1, what="count"),
+                      temperature=ctx.material_value(table, "temperature", material) if
+                      ("temperature" in table or material is not None) else None)
+        common["material"] = material
         model = table.get("transverse", "string")
         impl = cls.transverse_models.get(model)
         if impl is None:
@@ -227,10 +232,13 @@ class Wire(Element):
             raise ctx.err("modes", f"modes must be at most {MAX_MODES}, got {modes}: beyond that the truncated sum "
                           "costs more than the exact wire (omit modes) and is no more useful")
         common.pop("radius")
+        common.pop("material")
         return cls(name, modes=modes, **common)
 
-    def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1, modes=None):
+    def __init__(self, name, length, linear_density, gamma_over_rho=0, tension=None, count=1, modes=None,
+                 temperature=None):
         super().__init__(name)
+        self.temperature = None if temperature is None else sp.sympify(temperature)
         self.modes = None if modes is None else int(modes)
         self.length = sp.sympify(length)
         self.rho = sp.sympify(linear_density)
@@ -240,7 +248,7 @@ class Wire(Element):
 
     def symbols(self):
         syms = set()
-        for e in (self.length, self.rho, self.gamma_over_rho, self.tension):
+        for e in (self.length, self.rho, self.gamma_over_rho, self.tension, self.temperature):
             if e is not None:
                 syms |= e.free_symbols
         return syms
@@ -297,6 +305,15 @@ class Wire(Element):
 
     def damping_symbols(self):
         return set(self.gamma_over_rho.free_symbols)
+
+    def dissipative(self):
+        return self.gamma_over_rho != 0
+
+    def with_loss_scale(self, scale):
+        return self.replace(gamma_over_rho=self.gamma_over_rho * scale)
+
+    def loss_temperature(self):
+        return self.temperature
 
     def wave_speed(self):
         """Transverse wave speed ``a = sqrt(T/rho)`` in m/s."""

@@ -73,9 +73,10 @@ import numpy as np
 import sympy as sp
 
 from ..frames import wire_frame
+from ..loss import FREQUENCY, Loss
 from .base import Element, Stamp, register
 from .mass import EZ
-from .table import Key
+from .table import LOSS_KEYS, Key
 from .wire import WIRE_KEYS, string_compliances, string_conditioned, string_profile
 
 __all__ = ["Wire3D"]
@@ -120,27 +121,50 @@ class Wire3D(Element):
         Key("gamma_over_rho_x", "1/s", "gamma_over_rho_x", sign=">=0"),
         Key("gamma_over_rho_y", "1/s", "gamma_over_rho_y", sign=">=0"),
         Key("gamma_over_rho_z", "1/s", "gamma_over_rho_z (longitudinal)", sign=">=0"),
+        Key("transverse", "-", 'transverse model: "string" (ideal) or "stiff" (bending, clamped ends: the '
+            "dilution of the loss angle)", default="string"),
+        Key("loss_angle", "rad", "loss angle of the elastic moduli: a number or an expression of the parameters and "
+            "of f (Hz); default the material's loss (bulk, surface and, in bending, thermoelastic)",
+            default=0, sign=">=0"),
+        *LOSS_KEYS,
     )
 
     @classmethod
     def from_table(cls, ctx, name, table):
-        rho, radius = ctx.section(table)
+        material = ctx.material(table)
+        rho, radius = ctx.section(table, material=material)
         area = None if radius is None else sp.pi * radius**2
-        if ("youngs_modulus" in table) == ("axial_stiffness" in table):
-            raise ctx.err("axial_stiffness", "give exactly one of axial_stiffness (E*A, N) or youngs_modulus (Pa)")
+        if "youngs_modulus" in table and "axial_stiffness" in table or \
+                not ("youngs_modulus" in table or "axial_stiffness" in table or material is not None):
+            raise ctx.err("axial_stiffness", "give exactly one of axial_stiffness (E*A, N) or youngs_modulus (Pa)"
+                          " (or a material)")
+        E = None
         if "axial_stiffness" in table:
             Y = ctx.value(table, "axial_stiffness")
         else:
             if area is None:
                 raise ctx.err("youngs_modulus", "youngs_modulus needs the wire's radius or diameter")
-            Y = area * ctx.value(table, "youngs_modulus")
+            E = ctx.material_value(table, "youngs_modulus", material)
+            Y = area * E
+        transverse = ctx.choice(table, "transverse", ("string", "stiff"), "string")
+        if transverse == "stiff" and (E is None or radius is None):
+            raise ctx.err("transverse", 'transverse = "stiff" needs youngs_modulus (or a material) and the radius '
+                          "or diameter for the bending stiffness")
         g0 = table.get("gamma_over_rho", 0)
         gammas = [ctx.value(table, f"gamma_over_rho_{c}", default=g0) for c in "xyz"]
+        loss = ctx.loss(table, material, "round" if radius is not None else None,
+                        None if radius is None else 2 * radius)
         return cls(name, rho, Y, gammas, tension=ctx.value(table, "tension"),
-                   count=ctx.integer(table, "count", default=1, what="count"))
+                   count=ctx.integer(table, "count", default=1, what="count"), loss_angle=loss,
+                   bending=None if transverse == "string" else (E * sp.pi * radius**4 / 4, radius))
 
-    def __init__(self, name, linear_density, axial_stiffness, gamma_over_rho=0, tension=None, count=1):
+    def __init__(self, name, linear_density, axial_stiffness, gamma_over_rho=0, tension=None, count=1,
+                 loss_angle=0, bending=None):
         super().__init__(name)
+        #: the loss of the elastic moduli (:class:`~e2esus.loss.Loss`): extension in ``E A``, bending in ``E I``
+        self.loss = Loss.of(loss_angle)
+        #: ``(E I, radius)`` of one wire for clamped bending (``transverse = "stiff"``), or ``None`` (a string)
+        self.bending = None if bending is None else (sp.sympify(bending[0]), sp.sympify(bending[1]))
         if isinstance(count, bool) or int(count) != count or count < 1:
             raise ValueError(f"count must be a positive integer, got {count!r}")
         self.count = int(count)
@@ -184,7 +208,8 @@ class Wire3D(Element):
 
     def symbols(self):
         syms = set()
-        exprs = [self.rho, self.axial_stiffness, *self.gammas]
+        exprs = [self.rho, self.axial_stiffness, *self.gammas, *(self.bending or ())]
+        syms |= self.loss.free_symbols()
         if self.tension is not None:
             exprs.append(self.tension)
         if self.length is not None:
@@ -281,13 +306,40 @@ class Wire3D(Element):
         """
         return self._per_axis(string_compliances, s)
 
+    def _axial(self, s):
+        """Axial stiffness ``E A (1 + i phi(s))`` of one wire (N), the loss in extension."""
+        if self.loss.is_zero:
+            return self.axial_stiffness
+        return self.axial_stiffness * (1 + sp.I * self.loss.angle(s, deformation="extension"))
+
+    def _stiff(self, k):
+        """The 1-D clamped stiff wire of transverse axis ``k`` (its bending and loss)."""
+        from .stiff_wire import StiffWire
+
+        EI, radius = self.bending
+        w = StiffWire(f"{self.name}.{'xy'[k]}", self.length, self.rho, EI / (sp.pi * radius**4 / 4),
+                      sp.pi * radius**4 / 4, loss_angle=self.loss, gamma_over_rho=self.gammas[k],
+                      tension=self.tension, count=self.count, radius=radius)
+        return w
+
     def _per_axis(self, pair, s):
         """``pair(s, K, rho, gamma/rho, l)`` for the axes ``x', y'`` (``K = T``) and ``z'`` (``K = E A``):
-        the two lists of its two results."""
+        the two lists of its two results (the clamped stiff wire's for ``x', y'`` if it bends)."""
         self._need()
         n = self.count
-        stiff = (n * self.tension, n * self.tension, n * self.axial_stiffness)
-        first, second = zip(*(pair(s, stiff[k], n * self.rho, self.gammas[k], self.length) for k in range(3)))
+        stiff = (n * self.tension, n * self.tension, n * self._axial(s))
+        out = []
+        for k in range(3):
+            if k < 2 and self.bending is not None:
+                w = self._stiff(k)
+                if pair is string_compliances:
+                    out.append(w.compliances(s))
+                else:
+                    _Q, Z = w.conditioned_stamp(s)
+                    out.append((Z[0, 0] / s**2, Z[0, 1] / s**2))
+            else:
+                out.append(pair(s, stiff[k], n * self.rho, self.gammas[k], self.length))
+        first, second = zip(*out)
         return list(first), list(second)
 
     def conditioned_stamp(self, s):
@@ -307,10 +359,23 @@ class Wire3D(Element):
         return Q, Z
 
     def damping_symbols(self):
-        out = set()
+        out = set(self.loss.switch_symbols())
+        if self.loss.material is None:
+            out |= set(self.loss.structural.free_symbols) - {FREQUENCY}
         for g in self.gammas:
             out |= g.free_symbols
         return out
+
+    def dissipative(self):
+        return any(g != 0 for g in self.gammas) or not self.loss.is_zero
+
+    def with_loss_scale(self, scale):
+        return self.replace(gammas=tuple(g * scale for g in self.gammas), loss=self.loss.scaled(scale))
+
+    def loss_temperature(self):
+        if self.loss.temperature is not None:
+            return self.loss.temperature
+        return self.loss.material["temperature"] if self.loss.material is not None else None
 
     def _grf(self, c):
         if c[0] == c[1]:

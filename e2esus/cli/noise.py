@@ -1,0 +1,112 @@
+"""The ``e2esus noise`` subcommand: thermal noise of a degree of freedom, total and by element."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ChannelError
+from ..progress import Reporter
+from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+
+__all__ = ["cmd_noise", "register"]
+
+
+def cmd_noise(args):
+    """Run ``e2esus noise``: CSV and NPZ of the total and every contribution, and the noise-budget plot.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``output`` (channel), ``tilt`` (rad: weight of the vertical channel
+        ``vertical``), ``temperature`` (K), band ``fmin``/``fmax`` (Hz),
+        ``points``, ``strain`` (arm length, m) and ``count``, ``out`` directory.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    e2esus.errors.E2esusError
+        Unknown channel, a channel without a conjugate force, a bad band,
+        temperature or strain conversion.
+    """
+    from ..plot import close_figure, noise_budget_plot, save_figure
+    from ..response import atomic_write
+
+    check_band(args.fmin, args.fmax, args.model)
+    if args.points < 2:
+        raise ChannelError(args.model, "--points", f"must be at least 2, got {args.points}")
+    rep = Reporter(quiet=args.quiet)
+    model = load_model_arg(args)
+    output = {args.output: 1.0}
+    if args.tilt is not None:
+        if not np.isfinite(args.tilt):
+            raise ChannelError(model.source, "--tilt", f"must be a finite angle (rad), got {args.tilt!r}")
+        vertical = args.vertical or _vertical_of(args.output)
+        if vertical in output:
+            raise ChannelError(model.source, "--vertical", f"is the output itself: {vertical!r}")
+        output[vertical] = float(args.tilt)
+    if args.count is not None and args.strain is None:
+        raise ChannelError(model.source, "--count", "needs --strain L (the arm length, m)")
+    out = output_directory(args.out)
+    f = np.geomspace(args.fmin, args.fmax, args.points)
+    with rep.status(f"thermal noise of {args.output} at {len(f)} frequencies"):
+        noise = model.thermal_noise(f, output, temperature=args.temperature, backend=args.backend)
+    if args.strain is not None:
+        noise = noise.to_strain(args.strain, args.count if args.count is not None else 1)
+    stem = "_noise_strain" if args.strain is not None else "_noise"
+    written = []
+    path = safe_output_path(out, model.name, stem + ".csv")
+    atomic_write(path, lambda fh: None)
+    noise.save_csv(path)
+    written.append(path)
+    path = safe_output_path(out, model.name, stem + ".npz")
+    noise.save_npz(path)
+    written.append(path)
+    fig = noise_budget_plot(noise).figure
+    path = safe_output_path(out, model.name, stem + ".png")
+    save_figure(fig, path)
+    close_figure(fig)
+    written.append(path)
+    if not args.quiet:
+        print(noise.summary())
+        for p in written:
+            print(p)
+    return 0
+
+
+def _vertical_of(channel):
+    """``NAME.z`` for an output ``NAME.x`` (the vertical of the same body)."""
+    head, _, _ = channel.rpartition(".")
+    return f"{head}.z" if head else f"{channel}.z"
+
+
+def register(subparsers):
+    """Add the ``noise`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand registry of :func:`e2esus.cli.build_parser`.
+    """
+    p = subparsers.add_parser("noise", help="suspension thermal noise of a degree of freedom (fluctuation-"
+                                            "dissipation theorem): total and by element, CSV, NPZ and plot")
+    add_model_args(p)
+    add_band_args(p, fmin=1.0, fmax=1000.0)
+    p.add_argument("--output", required=True, help="output channel, e.g. test_mass.x")
+    p.add_argument("--tilt", type=float, default=None,
+                   help="add TILT (rad) times the vertical channel: the beam's angle to the local vertical "
+                        "(6.3e-4 for a 4 km arm)")
+    p.add_argument("--vertical", default=None, help="the vertical channel for --tilt (default NAME.z)")
+    p.add_argument("--temperature", type=float, default=None, help="one temperature for every element (K)")
+    p.add_argument("--points", type=int, default=1000, help="log-spaced points (default 1000)")
+    p.add_argument("--strain", type=float, default=None, metavar="L", help="convert to strain for arms of L m")
+    p.add_argument("--count", type=int, default=None, metavar="N",
+                   help="incoherent test masses in the strain (default 1; 4 for a Fabry-Perot Michelson)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--backend", default="compiled", choices=["compiled", "casadi", "numpy"],
+                   help="backend of the responses (default compiled; the loss switches are its inputs)")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=cmd_noise)
