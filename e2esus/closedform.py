@@ -744,7 +744,8 @@ def _cancel_known_factors(ring, num, den, factors):
     return num, den
 
 
-def closed_form(assembly, output, input, values=None, simplify=True, max_tidy_reactions=TIDY_MAX_REACTIONS):
+def closed_form(assembly, output, input, values=None, simplify=True, max_tidy_reactions=TIDY_MAX_REACTIONS,
+                fixed=None):
     """Closed-form transfer function from ``input`` to ``output`` of an assembly.
 
     Parameters
@@ -787,6 +788,9 @@ def closed_form(assembly, output, input, values=None, simplify=True, max_tidy_re
         Unknown channel name or index out of range.
     ValueError
         ``values`` misses a symbol of the matrices.
+
+    ``fixed`` (``{Symbol: exact value}``) is substituted also in a symbolic
+    solution (the models' loss switches, 1).
     """
     oi = _channel(assembly.outputs, output, "output")
     ii = _channel(assembly.inputs, input, "input")
@@ -794,6 +798,7 @@ def closed_form(assembly, output, input, values=None, simplify=True, max_tidy_re
     sd = sp.Dummy("s", positive=True)
     numeric = values is not None
     sub = {s: sd}
+    sub.update(fixed or {})
     if numeric:
         sub.update({k: exact_value(v) for k, v in values.items()})
     T, A, CR = (M.xreplace(sub) for M in (assembly.T, assembly.A[:, ii], assembly.C_R[oi, :]))

@@ -534,7 +534,9 @@ class Model:
         oi = self._index(output, "output")[0]
         ii = self._index(input, "input")[0]
         values = None if symbolic else self._all_values(self._merged(params))
-        return closed_form(self.assembly, oi, ii, values=values, simplify=simplify)
+        # the loss switches are 1 in a closed form (a symbolic one keeps the losses' own parameters)
+        fixed = {self.symbols[n]: sp.Integer(1) for n in self.loss_switches.values()} if symbolic else None
+        return closed_form(self.assembly, oi, ii, values=values, simplify=simplify, fixed=fixed)
 
     # -- numeric responses ------------------------------------------------------
     def _evaluator(self, backend, oi=None, ii=None):

@@ -23,11 +23,12 @@ others lossless:
 
 .. math::  S_e = \frac{4 k_B T_e}{\omega}\,\bigl|\operatorname{Im} H^{(e)}_{xF}\bigr| ,
 
-at the element's own temperature ``T_e``.  ``Im H`` is a sum of first-order
-terms in the loss angles plus terms of second order, so
-``sum_e S_e = S_x (1 + O(phi))`` away from resonances: the relative
-difference is of the order of the largest loss angle that matters there (a
-few 1e-4 for steel wires; measured in the tests).  At a resonance shared by
+at the element's own temperature ``T_e``.  On the imaginary axis the
+lossless compliance is real; expanding ``H`` in the ``i phi_e``, a product of
+two of them is real, so ``Im H`` has first-order terms, one per element, and
+then terms of third order: ``sum_e S_e = S_x (1 + O(phi^2))`` away from
+resonances (2.5e-11 at 5 Hz for the 1-D quad's 2e-4 steel wires, measured in
+``tests/test_thermal_noise.py``).  At a resonance shared by
 several elements the alone-contributions do not add up (each alone has the
 resonance's peak with a smaller width); the total is then the exact FDT
 figure.  With different temperatures the total is the sum of the

@@ -1,0 +1,270 @@
+"""Suspension thermal noise: closed forms, an independent dilution model, mpmath, backends, the breakdown."""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import e2esus
+from e2esus.errors import ChannelError, ModelError, ParameterError
+from e2esus.loss import Loss, tau_round, thermoelastic_strength
+from e2esus.modelfile import build_from_dict
+
+import dilutionref
+import stiffref
+
+KB = 1.380649e-23
+
+
+def oscillator(m=2.0, k=300.0, phi=1e-3, c=0.0, temperature=None):
+    spring = {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k", "loss_angle": "phi",
+              "damping": "c"}
+    if temperature is not None:
+        spring["temperature"] = temperature
+    return build_from_dict({
+        "model": {"name": "osc", "connect": [["ground.p", "mass.p"]]},
+        "parameters": {"m": m, "k": k, "phi": phi, "c": c},
+        "elements": [{"name": "ground", "type": "displacement"},
+                     {"name": "mass", "type": "mass", "mass": "m", "force": "f"}, spring]})
+
+
+FIBRE = dict(m=39.6, N=4, l=0.602, r=205e-6, E=72e9, rho=2200.0, g=9.81)
+
+
+def fibre_pendulum(phi=4e-10, **kw):
+    p = {**FIBRE, **kw}
+    return build_from_dict({
+        "model": {"name": "fibre_pendulum", "connect": [["fibre.top", "top"], ["fibre.bottom", "tm"]],
+                  "outputs": ["tm.x"]},
+        "parameters": {"m": p["m"], "l": p["l"], "r": p["r"], "phi": phi, "g": p["g"]},
+        "elements": [{"name": "top", "type": "displacement"},
+                     {"name": "fibre", "type": "wire", "transverse": "stiff", "count": p["N"], "length": "l",
+                      "radius": "r", "density": p["rho"], "youngs_modulus": p["E"], "loss_angle": "phi"},
+                     {"name": "tm", "type": "mass", "mass": "m", "force": "force_tm"}]})
+
+
+# -- closed forms -------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(m=st.floats(0.1, 50), k=st.floats(1, 1e4), phi=st.floats(1e-9, 1e-1), f=st.floats(0.01, 100))
+def test_structural_oscillator_against_closed_form(m, k, phi, f):
+    model = oscillator(m, k, phi)
+    w = 2 * math.pi * f
+    closed = 4 * KB * 290 * k * phi / (w * ((k - m * w * w) ** 2 + k * k * phi * phi))
+    n = model.thermal_noise([f], "mass.x", backend="numpy")
+    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11)
+
+
+@settings(max_examples=40, deadline=None)
+@given(m=st.floats(0.1, 50), k=st.floats(1, 1e4), c=st.floats(1e-6, 10), f=st.floats(0.01, 100))
+def test_viscous_oscillator_against_closed_form(m, k, c, f):
+    model = oscillator(m, k, 0.0, c)
+    w = 2 * math.pi * f
+    closed = 4 * KB * 290 * c / ((k - m * w * w) ** 2 + (w * c) ** 2)
+    n = model.thermal_noise([f], "mass.x", backend="numpy", temperature=290.0)
+    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11)
+
+
+def test_element_temperature_and_frequency_dependent_loss():
+    """An element's own temperature scales its PSD; a loss angle given as an expression of f is evaluated at f."""
+    f = np.array([0.3, 3.0, 30.0])
+    cold = oscillator(temperature=4.0).thermal_noise(f, "mass.x", backend="numpy")
+    warm = oscillator().thermal_noise(f, "mass.x", backend="numpy")
+    assert cold.temperatures == {"spring": 4.0}
+    np.testing.assert_allclose(cold.total ** 2 / warm.total ** 2, 4.0 / 290.0, rtol=1e-12)
+    model = build_from_dict({
+        "model": {"name": "osc", "connect": [["ground.p", "mass.p"]]},
+        "parameters": {"m": 2.0, "k": 300.0},
+        "elements": [{"name": "ground", "type": "displacement"},
+                     {"name": "mass", "type": "mass", "mass": "m", "force": "f"},
+                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k",
+                      "loss_angle": "1e-4 * sqrt(f / 10) + 2e-5"}]})
+    n = model.thermal_noise(f, "mass.x", backend="numpy")
+    w, phi = 2 * np.pi * f, 1e-4 * np.sqrt(f / 10) + 2e-5
+    closed = 4 * KB * 290 * 300 * phi / (w * ((300 - 2 * w * w) ** 2 + 300**2 * phi**2))
+    np.testing.assert_allclose(n.total ** 2, closed, rtol=1e-11)
+    # the compiled evaluator takes the same expression of s
+    np.testing.assert_allclose(model.thermal_noise(f, "mass.x", backend="casadi").total, n.total, rtol=1e-12)
+
+
+# -- thermoelastic constants ---------------------------------------------------------------
+def test_thermoelastic_constants_of_a_silica_fibre():
+    """Delta and the peak of a 200 um fused-silica fibre against the published forms.
+
+    Zener's relaxation time of a cylinder, tau = d^2/(13.55 D) with the
+    diffusivity D = K/(rho C) (A. S. Nowick and B. S. Berry, *Anelastic
+    relaxation in crystalline solids*, 1972, sec. 17.3); the strength
+    Delta = E T (alpha - sigma beta/E)^2/(rho C) of G. Cagnoli and P. Willems,
+    Phys. Rev. B 65, 174111 (2002), eq. (11), which vanishes at
+    sigma = alpha E/beta: with the silica constants of the aLIGO design
+    (alpha = 3.9e-7/K, beta = 1.52e-4/K, E = 72 GPa) 185 MPa, near the
+    195 MPa of the 800 um fibre necks that null it in aLIGO (A. V. Cumming
+    et al., Class. Quantum Grav. 29, 035003 (2012)).
+    """
+    mats = e2esus.loss.shipped_materials()["fused_silica"]
+    rho, C, K, E = mats["density"], mats["specific_heat"], mats["conductivity"], mats["youngs_modulus"]
+    alpha, beta = mats["alpha"], mats["beta"]
+    d = 200e-6
+    D = K / (rho * C)
+    f_peak_zener = 13.55 * D / (2 * math.pi * d**2)
+    tau = float(tau_round(rho, C, d, K))
+    assert 1 / (2 * math.pi * tau) == pytest.approx(f_peak_zener, rel=2e-3)     # 0.0737 vs 1/13.55
+    assert 1 / (2 * math.pi * tau) == pytest.approx(43.8, abs=0.1)              # Hz
+    delta0 = float(thermoelastic_strength(E, 290.0, alpha, beta, 0.0, rho, C))
+    assert delta0 == pytest.approx(E * alpha**2 * 290 / (rho * C), rel=1e-14)
+    assert delta0 == pytest.approx(1.87e-6, rel=5e-3)
+    sigma_null = alpha * E / beta
+    assert float(thermoelastic_strength(E, 290.0, alpha, beta, sigma_null, rho, C)) < 1e-30
+    assert sigma_null == pytest.approx(195e6, rel=0.06)
+    # the loss of the element: Delta omega tau/(1 + omega^2 tau^2) at s = i omega, peak Delta/2 at 1/(2 pi tau)
+    import sympy as sp
+
+    mat = e2esus.loss.Material("fs", {k: sp.Float(v) for k, v in mats.items()})
+    loss = Loss(structural=sp.Float(0), material=mat, geometry="round", size=sp.Float(d))
+    for f in (4.38, 43.8, 438.0):
+        w = 2 * math.pi * f
+        got = complex(loss.angle(sp.I * w, stress=0).evalf())
+        assert got.real == pytest.approx(delta0 * w * tau / (1 + (w * tau) ** 2), rel=1e-12)
+        assert abs(got.imag) < 1e-25
+
+
+# -- dilution of the fibre loss by gravity -----------------------------------------------------
+def test_pendulum_loss_is_diluted_by_the_energy_ratio():
+    """phi_pendulum = phi * bending/total energy (independent quasi-static and dynamic fibre model)."""
+    phi = 4.1e-10
+    model = fibre_pendulum(phi)
+    args = (FIBRE["m"], FIBRE["N"], FIBRE["l"], FIBRE["r"], FIBRE["E"], FIBRE["g"])
+    f0 = dilutionref.pendulum_frequency(*args)
+    H = model.frequency_response([f0 / 3, f0], outputs=["tm.x"], inputs=["force_tm.x"], backend="numpy")[:, 0, 0]
+    w = 2 * math.pi * np.array([f0 / 3, f0])
+    inv = 1 / H
+    k_eff = inv.real + FIBRE["m"] * w**2          # 1/H = k (1 + i phi_p) - m w^2 (force on the mass)
+    phi_p = inv.imag / k_eff
+    ref = dilutionref.dilution_loss(phi, *args)
+    f_dyn, q_inv = dilutionref.dynamic_loss(phi, *args[:5], FIBRE["rho"], FIBRE["g"])
+    assert abs(phi_p[1]) == pytest.approx(float(q_inv), rel=2e-5)
+    assert abs(phi_p[0]) == pytest.approx(ref, rel=2e-5)                # quasi-static, (f/f_violin)^2 ~ 2e-7
+    assert abs(k_eff[0]) == pytest.approx(dilutionref.k_eff_closed(*args), rel=1e-5)
+    # and the thermal noise at f0/3 is the FDT of that oscillator
+    n = model.thermal_noise([f0 / 3], "tm.x", backend="numpy")
+    assert n.total[0] ** 2 == pytest.approx(4 * KB * 290 * abs(H[0].imag) / w[0], rel=1e-13)
+
+
+# -- cancellation-sensitive Im H: mpmath and the backends ----------------------------------------
+def _mp_pendulum(f, phi):
+    p = FIBRE
+    with mpmath.workdps(40):
+        T = mpmath.mpf(p["m"]) * mpmath.mpf(p["g"]) / p["N"]
+        r = mpmath.mpf(p["r"])
+        EI = mpmath.mpf(p["E"]) * (1 + 1j * mpmath.mpf(phi)) * mpmath.pi * r**4 / 4
+        rho = mpmath.mpf(p["rho"]) * mpmath.pi * r**2
+        s = 2j * mpmath.pi * mpmath.mpf(f)
+        cs, cc = stiffref.compliances(s, T, EI, rho, mpmath.mpf(p["l"]))
+        cb = (cs - cc**2 / cs) / p["N"]          # bottom end, top held
+        return complex(1 / (1 / cb - p["m"] * (2 * mpmath.pi * mpmath.mpf(f)) ** 2))   # m x'' = F - x/cb
+
+
+def test_im_h_at_a_silica_loss_angle_against_mpmath_and_across_backends():
+    f = np.array([0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0])
+    model = fibre_pendulum(4e-10)
+    H = {b: model.frequency_response(f, outputs=["tm.x"], inputs=["force_tm.x"], backend=b)[:, 0, 0]
+         for b in ("numpy", "casadi", "compiled")}
+    ref = np.array([_mp_pendulum(fk, 4e-10) for fk in f])
+    np.testing.assert_allclose(H["numpy"].imag, ref.imag, rtol=1e-9)
+    np.testing.assert_allclose(H["compiled"].imag, H["numpy"].imag, rtol=1e-8)
+    np.testing.assert_allclose(H["casadi"].imag, H["numpy"].imag, rtol=1e-8)
+
+
+def test_quad_fibre_im_h_across_backends():
+    """The 1-D quad's test-mass compliance with only the fibre's 4.1e-10 loss on: Im H numpy vs compiled."""
+    model = e2esus.load_model("aligo_quad")
+    off = {p: 0.0 for e, p in model.loss_switches.items() if e != "fibre"}
+    f = np.geomspace(1, 1000, 25)
+    h = {b: model.frequency_response(f, outputs=["test_mass.x"], inputs=["force_tm.x"], backend=b,
+                                     params=off)[:, 0, 0] for b in ("numpy", "compiled")}
+    np.testing.assert_allclose(h["compiled"].imag, h["numpy"].imag, rtol=1e-8)
+
+
+# -- the breakdown -----------------------------------------------------------------------------
+def test_breakdown_sums_to_the_total():
+    """Each element alone: the sum equals the total up to terms of third order in the loss angles.
+
+    On the imaginary axis the lossless response is real, so a product of two
+    losses i phi_a i phi_b is real: Im H has no second-order cross terms and
+    sum_e S_e = S (1 + O(phi^2)) away from resonances.
+    """
+    model = e2esus.load_model("aligo_quad")
+    f = np.geomspace(5, 300, 30)
+    f = f[(np.abs(f - 430) > 50)]
+    n = model.thermal_noise(f, "test_mass.x", backend="numpy")
+    rel = np.abs(n.sum_of_contributions**2 / n.total**2 - 1)
+    # phi_steel^2 = 4e-8 times the resonances' enhancement nearby; measured 2.5e-11 at 5 Hz, 1e-15 at 300 Hz
+    assert np.max(rel) < 1e-10
+    assert np.max(rel) > 1e-13                # it is not exact: the test can tell the two apart
+    # with one dissipative element the contribution is the total exactly
+    one = oscillator().thermal_noise(f, "mass.x", backend="numpy")
+    np.testing.assert_allclose(one.contributions["spring"], one.total, rtol=1e-14)
+
+
+def test_strain_and_files(tmp_path):
+    model = oscillator()
+    n = model.thermal_noise(np.geomspace(1, 10, 5), "mass.x", backend="numpy")
+    h = n.to_strain(4000.0, 4)
+    np.testing.assert_allclose(h.total, n.total * 2 / 4000.0, rtol=1e-15)
+    n.save_csv(tmp_path / "n.csv")
+    data = np.loadtxt(tmp_path / "n.csv", delimiter=",", skiprows=3)
+    np.testing.assert_allclose(data[:, 1], n.total, rtol=1e-9)
+    n.save_npz(tmp_path / "n.npz")
+    z = np.load(tmp_path / "n.npz")
+    np.testing.assert_allclose(z["contribution_spring"], n.contributions["spring"])
+    with pytest.raises(ParameterError, match="arm length"):
+        n.to_strain(-1.0)
+
+
+def test_bad_noise_requests():
+    model = oscillator()
+    with pytest.raises(ChannelError, match="unknown output channel"):
+        model.thermal_noise([1.0], "mass.y")
+    with pytest.raises(ParameterError, match="temperature"):
+        model.thermal_noise([1.0], "mass.x", temperature=-1.0)
+    lossless = build_from_dict({
+        "model": {"name": "lossless", "connect": [["ground.p", "mass.p"]]},
+        "parameters": {"m": 1.0, "k": 1.0},
+        "elements": [{"name": "ground", "type": "displacement"},
+                     {"name": "mass", "type": "mass", "mass": "m", "force": "f"},
+                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k"}]})
+    with pytest.raises(ModelError, match="no dissipative element"):
+        lossless.thermal_noise([1.0], "mass.x")
+    nof = build_from_dict({
+        "model": {"name": "nof", "connect": [["ground.p", "mass.p"]]},
+        "parameters": {"m": 1.0, "k": 1.0},
+        "elements": [{"name": "ground", "type": "displacement"}, {"name": "mass", "type": "mass", "mass": "m"},
+                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k",
+                      "loss_angle": 1e-3}]})
+    with pytest.raises(ChannelError, match="no conjugate force"):
+        nof.thermal_noise([1.0], "mass.x")
+
+
+def test_material_errors():
+    base = {"model": {"name": "w", "connect": [["w.top", "top"], ["w.bottom", "m"]]},
+            "parameters": {"g": 9.81},
+            "elements": [{"name": "top", "type": "displacement"},
+                         {"name": "w", "type": "wire", "transverse": "stiff", "length": 0.5, "radius": 1e-4,
+                          "material": "unobtainium"},
+                         {"name": "m", "type": "mass", "mass": 1.0, "force": "f"}]}
+    with pytest.raises(ModelError, match="unknown material 'unobtainium'"):
+        build_from_dict(base)
+    bad = {**base, "materials": {"fused_silica": {"density": -1.0}}}
+    bad["elements"] = [dict(e, material="fused_silica") if e["name"] == "w" else e for e in base["elements"]]
+    with pytest.raises(ModelError, match=r"materials\.fused_silica\.density"):
+        build_from_dict(bad)
+    new = {**base, "materials": {"mine": {"density": 8000.0, "youngs_modulus": 2e11, "alpha": 1e-5}}}
+    new["elements"] = [dict(e, material="mine") if e["name"] == "w" else e for e in base["elements"]]
+    with pytest.raises(ModelError, match="specific_heat"):
+        build_from_dict(new)
+    ok = dict(bad, materials={"fused_silica": {"loss_angle": 1e-7}})
+    m = build_from_dict(ok)
+    assert m.parameter_values["fused_silica_loss_angle"] == 1e-7
+    assert m.parameter_values["fused_silica_density"] == 2200.0
