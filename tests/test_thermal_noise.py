@@ -268,3 +268,36 @@ def test_material_errors():
     m = build_from_dict(ok)
     assert m.parameter_values["fused_silica_loss_angle"] == 1e-7
     assert m.parameter_values["fused_silica_density"] == 2200.0
+
+
+def test_stiff_3d_wire_equals_the_1d_stiff_wire_and_carries_the_axial_loss():
+    """A 3-D fibre pendulum with transverse = "stiff": its x and y responses are the 1-D stiff pendulum's;
+    its vertical (bounce) loss is the extension loss angle with the surface factor 1 + 4 d_s/d."""
+    p = FIBRE
+    data = {"model": {"name": "fibre3d", "connect": [["fibre.top", "top"], ["fibre.bottom", "tm"]]},
+            "parameters": {"m": p["m"], "l": p["l"], "r": p["r"], "phi": 4e-10, "g": p["g"]},
+            "elements": [{"name": "top", "type": "displacement", "position": [0, 0, 0]},
+                         {"name": "fibre", "type": "wire3d", "transverse": "stiff", "count": p["N"],
+                          "radius": "r", "density": p["rho"], "youngs_modulus": p["E"], "loss_angle": "phi"},
+                         {"name": "tm", "type": "mass", "mass": "m", "force": "force_tm", "position": [0, 0, "l"]}]}
+    m3 = build_from_dict(data)
+    f = np.array([0.3, 3.0, 30.0, 300.0])
+    h3 = m3.frequency_response(f, outputs=["tm.x", "tm.y"], inputs=["force_tm.x", "force_tm.y"], backend="numpy")
+    # the 1-D chain's wire length is the 3-D one's stretched length: compare at the same length
+    length = float(m3.element_data()["fibre"]["length"])
+    h1 = fibre_pendulum(4e-10, l=length).frequency_response(f, outputs=["tm.x"], inputs=["force_tm.x"],
+                                                             backend="numpy")[:, 0, 0]
+    np.testing.assert_allclose(h3[:, 0, 0], h1, rtol=1e-9)
+    np.testing.assert_allclose(h3[:, 1, 1], h1, rtol=1e-9)
+    np.testing.assert_allclose(h3[:, 0, 0].imag, h1.imag, rtol=1e-7)
+    np.testing.assert_allclose(h3[:, 1, 1], h3[:, 0, 0], rtol=1e-13)
+    # the compiled evaluator agrees on the small imaginary part
+    hc = m3.frequency_response(f, outputs=["tm.x", "tm.z"], inputs=["force_tm.x", "force_tm.z"], backend="casadi")
+    np.testing.assert_allclose(hc[:, 0, 0].imag, h3[:, 0, 0].imag, rtol=1e-8)
+    # vertical: a massless-spring limit below the longitudinal modes, k = N E A/l (1 + i phi_ext)
+    hz = hc[:, 1, 1]
+    k = p["N"] * p["E"] * math.pi * p["r"] ** 2 / length
+    w = 2 * np.pi * f[:2]
+    np.testing.assert_allclose(hz[:2], 1 / (k * (1 + 4e-10j) - p["m"] * w**2), rtol=2e-4)
+    phi_eff = (1 / hz[:2]).imag / k
+    np.testing.assert_allclose(phi_eff, 4e-10, rtol=1e-3)
