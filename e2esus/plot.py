@@ -1012,8 +1012,8 @@ def noise_budget_plot(noise, title=None, max_terms=12, others=()):
         From :meth:`e2esus.model.Model.thermal_noise` (nothing is recomputed).
     title : str, optional
     max_terms : int
-        Contributions drawn individually (the largest by their maximum over
-        the band); the rest are summed incoherently into one "other" curve.
+        Contributions drawn individually (the largest by their maximum above
+        10 Hz); the rest are summed incoherently into one "others" curve.
     others : sequence of (label, f, asd)
         Further curves (e.g. a reference model's total), drawn dashed.
 
@@ -1025,7 +1025,9 @@ def noise_budget_plot(noise, title=None, max_terms=12, others=()):
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.5))
-    items = sorted(noise.contributions.items(), key=lambda kv: -float(np.max(kv[1])))
+    # the largest where a noise budget looks (10 Hz and up, if the band reaches it)
+    band = noise.f >= 10.0 if noise.f[-1] > 10.0 else np.ones_like(noise.f, dtype=bool)
+    items = sorted(noise.contributions.items(), key=lambda kv: -float(np.max(kv[1][band])))
     shown, rest = items[:max_terms], items[max_terms:]
     for k, (name, asd) in enumerate(shown):
         ax.loglog(noise.f, asd, lw=1.1, color=f"C{k % 10}", label=name)

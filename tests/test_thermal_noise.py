@@ -301,3 +301,92 @@ def test_stiff_3d_wire_equals_the_1d_stiff_wire_and_carries_the_axial_loss():
     np.testing.assert_allclose(hz[:2], 1 / (k * (1 + 4e-10j) - p["m"] * w**2), rtol=2e-4)
     phi_eff = (1 / hz[:2]).imag / k
     np.testing.assert_allclose(phi_eff, 4e-10, rtol=1e-3)
+
+
+def test_blade_thermoelastic_loss_against_pygwinc_numbers():
+    """A 4.3 mm maraging-steel blade: pygwinc's bladeTELoss gives 1.86e-4, 1.29e-4, 1.09e-4 at 10, 30, 100 Hz
+    (bulk 1e-4 plus Delta omega tau/(1 + omega^2 tau^2), tau = rho C t^2/(pi^2 K), no stress term), the
+    aLIGO top-mass blade of gwinc 0.6.2 (an independent implementation)."""
+    model = build_from_dict({
+        "model": {"name": "bladed", "connect": [["w.top", "top"], ["w.bottom", "m"]]},
+        "parameters": {"g": 9.81},
+        "elements": [{"name": "top", "type": "displacement", "position": [0, 0, 0]},
+                     {"name": "w", "type": "wire3d", "radius": 3e-4, "material": "c70_steel"},
+                     {"name": "m", "type": "mass", "mass": 20.0, "force": "f", "position": [0, 0, 0.5]},
+                     {"name": "b", "type": "blade", "carries": ["w.top"], "stiffness": 3400.0,
+                      "material": "maraging_steel", "thickness": 4.3e-3}]})
+    blade = next(e for e in model.elements if e.name == "b")
+    import sympy as sp
+
+    sub = model._all_values(model.parameter_values)
+    for f, ref in ((10.0, 1.86e-4), (30.0, 1.29e-4), (100.0, 1.09e-4)):
+        phi = complex(blade.loss.angle(sp.I * 2 * sp.pi * f).xreplace(sub).evalf())
+        assert phi.real == pytest.approx(ref, abs=6e-7)          # pygwinc's numbers have three digits
+    info = model.element_data()["b"]
+    assert info["thermoelastic_peak_hz"] == pytest.approx(0.4735, rel=1e-3)
+
+
+OSC_TOML = """
+[model]
+name = "osc"
+connect = [["ground.p", "mass.p"]]
+[parameters]
+m = 2.0
+k = 300.0
+phi = 1e-3
+[[elements]]
+name = "ground"
+type = "displacement"
+[[elements]]
+name = "mass"
+type = "mass"
+mass = "m"
+force = "f"
+[[elements]]
+name = "spring"
+type = "spring"
+carries = ["mass.p"]
+stiffness = "k"
+loss_angle = "phi"
+"""
+
+
+def _cli(args, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "e2esus.cli", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_cli_noise_writes_csv_npz_and_plot(tmp_path):
+    (tmp_path / "osc.toml").write_text(OSC_TOML)
+    r = _cli(["noise", "osc.toml", "--output", "mass.x", "--out", "out", "--points", "50", "--backend", "numpy"],
+             tmp_path)
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert names == ["osc_noise.csv", "osc_noise.npz", "osc_noise.png"]
+    z = np.load(tmp_path / "out" / "osc_noise.npz")
+    w = 2 * np.pi * z["f_hz"]
+    closed = 4 * KB * 290 * 300 * 1e-3 / (w * ((300 - 2 * w**2) ** 2 + 300**2 * 1e-6))
+    np.testing.assert_allclose(z["total"] ** 2, closed, rtol=1e-11)
+    r = _cli(["noise", "osc.toml", "--output", "mass.x", "--out", "out", "--points", "20", "--backend", "numpy",
+              "--strain", "4000", "--count", "4", "--quiet"], tmp_path)
+    assert r.returncode == 0 and r.stdout == ""
+    h = np.load(tmp_path / "out" / "osc_noise_strain.npz")
+    assert str(h["unit"]) == "1/sqrt(Hz)"
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--output", "mass.y"], "unknown output channel 'mass.y'"),
+    (["--output", "mass.x", "--temperature", "-4"], "noise.temperature"),
+    (["--output", "mass.x", "--strain", "0"], "noise.strain"),
+    (["--output", "mass.x", "--count", "4"], "--count: needs --strain"),
+    (["--output", "mass.x", "--tilt", "1e-3"], "unknown output channel 'mass.z'"),
+    (["--output", "mass.x", "--set", "phi=-1"], "phi"),
+])
+def test_cli_noise_bad_input_is_one_line_with_status_2(tmp_path, args, message):
+    (tmp_path / "osc.toml").write_text(OSC_TOML)
+    r = _cli(["noise", "osc.toml", *args, "--out", "out", "--backend", "numpy"], tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

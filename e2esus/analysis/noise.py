@@ -150,6 +150,39 @@ class ThermalNoise:
                             dict(self.output), dict(self.temperatures), self.uniform, "1/sqrt(Hz)", self.model,
                             [*self.notes, f"strain: {count} test masses, arm length {length:g} m"])
 
+    def grouped(self, by="prefix"):
+        """The contributions summed (incoherently, as PSDs) into groups.
+
+        Parameters
+        ----------
+        by : "prefix" or dict
+            ``"prefix"``: elements whose names agree up to the first ``_``
+            form one group (``w4_xp_yp``, ``w4_xm_yp`` ... -> ``w4``); a dict
+            ``{label: [element, ...]}`` names the groups, the elements it
+            does not list keep their own.
+
+        Returns
+        -------
+        ThermalNoise
+            Same total, fewer contributions.
+        """
+        if by == "prefix":
+            label = {e: e.split("_", 1)[0] for e in self.contributions}
+        elif isinstance(by, dict):
+            label = {e: e for e in self.contributions}
+            for g, members in by.items():
+                for e in members:
+                    if e not in self.contributions:
+                        raise ChannelError(self.model, "noise.group", f"no contribution of element {e!r}")
+                    label[e] = str(g)
+        else:
+            raise ChannelError(self.model, "noise.group", f"group by 'prefix' or {{label: [element, ...]}}, got {by!r}")
+        groups = {}
+        for e, asd in self.contributions.items():
+            groups[label[e]] = groups.get(label[e], 0) + asd**2
+        return ThermalNoise(self.f, self.total, {g: np.sqrt(p) for g, p in groups.items()}, dict(self.output),
+                            dict(self.temperatures), self.uniform, self.unit, self.model, list(self.notes))
+
     def at(self, f):
         """Total ASD interpolated (log-log) at ``f`` (Hz)."""
         return np.exp(np.interp(np.log(f), np.log(self.f), np.log(self.total)))
@@ -172,9 +205,11 @@ class ThermalNoise:
                 wr.writerow([f"{v:.10e}" for v in row])
 
     def save_npz(self, path):
-        """Write an NPZ with ``f_hz``, ``total``, ``contribution_<element>``, ``elements``, ``temperatures_k``."""
-        np.savez(path, f_hz=self.f, total=self.total, elements=np.array(list(self.contributions)),
-                 temperatures_k=np.array([self.temperatures[e] for e in self.contributions]),
+        """Write an NPZ: ``f_hz``, ``total``, ``contribution_<name>`` (ASD), ``contributions`` (their names),
+        ``temperature_elements`` and ``temperatures_k`` (every dissipative element's temperature), ``unit``."""
+        np.savez(path, f_hz=self.f, total=self.total, contributions=np.array(list(self.contributions)),
+                 temperature_elements=np.array(list(self.temperatures)),
+                 temperatures_k=np.array(list(self.temperatures.values()), dtype=float),
                  unit=np.array(self.unit), output=np.array(self._dof()),
                  **{f"contribution_{e}": c for e, c in self.contributions.items()})
 

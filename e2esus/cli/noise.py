@@ -19,7 +19,8 @@ def cmd_noise(args):
     args : argparse.Namespace
         ``output`` (channel), ``tilt`` (rad: weight of the vertical channel
         ``vertical``), ``temperature`` (K), band ``fmin``/``fmax`` (Hz),
-        ``points``, ``strain`` (arm length, m) and ``count``, ``out`` directory.
+        ``points``, ``strain`` (arm length, m) and ``count``, ``group``
+        (``element`` or ``prefix``), ``out`` directory.
 
     Returns
     -------
@@ -54,8 +55,16 @@ def cmd_noise(args):
     f = np.geomspace(args.fmin, args.fmax, args.points)
     with rep.status(f"thermal noise of {args.output} at {len(f)} frequencies"):
         noise = model.thermal_noise(f, output, temperature=args.temperature, backend=args.backend)
+    if args.group == "prefix":
+        noise = noise.grouped("prefix")
+    freqs = [fk for fk in (10.0, 20.0, 50.0, 100.0) if args.fmin <= fk <= args.fmax]
+    points = model.thermal_noise(freqs, output, temperature=args.temperature, backend=args.backend) \
+        if freqs and not args.quiet else None
+    if points is not None and args.group == "prefix":
+        points = points.grouped("prefix")
     if args.strain is not None:
         noise = noise.to_strain(args.strain, args.count if args.count is not None else 1)
+        points = None if points is None else points.to_strain(args.strain, args.count if args.count else 1)
     stem = "_noise_strain" if args.strain is not None else "_noise"
     written = []
     path = safe_output_path(out, model.name, stem + ".csv")
@@ -71,7 +80,8 @@ def cmd_noise(args):
     close_figure(fig)
     written.append(path)
     if not args.quiet:
-        print(noise.summary())
+        if points is not None:
+            print(points.summary(freqs))        # computed at those frequencies, not interpolated
         for p in written:
             print(p)
     return 0
@@ -101,6 +111,8 @@ def register(subparsers):
                         "(6.3e-4 for a 4 km arm)")
     p.add_argument("--vertical", default=None, help="the vertical channel for --tilt (default NAME.z)")
     p.add_argument("--temperature", type=float, default=None, help="one temperature for every element (K)")
+    p.add_argument("--group", choices=["element", "prefix"], default="element",
+                   help="one contribution per element, or per name prefix before the first '_' (w4_xp_yp -> w4)")
     p.add_argument("--points", type=int, default=1000, help="log-spaced points (default 1000)")
     p.add_argument("--strain", type=float, default=None, metavar="L", help="convert to strain for arms of L m")
     p.add_argument("--count", type=int, default=None, metavar="N",

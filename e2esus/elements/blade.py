@@ -56,7 +56,15 @@ Model file::
     type = "blade"
     carries = ["wire1.top", "wire2.top"]   # the wire ends the tip holds
     stiffness = "k_blade"                  # N/m, or the beam keys
-    loss_angle = "phi_blade"               # optional
+    loss_angle = "phi_blade"               # optional; or material = "maraging_steel"
+    thickness = 4.3e-3                     # optional with a material: its thermoelastic loss
+
+With a ``material`` and no ``loss_angle`` the loss is the material's bulk
+loss with, given the thickness ``h``, the surface factor ``1 + 6 d_s/h`` and
+the thermoelastic loss of a plate of that thickness (``tau = rho C h^2/(pi^2 K)``),
+without the stress term: the static bending stress is antisymmetric through
+the thickness, so no net axial stress shifts ``alpha`` (see
+:mod:`e2esus.loss`).
 
 The static load and deflection (``e2esus info``) come from the 3-D statics.
 """
@@ -158,7 +166,8 @@ class Blade(Element):
         Key("axis", "", "unit vector [x, y, z] (GRF) of the tip's motion (default the vertical [0, 0, 1])"),
         Key("length", "m", "length of a distributed blade (Euler-Bernoulli beam)", sign=">0"),
         Key("width", "m", "width of a distributed blade", sign=">0"),
-        Key("thickness", "m", "thickness of a distributed blade", sign=">0"),
+        Key("thickness", "m", "thickness of a distributed blade (with stiffness: of a massless blade, for its "
+            "material's thermoelastic and surface loss)", sign=">0"),
         Key("youngs_modulus", "Pa", "Young's modulus of a distributed blade", sign=">0"),
         Key("density", "kg/m^3", "density of a distributed blade", sign=">0"),
         *LOSS_KEYS,
@@ -175,6 +184,10 @@ class Blade(Element):
         material = ctx.material(table)
         from_material = {"youngs_modulus", "density"} if material is not None else set()
         beam_keys = [k for k in _BEAM if k in table]
+        # a massless blade may give its thickness: the cross-section of its surface and thermoelastic loss
+        loss_thickness = ctx.value(table, "thickness") if "stiffness" in table and beam_keys == ["thickness"] else None
+        if loss_thickness is not None:
+            beam_keys = []
         if ("stiffness" in table) == bool(beam_keys):
             raise ctx.err("stiffness", "give either stiffness (N/m) or a distributed blade's "
                           + ", ".join(_BEAM))
@@ -185,7 +198,8 @@ class Blade(Element):
                 raise ctx.err(missing[0], f"a distributed blade needs {', '.join(_BEAM)} (or a material)")
             beam = {k: ctx.material_value(table, k, material) for k in _BEAM}
         axis = ctx.vector("axis", table["axis"], f"axis of {name!r}") if "axis" in table else None
-        loss = ctx.loss(table, material, "plate" if beam else None, beam["thickness"] if beam else None)
+        size = beam["thickness"] if beam else loss_thickness
+        loss = ctx.loss(table, material, "plate" if size is not None else None, size)
         return cls(name, ports, stiffness=ctx.value(table, "stiffness") if "stiffness" in table else None,
                    loss_angle=loss, axis=axis, beam=beam)
 

@@ -259,7 +259,23 @@ class Wire3D(Element):
             "wave_speed_longitudinal": al,
             "gamma_over_rho": [num(g) for g in self.gammas],
             "violin_estimate_hz": [n * at / (2 * length) for n in (1, 2, 3)],
+            **self._loss_info(num),
         }
+
+    def _loss_info(self, num):
+        if self.loss.is_zero:
+            return {}
+        out = {"transverse": "stiff" if self.bending is not None else "string"}
+        ext = self.loss.describe(num, deformation="extension")
+        out["loss_angle"] = ext.pop("loss_angle")
+        out.update({f"extension_{k}": v for k, v in ext.items()})
+        if self.bending is not None:
+            stress = self.tension / (sp.pi * self.bending[1] ** 2)
+            bend = self.loss.describe(num, stress, deformation="bending")
+            bend.pop("loss_angle")
+            out.update({f"bending_{k}": v for k, v in bend.items()})
+            out["flexural_length"] = num(sp.sqrt(self.bending[0] / self.tension))
+        return out
 
     # -- modes --------------------------------------------------------------------------
     def mode_energy(self, sub, numeric_Y):
