@@ -212,6 +212,23 @@ class Loss:
                 out |= sp.sympify(e).free_symbols
         return out
 
+    def damping_symbols(self):
+        """Symbols that only scale this loss: the switch, and an explicit loss angle's own parameters.
+
+        A material's properties (density, modulus, alpha ...) are not among
+        them: setting those to zero would change more than the loss.
+        """
+        out = self.switch_symbols()
+        if self.material is None:
+            out |= set(self.structural.free_symbols) - {FREQUENCY}
+        return out
+
+    def loss_temperature(self):
+        """The temperature (K, sympy expression) of the loss: its own, else its material's, else ``None``."""
+        if self.temperature is not None:
+            return self.temperature
+        return self.material["temperature"] if self.material is not None else None
+
     def switch_symbols(self):
         """Symbols of the switch alone (the element's loss scale)."""
         return set(sp.sympify(self.scale).free_symbols)

@@ -80,7 +80,7 @@ def _materials(path, data, values):
     tables.  Every key of a material an element uses becomes a parameter
     ``NAME_KEY`` (SI units), so that it can be varied like any other.
     """
-    from .loss import MATERIAL_KEYS, SIGNED_KEYS, Material
+    from .loss import MATERIAL_KEYS, SIGNED_KEYS
 
     table = data.get("materials", {})
     if not isinstance(table, dict):

@@ -2,9 +2,11 @@
 
 import math
 
+import dilutionref
 import mpmath
 import numpy as np
 import pytest
+import stiffref
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -12,9 +14,6 @@ import e2esus
 from e2esus.errors import ChannelError, ModelError, ParameterError
 from e2esus.loss import Loss, tau_round, thermoelastic_strength
 from e2esus.modelfile import build_from_dict
-
-import dilutionref
-import stiffref
 
 KB = 1.380649e-23
 
@@ -143,7 +142,7 @@ def test_pendulum_loss_is_diluted_by_the_energy_ratio():
     k_eff = inv.real + FIBRE["m"] * w**2          # 1/H = k (1 + i phi_p) - m w^2 (force on the mass)
     phi_p = inv.imag / k_eff
     ref = dilutionref.dilution_loss(phi, *args)
-    f_dyn, q_inv = dilutionref.dynamic_loss(phi, *args[:5], FIBRE["rho"], FIBRE["g"])
+    _f_dyn, q_inv = dilutionref.dynamic_loss(phi, *args[:5], FIBRE["rho"], FIBRE["g"])
     assert abs(phi_p[1]) == pytest.approx(float(q_inv), rel=2e-5)
     assert abs(phi_p[0]) == pytest.approx(ref, rel=2e-5)                # quasi-static, (f/f_violin)^2 ~ 2e-7
     assert abs(k_eff[0]) == pytest.approx(dilutionref.k_eff_closed(*args), rel=1e-5)
@@ -355,7 +354,8 @@ def _cli(args, cwd):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "e2esus.cli", *args], cwd=cwd, capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "e2esus.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          check=False)
 
 
 def test_cli_noise_writes_csv_npz_and_plot(tmp_path):

@@ -6,7 +6,14 @@ import numpy as np
 
 from ..errors import ChannelError
 from ..progress import Reporter
-from .common import add_band_args, add_model_args, check_band, load_model_arg, output_directory, safe_output_path
+from .common import (
+    add_band_args,
+    add_model_args,
+    check_band,
+    load_model_arg,
+    output_directory,
+    safe_output_path,
+)
 
 __all__ = ["cmd_noise", "register"]
 

@@ -75,7 +75,7 @@ import math
 
 import sympy as sp
 
-from ..loss import FREQUENCY, Loss
+from ..loss import Loss
 from .base import Element, JointCompliance, Stamp, register
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
@@ -236,8 +236,7 @@ class Blade(Element):
         return out
 
     def damping_symbols(self):
-        own = set(self.loss.structural.free_symbols) - {FREQUENCY} if self.loss.material is None else set()
-        return own | self.loss.switch_symbols()
+        return self.loss.damping_symbols()
 
     def dissipative(self):
         return not self.loss.is_zero
@@ -246,9 +245,7 @@ class Blade(Element):
         return self.replace(loss=self.loss.scaled(scale))
 
     def loss_temperature(self):
-        if self.loss.temperature is not None:
-            return self.loss.temperature
-        return self.loss.material["temperature"] if self.loss.material is not None else None
+        return self.loss.loss_temperature()
 
     def _phi(self, s):
         return self.loss.angle(s)

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..loss import FREQUENCY, Loss
+from ..loss import Loss
 from .base import Element, JointCompliance, Stamp, register
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
@@ -110,8 +110,7 @@ class Spring(Element):
         return out
 
     def damping_symbols(self):
-        own = set(self.loss.structural.free_symbols) - {FREQUENCY} if self.loss.material is None else set()
-        return own | self.loss.switch_symbols() | set(self.damping.free_symbols)
+        return self.loss.damping_symbols() | set(self.damping.free_symbols)
 
     def dissipative(self):
         return not self.loss.is_zero or self.damping != 0
@@ -120,9 +119,7 @@ class Spring(Element):
         return self.replace(loss=self.loss.scaled(scale), damping=self.damping * scale)
 
     def loss_temperature(self):
-        if self.loss.temperature is not None:
-            return self.loss.temperature
-        return self.loss.material["temperature"] if self.loss.material is not None else None
+        return self.loss.loss_temperature()
 
     def dynamic_stiffness(self, s):
         """``k (1 + i phi(s)) + c s`` in N/m."""

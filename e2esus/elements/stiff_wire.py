@@ -261,10 +261,7 @@ class StiffWire(Wire):
         return self.loss.structural
 
     def damping_symbols(self):
-        from ..loss import FREQUENCY
-
-        own = set(self.loss.structural.free_symbols) - {FREQUENCY} if self.loss.material is None else set()
-        return super().damping_symbols() | self.loss.switch_symbols() | own
+        return super().damping_symbols() | self.loss.damping_symbols()
 
     def dissipative(self):
         return super().dissipative() or not self.loss.is_zero
@@ -273,11 +270,8 @@ class StiffWire(Wire):
         return self.replace(gamma_over_rho=self.gamma_over_rho * scale, loss=self.loss.scaled(scale))
 
     def loss_temperature(self):
-        if self.loss.temperature is not None:
-            return self.loss.temperature
-        if self.loss.material is not None:
-            return self.loss.material["temperature"]
-        return self.temperature
+        own = self.loss.loss_temperature()
+        return own if own is not None else self.temperature
 
     def symbols(self):
         syms = super().symbols() | self.loss.free_symbols()

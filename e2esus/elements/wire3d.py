@@ -73,7 +73,7 @@ import numpy as np
 import sympy as sp
 
 from ..frames import wire_frame
-from ..loss import FREQUENCY, Loss
+from ..loss import Loss
 from .base import Element, Stamp, register
 from .mass import EZ
 from .table import LOSS_KEYS, Key
@@ -375,9 +375,7 @@ class Wire3D(Element):
         return Q, Z
 
     def damping_symbols(self):
-        out = set(self.loss.switch_symbols())
-        if self.loss.material is None:
-            out |= set(self.loss.structural.free_symbols) - {FREQUENCY}
+        out = self.loss.damping_symbols()
         for g in self.gammas:
             out |= g.free_symbols
         return out
@@ -389,9 +387,7 @@ class Wire3D(Element):
         return self.replace(gammas=tuple(g * scale for g in self.gammas), loss=self.loss.scaled(scale))
 
     def loss_temperature(self):
-        if self.loss.temperature is not None:
-            return self.loss.temperature
-        return self.loss.material["temperature"] if self.loss.material is not None else None
+        return self.loss.loss_temperature()
 
     def _grf(self, c):
         if c[0] == c[1]:
