@@ -217,18 +217,22 @@ class ThermalNoise:
         return " + ".join(ch if w == 1 else f"{w:g} {ch}" for ch, w in self.output.items())
 
     def summary(self, freqs=(10.0, 20.0, 50.0, 100.0)):
-        """Text table of the total and the largest contributions at ``freqs`` (Hz)."""
+        """Text table of the total and the contributions (largest first) at ``freqs`` (Hz), interpolated
+        log-log on :attr:`f` (exact where ``freqs`` are grid points)."""
         freqs = [f for f in freqs if self.f[0] <= f <= self.f[-1]]
         lines = [f"thermal noise of {self._dof()} ({self.unit})",
                  f"{'':24s}" + "".join(f"{f:>11g} Hz" for f in freqs)]
 
-        def row(label, asd):
-            vals = np.exp(np.interp(np.log(freqs), np.log(self.f), np.log(np.maximum(asd, 1e-300))))
+        def at(asd):
+            return np.exp(np.interp(np.log(freqs), np.log(self.f), np.log(np.maximum(asd, 1e-300))))
+
+        def row(label, vals):
             return f"{label:24s}" + "".join(f"{v:14.3e}" for v in vals)
 
-        lines.append(row("total", self.total))
-        for e, c in sorted(self.contributions.items(), key=lambda kv: -float(np.max(kv[1]))):
-            lines.append(row(f"  {e}", c))
+        lines.append(row("total", at(self.total)))
+        parts = {e: at(c) for e, c in self.contributions.items()}
+        for e, vals in sorted(parts.items(), key=lambda kv: -float(np.max(kv[1]))):
+            lines.append(row(f"  {e}", vals))
         return "\n".join(lines)
 
 
