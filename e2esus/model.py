@@ -138,16 +138,17 @@ class Model:
         switched = self._loss_switches(self.given_elements)
         resolved = hanging_tensions(switched, self.joints, gsym, self.gravity, self.source)
         # values first (real, finite, signs), with the derived quantities; then the statics
-        self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
+        values = {**self.parameter_values, **self._switch_values}
+        self._aux = AuxParameters(resolved, self.joints, self.symbols, values, gsym, self.gravity,
                                   derived, self.source, statics=False)
-        self.check_parameters(self.parameter_values)
-        self._aux = AuxParameters(resolved, self.joints, self.symbols, self.parameter_values, gsym, self.gravity,
+        self.check_parameters(values)
+        self._aux = AuxParameters(resolved, self.joints, self.symbols, values, gsym, self.gravity,
                                   derived, self.source)
         #: the resolved elements (tensions, geometry, restoring matrices): new objects
         self.elements = list(self._aux.elements)
         self._by_name = {e.name: e for e in self.elements}
         self._check_symbols()
-        self.check_parameters(self.parameter_values)
+        self.check_parameters(values)
         self._assembly = None
         self._mech = None
         #: the mechanical parameters' names, in the order of the parameter vector
@@ -164,30 +165,86 @@ class Model:
     LOSS_SWITCH = "loss__"
 
     def _loss_switches(self, elements):
-        """The elements with a loss switch parameter ``loss__NAME`` (value 1) on each dissipative one.
+        """The elements, with a loss switch ``loss__NAME`` (value 1) on each whose losses are not parameters.
 
-        The switches are parameters like any other (the compiled evaluators
-        take them as inputs), so the thermal-noise breakdown turns every
-        element's losses on alone without building anything new.
+        An element's losses that are its own parameters (a damping rate
+        ``gamma``, a loss angle ``phi``: :meth:`Element.damping_symbols`) are
+        switched off by setting those to zero; losses that are not (numbers,
+        a material's surface and thermoelastic loss) are multiplied by a
+        switch parameter (:meth:`Element.with_loss_scale`), which the mode
+        finder sets to zero for its undamped start like any other loss
+        parameter.  The thermal-noise breakdown needs a switch on every
+        dissipative element: :attr:`noise_view` adds the others.
         """
         #: ``{element name: switch parameter name}``
         self.loss_switches = {}
+        #: ``{switch parameter: value}``: parameters of the vector, not of the model file (not in
+        #: :attr:`parameter_values`); ``params={"loss__NAME": 0}`` turns an element's losses off
+        self._switch_values = {}
+        #: ``[(Symbol, original Symbol, switch name)]``: loss parameters of one element replaced by
+        #: ``original * switch`` (:attr:`noise_view`), values appended to the parameter vector
+        self._switched_parameters = []
+        self._noise_view = None
         out = []
         for el in elements:
-            if not el.dissipative():
-                out.append(el)
-                continue
-            name = f"{self.LOSS_SWITCH}{el.name}"
-            if name in self.symbols:
-                raise ModelError(self.source, f"parameters.{name}",
-                                 f"is the loss switch of element {el.name!r}; choose another parameter name")
-            sym = sp.Symbol(name, nonnegative=True)
-            self.symbols[name] = sym
-            self.parameter_values[name] = 1.0
-            self.constraints.append((f"parameters.{name}", f"loss switch of {el.name!r}", sym, ">=0"))
-            self.loss_switches[el.name] = name
-            out.append(el.with_loss_scale(sym))
+            if el.dissipative() and el.substituted({d: sp.Integer(0) for d in el.damping_symbols()}).dissipative():
+                el = el.with_loss_scale(self._new_switch(el.name))
+            out.append(el)
         return out
+
+    def _new_switch(self, name):
+        sname = f"{self.LOSS_SWITCH}{name}"
+        if sname in self.symbols:
+            raise ModelError(self.source, f"parameters.{sname}",
+                             f"is the loss switch of element {name!r}; choose another parameter name")
+        sym = sp.Symbol(sname, nonnegative=True)
+        self.symbols[sname] = sym
+        self._switch_values[sname] = 1.0
+        self.loss_switches[name] = sname
+        return sym
+
+    @property
+    def noise_view(self):
+        """This model with a loss switch on every dissipative element (built on first use, cached).
+
+        An element whose losses are its own parameters (``gamma``, ``phi``)
+        gets them replaced, in it alone, by ``gamma__NAME = gamma * loss__NAME``,
+        whose value is appended to the parameter vector: the other elements
+        and this model keep their expressions (and their rounding).  The
+        view has its own assembly and evaluators; a model whose every
+        dissipative element already has a switch is its own view.
+        """
+        if self._noise_view is not None:
+            return self._noise_view
+        todo = [el for el in self.elements if el.dissipative() and el.name not in self.loss_switches]
+        if not todo:
+            self._noise_view = self
+            return self
+        new = object.__new__(Model)
+        new.__dict__.update(self.__dict__)
+        new.symbols, new._switch_values = dict(self.symbols), dict(self._switch_values)
+        new.loss_switches, new._switched_parameters = dict(self.loss_switches), list(self._switched_parameters)
+        elements = []
+        for el in self.elements:
+            if el in todo:
+                sym = new._new_switch(el.name)
+                mapping = {}
+                for d in sorted(el.damping_symbols(), key=str):
+                    mapping[d] = sp.Symbol(f"{d}__{el.name}", real=True)
+                    new._switched_parameters.append((mapping[d], d, str(sym)))
+                el = el.substituted(mapping)
+            elements.append(el)
+        new.elements = elements
+        new._by_name = {e.name: e for e in elements}
+        new._mech_names = list(self._mech_names) + [n for n in new._switch_values if n not in self._switch_values]
+        new._mech = new._assembly = None          # its own assembly and evaluators (the loops' rows too)
+        new._noise_view = new
+        self._noise_view = new
+        return new
+
+    def _switched_values(self, vals, sub):
+        """Values of :attr:`_switched_parameters` for parameter values ``vals`` and ``{Symbol: value}`` ``sub``."""
+        return [float(sub[d]) * float(vals[sw]) for _sym, d, sw in self._switched_parameters]
 
     #: the structure drives made by :meth:`_add_ground_drives` (units m for the first three, rad for the rest)
     GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
@@ -291,17 +348,24 @@ class Model:
         loops' parameters (gains, root frequencies).
         """
         vals = self._merged(params)
-        return np.array([vals[k] for k in self._mech_names] + self._aux.values(vals)
+        switched = self._switched_values(vals, self._aux.all_values(vals)) if self._switched_parameters else []
+        return np.array([vals[k] for k in self._mech_names] + self._aux.values(vals) + switched
                         + [vals[k] for k in self._loop_names], dtype=float)
 
     def _all_values(self, vals):
         """``{Symbol: value}`` of every parameter, derived quantity, tension and loop parameter."""
         sub = self._aux.all_values(vals)
+        sub.update(zip((s for s, _, _ in self._switched_parameters), self._switched_values(vals, sub)))
         sub.update({self.symbols[k]: float(vals[k]) for k in self._loop_names})
         return sub
 
+    @property
+    def loss_switch_values(self):
+        """``{loss__NAME: value}`` of the loss switches (1 on, 0 off; a copy)."""
+        return dict(self._switch_values)
+
     def _merged(self, params):
-        vals = dict(self.parameter_values)
+        vals = {**self.parameter_values, **self._switch_values}
         if params is not None and not isinstance(params, dict):
             raise ParameterError(self.source, "params", f"must be a dict {{name: value}}, got {type(params).__name__}")
         if params:
@@ -313,6 +377,9 @@ class Model:
                     v = float(v)
                 except (TypeError, ValueError):
                     raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not a number") from None
+                if k in self._switch_values and not v >= 0:
+                    raise ParameterError(self.source, f"parameters.{k}",
+                                         f"a loss switch must be >= 0 (1 on, 0 off), got {v!r}")
                 vals[k] = v
             self.check_parameters(vals)
         return vals
@@ -349,7 +416,8 @@ class Model:
         vals = self._merged(params)
         new = object.__new__(Model)
         new.__dict__.update(self.__dict__)
-        new.parameter_values = vals
+        new.parameter_values = {k: v for k, v in vals.items() if k not in self._switch_values}
+        new._switch_values = {k: vals[k] for k in self._switch_values}
         return new
 
     # -- channels -----------------------------------------------------------
@@ -358,7 +426,8 @@ class Model:
         """The :class:`~e2esus.assembly.Assembly` of the mechanics alone, without loops (built on first use)."""
         if self._mech is None:
             self._mech = assemble(self.elements, self.joints,
-                                  [self.symbols[k] for k in self._mech_names] + self._aux.symbols,
+                                  [self.symbols[k] for k in self._mech_names] + self._aux.symbols
+                                  + [s for s, _, _ in self._switched_parameters],
                                   outputs=self._requested_outputs, source=self.source, s=S)
             self._mech.check_symbols(self.source)
         return self._mech

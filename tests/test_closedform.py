@@ -217,11 +217,9 @@ def test_symbolic_closed_form_equals_the_numeric_one(pendulum, inp):
         vals = {"mass": rng.uniform(1, 500), "length": rng.uniform(0.2, 3), "wire_radius": rng.uniform(1e-4, 3e-3),
                 "wire_density": rng.uniform(2e3, 9e3), "gamma_over_rho": rng.uniform(0.1, 3), "g": rng.uniform(1, 20)}
         values = {pendulum.symbols[n]: vals[n] for n in names}
-        values.update({pendulum.symbols[k]: 1.0 for k in pendulum.loss_switches.values()})   # losses on
         num = closed_form(asm, "mass1.x", inp, values=values)
         point = complex(rng.uniform(-2, 2), rng.uniform(-3000, 3000))
         sub = {pendulum.symbols[n]: sp.Float(vals[n], 30) for n in names}
-        sub.update({pendulum.symbols[k]: sp.Integer(1) for k in pendulum.loss_switches.values()})
         sub[s] = sp.Float(point.real, 30) + sp.I * sp.Float(point.imag, 30)
         want = complex(sym.evalf(30, subs=sub))
         got = complex(num.evalf(30, subs={s: sub[s]}))

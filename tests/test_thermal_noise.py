@@ -19,7 +19,7 @@ KB = 1.380649e-23
 
 
 def oscillator(m=2.0, k=300.0, phi=1e-3, c=0.0, temperature=None):
-    spring = {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k", "loss_angle": "phi",
+    spring = {"name": "spring", "type": "joint_spring", "carries": ["mass.p"], "stiffness": "k", "loss_angle": "phi",
               "damping": "c"}
     if temperature is not None:
         spring["temperature"] = temperature
@@ -78,7 +78,7 @@ def test_element_temperature_and_frequency_dependent_loss():
         "parameters": {"m": 2.0, "k": 300.0},
         "elements": [{"name": "ground", "type": "displacement"},
                      {"name": "mass", "type": "mass", "mass": "m", "force": "f"},
-                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k",
+                     {"name": "spring", "type": "joint_spring", "carries": ["mass.p"], "stiffness": "k",
                       "loss_angle": "1e-4 * sqrt(f / 10) + 2e-5"}]})
     n = model.thermal_noise(f, "mass.x", backend="numpy")
     w, phi = 2 * np.pi * f, 1e-4 * np.sqrt(f / 10) + 2e-5
@@ -177,9 +177,13 @@ def test_im_h_at_a_silica_loss_angle_against_mpmath_and_across_backends():
 
 
 def test_quad_fibre_im_h_across_backends():
-    """The 1-D quad's test-mass compliance with only the fibre's 4.1e-10 loss on: Im H numpy vs compiled."""
-    model = e2esus.load_model("aligo_quad")
+    """The 1-D quad's test-mass compliance with only the fibre's 4.1e-10 loss on: Im H numpy vs compiled.
+
+    The loss angles of aligo_quad are parameters shared by three wires: the noise view switches them per
+    element."""
+    model = e2esus.load_model("aligo_quad").noise_view
     off = {p: 0.0 for e, p in model.loss_switches.items() if e != "fibre"}
+    assert len(off) == 3
     f = np.geomspace(1, 1000, 25)
     h = {b: model.frequency_response(f, outputs=["test_mass.x"], inputs=["force_tm.x"], backend=b,
                                      params=off)[:, 0, 0] for b in ("numpy", "compiled")}
@@ -233,14 +237,14 @@ def test_bad_noise_requests():
         "parameters": {"m": 1.0, "k": 1.0},
         "elements": [{"name": "ground", "type": "displacement"},
                      {"name": "mass", "type": "mass", "mass": "m", "force": "f"},
-                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k"}]})
+                     {"name": "spring", "type": "joint_spring", "carries": ["mass.p"], "stiffness": "k"}]})
     with pytest.raises(ModelError, match="no dissipative element"):
         lossless.thermal_noise([1.0], "mass.x")
     nof = build_from_dict({
         "model": {"name": "nof", "connect": [["ground.p", "mass.p"]]},
         "parameters": {"m": 1.0, "k": 1.0},
         "elements": [{"name": "ground", "type": "displacement"}, {"name": "mass", "type": "mass", "mass": "m"},
-                     {"name": "spring", "type": "spring", "carries": ["mass.p"], "stiffness": "k",
+                     {"name": "spring", "type": "joint_spring", "carries": ["mass.p"], "stiffness": "k",
                       "loss_angle": 1e-3}]})
     with pytest.raises(ChannelError, match="no conjugate force"):
         nof.thermal_noise([1.0], "mass.x")
@@ -317,7 +321,7 @@ def test_blade_thermoelastic_loss_against_pygwinc_numbers():
     blade = next(e for e in model.elements if e.name == "b")
     import sympy as sp
 
-    sub = model._all_values(model.parameter_values)
+    sub = model._all_values(model._merged(None))
     for f, ref in ((10.0, 1.86e-4), (30.0, 1.29e-4), (100.0, 1.09e-4)):
         phi = complex(blade.loss.angle(sp.I * 2 * sp.pi * f).xreplace(sub).evalf())
         assert phi.real == pytest.approx(ref, abs=6e-7)          # pygwinc's numbers have three digits
@@ -343,7 +347,7 @@ mass = "m"
 force = "f"
 [[elements]]
 name = "spring"
-type = "spring"
+type = "joint_spring"
 carries = ["mass.p"]
 stiffness = "k"
 loss_angle = "phi"
@@ -390,3 +394,23 @@ def test_cli_noise_bad_input_is_one_line_with_status_2(tmp_path, args, message):
     assert r.returncode == 2, r.stderr
     assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_noise_view_keeps_the_model_and_switches_every_element():
+    """Parametric losses stay in the model (same expressions); the view switches each element on its own."""
+    model = e2esus.load_model("aligo_quad")
+    assert model.loss_switches == {}
+    view = model.noise_view
+    assert view is model.noise_view and set(view.loss_switches) == {"wire1", "wire2", "wire3", "fibre"}
+    f = np.array([0.5, 5.0, 50.0])
+    args = dict(outputs=["test_mass.x"], inputs=["force_tm.x"], backend="numpy")
+    hv, hm = view.frequency_response(f, **args), model.frequency_response(f, **args)
+    np.testing.assert_allclose(hv.real, hm.real, rtol=1e-13)
+    np.testing.assert_allclose(hv.imag, hm.imag, rtol=1e-13)
+    # turning wire1..wire3 off in the view is phi_steel = 0 in the model
+    off = {"loss__wire1": 0.0, "loss__wire2": 0.0, "loss__wire3": 0.0}
+    np.testing.assert_allclose(view.frequency_response(f, params=off, **args),
+                               model.frequency_response(f, params={"phi_steel": 0.0}, **args), rtol=1e-14)
+    # materials' losses carry their switch in the model itself (the mode finder's undamped start)
+    thermal = e2esus.load_model("aligo_quad_thermal")
+    assert set(thermal.loss_switches) == {"wire1", "wire2", "wire3", "fibre"} and thermal.noise_view is thermal

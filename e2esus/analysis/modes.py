@@ -690,7 +690,7 @@ def _damping_parameters(model, damping):
             if n not in model.symbols:
                 raise ModelError(model.source, "modes.damping", f"unknown parameter {n!r}")
         return names
-    declared = set()
+    declared = set(getattr(model, "loss_switches", {}).values())     # every element's losses, through its switch
     for el in model.elements:
         declared |= {str(x) for x in el.damping_symbols()}
     return [n for n in model.symbols if n in declared]

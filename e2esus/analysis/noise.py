@@ -17,7 +17,10 @@ lumped chain.
 Breakdown by element
 --------------------
 Every dissipative element has a loss switch ``loss__NAME`` (a parameter,
-1 on, 0 off; :meth:`Model._loss_switches <e2esus.model.Model>`).  The
+1 on, 0 off) in the model's :attr:`~e2esus.model.Model.noise_view`: losses
+that are not parameters (a material's) carry it in the model itself, and an
+element's own loss parameters (``gamma``, ``phi``) are replaced in the view,
+in that element alone, by ``gamma__NAME = gamma * loss__NAME``.  The
 contribution of element ``e`` is the noise with *its* losses alone, the
 others lossless:
 
@@ -36,7 +39,8 @@ contributions (the FDT with one temperature does not apply to the whole).
 
 The loss switches and the temperatures are parameters of the compiled
 evaluator: the breakdown of a model with ``n`` dissipative elements costs
-``n + 1`` response sweeps and builds nothing new.
+``n + 1`` response sweeps of one evaluator (the view's, built once; for a
+model whose losses are all materials' the model's own).
 
 Closed loops
 ------------
@@ -273,13 +277,11 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
     ThermalNoise
         Amplitude spectral densities, m/sqrt(Hz).
     """
-    from ..model import check_frequencies
-
-    f = check_frequencies(f, model.source)
     if temperature is not None:
         if isinstance(temperature, bool) or not isinstance(temperature, (int, float)) or not temperature > 0 \
                 or not math.isfinite(temperature):
             raise ParameterError(model.source, "noise.temperature", f"must be a positive number (K), got {temperature!r}")
+    model = model.noise_view            # a loss switch on every dissipative element
     plant = model.plant
     weights, forces = parse_output(model, output)
     switches = dict(model.loss_switches)
@@ -297,11 +299,14 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
                 vals[texpr.name] = float(temperature)
     w = np.array(list(weights.values()))
     chans = list(weights)
-    omega = 2 * np.pi * f
 
     def im_h(extra):
         H = plant.frequency_response(f, outputs=chans, inputs=forces, backend=backend, params={**vals, **extra})
         return np.einsum("i,kij,j->k", w, H, w).imag
+
+    im_total = im_h({})              # checks the frequencies (FrequencyError) before anything else uses them
+    f = np.asarray(f, dtype=float).reshape(-1)
+    omega = 2 * np.pi * f
 
     def psd(im, temp):
         return 4 * BOLTZMANN * temp * np.abs(im) / omega
@@ -313,7 +318,7 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
             contributions[name] = np.sqrt(psd(im_h({**off, p: 1.0}), temps[name]))
     uniform = len(set(temps.values())) <= 1
     if uniform:
-        total = np.sqrt(psd(im_h({}), next(iter(temps.values()))))
+        total = np.sqrt(psd(im_total, next(iter(temps.values()))))
     elif breakdown:
         total = np.sqrt(sum(c**2 for c in contributions.values()))
     else:

@@ -574,13 +574,15 @@ def _prune(grid, poles, X, target, domain, relocate=5, tries=4):
     return poles, X, err
 
 
-def _fit(s, H, tol, max_order, vf_iterations, max_rounds, domain, initial_poles, reduce, sample=None):
+def _fit(s, H, tol, max_order, vf_iterations, max_rounds, domain, initial_poles, reduce, sample=None,
+         prune_tol=None):
     """Fit ``H (n_points, n_channels)`` at ``s``.
 
     With ``sample`` (see :class:`_Grid`) the vector fit continues on the
     grid refined at its resonances and sharp zeros until no new one appears
     (at most four times).  With ``reduce`` poles are then removed
-    (:func:`_prune`) within ``max(tol, error)``.
+    (:func:`_prune`) within ``max(prune_tol, error)`` (``prune_tol``
+    default ``tol``; a MIMO fit keeps part of ``tol`` for its rank reduction).
 
     Returns
     -------
@@ -604,7 +606,7 @@ def _fit(s, H, tol, max_order, vf_iterations, max_rounds, domain, initial_poles,
             err, poles, X = _vector_fit(grid.s, grid.H, grid.W, *args, poles)
         unreduced = (poles, X, err)
         if reduce:
-            poles, X, err = _prune(grid, poles, X, max(tol, err), domain)
+            poles, X, err = _prune(grid, poles, X, max(tol if prune_tol is None else prune_tol, err), domain)
     return poles, X, err, unreduced, grid
 
 
@@ -1036,8 +1038,12 @@ def fit_statespace(model, fmin, fmax, outputs=None, inputs=None, points=1500, to
     def sample(fa):
         return model.frequency_response(fa, outputs=outs, inputs=ins, backend=backend, params=params).reshape(len(fa), -1)
 
+    # removing poles may use half the tolerance: the other half is the rank reduction's (a pole pruned to
+    # the very edge of tol leaves no error to spend on dropping the residues' rounding-level singular values)
+    mimo = min(shape) > 1
     poles, X, err, (poles0, X0, _), grid = _fit(2j * np.pi * f, H.reshape(len(f), -1), tol, max_order, 3, 40,
-                                                "s", None, reduce, sample=sample)
+                                                "s", None, reduce, sample=sample,
+                                                prune_tol=tol / 2 if mimo else None)
     target = max(tol, err)
     with threadpool_limits(limits=1):
         for _ in range(4):

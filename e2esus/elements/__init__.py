@@ -11,7 +11,7 @@ from .mass import PointMass
 from .measured import MeasuredElement
 from .rigid_body import RigidBody
 from .sources import DisplacementSource
-from .spring import Spring
+from .joint_spring import JointSpring
 from .stiff_wire import StiffWire
 from .table import Key, TableContext
 from .wire import Wire
@@ -20,4 +20,4 @@ from .wire_loop import WireLoop
 
 __all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "Key", "TableContext", "register", "element_types", "element_type", "import_plugin",
            "PointMass", "Wire", "StiffWire", "DisplacementSource", "Wire3D", "RigidBody", "MeasuredElement",
-           "WireLoop", "Blade", "Spring"]
+           "WireLoop", "Blade", "JointSpring"]

@@ -69,6 +69,7 @@ element is one class (see the README, "Your own elements")::
 from __future__ import annotations
 
 import copy
+import dataclasses
 import importlib
 import importlib.util
 import os
@@ -283,6 +284,21 @@ class LowRank:
     outputs: dict = field(default_factory=dict)
 
 
+def _substitute(v, mapping):
+    if isinstance(v, (sp.Basic, sp.MatrixBase)):
+        return v.xreplace(mapping)
+    if isinstance(v, tuple):
+        return tuple(_substitute(x, mapping) for x in v)
+    if isinstance(v, list):
+        return [_substitute(x, mapping) for x in v]
+    if isinstance(v, dict):
+        return {k: _substitute(x, mapping) for k, x in v.items()}
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return dataclasses.replace(v, **{f.name: _substitute(getattr(v, f.name), mapping)
+                                         for f in dataclasses.fields(v) if f.init})
+    return v
+
+
 @dataclass
 class JointCompliance:
     r"""A compliance an element puts into joints it serves (a blade, a flexure, a clamp).
@@ -398,6 +414,18 @@ class Element:
         Element
         """
         raise NotImplementedError(f"{cls.__name__} cannot be read from a model file")
+
+    def substituted(self, mapping):
+        """A copy with ``mapping`` (``{Symbol: expression}``) substituted in every sympy attribute.
+
+        Generic over the element types: expressions, matrices and the
+        tuples, lists, dicts and dataclasses (a :class:`~e2esus.loss.Loss`)
+        holding them; other attributes are shared.  ``self`` is not changed.
+        """
+        new = copy.copy(self)
+        for k, v in vars(self).items():
+            setattr(new, k, _substitute(v, mapping))
+        return new
 
     def replace(self, **attrs):
         """A shallow copy with the given attributes replaced; ``self`` is not changed."""

@@ -28,7 +28,7 @@ Model file::
 
     [[elements]]
     name = "spring"
-    type = "spring"
+    type = "joint_spring"
     carries = ["mass.p"]
     stiffness = "k"          # N/m
     loss_angle = "phi"       # optional, rad (may depend on f in Hz)
@@ -45,10 +45,10 @@ from .base import Element, JointCompliance, Stamp, register
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
 
-__all__ = ["Spring"]
+__all__ = ["JointSpring"]
 
 
-class Spring(Element):
+class JointSpring(Element):
     """A massless spring (stiffness, loss angle, dashpot) in series at the ports it carries.
 
     Parameters
@@ -66,7 +66,7 @@ class Spring(Element):
         Direction in the GRF for 3-D ports; ``None`` for 1-D ports.
     """
 
-    type_name = "spring"
+    type_name = "joint_spring"
     port_names = ()
     keys = (
         Key("carries", "", "ports the spring holds, e.g. [\"mass.p\"]", required=True),
@@ -167,4 +167,4 @@ class Spring(Element):
                      joint_compliance=JointCompliance(self.carries, C, V=V, K=sp.Matrix([[K]])))
 
 
-register(Spring)
+register(JointSpring)
