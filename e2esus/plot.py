@@ -49,7 +49,7 @@ def _pyplot():
 #: Default rounding floor of :func:`bode_plot` (relative, dimensionless); see :func:`rounding_zeros`.
 ZERO_FLOOR = 1e-12
 #: A response zero to rounding also peaks at most this fraction of the largest peak (see :func:`rounding_zeros`).
-ZERO_PEAK_FLOOR = 1e-4
+ZERO_PEAK_FLOOR = 1e-6
 
 #: A wrapped phase within this many degrees above -180 is drawn at +180: a real negative response whose
 #: imaginary part is rounding noise (|Im H / Re H| ~ 1e-14 is ~1e-12 deg) must not flicker between -180 and +180;
@@ -129,7 +129,7 @@ def rounding_zeros(resp, zero_floor=ZERO_FLOOR, pairs=None):
 
     * at half the frequencies or more its ratio to that largest response
       *at the same frequency* is at most ``zero_floor`` (the median ratio),
-    * and its peak over the sweep is at most :data:`ZERO_PEAK_FLOOR` (1e-4)
+    * and its peak over the sweep is at most :data:`ZERO_PEAK_FLOOR` (1e-6)
       of the largest peak.
 
     A whole unit group is zero by the same test against the largest response
@@ -141,15 +141,12 @@ def rounding_zeros(resp, zero_floor=ZERO_FLOOR, pairs=None):
     Why two conditions: rounding grows near an undamped pole -- on a grid
     refined to 1e-6 (relative) around the LOS mirror's undamped modes, the
     outputs that vanish by symmetry reach 1e-2 of the largest response at a
-    few samples (peak ratio up to 1.2e-5: how far depends on the order of
-    the floating-point operations, which any change of the expressions
-    reshuffles; 5e-7 before the loss switches entered the stamps), so "the
-    whole response below the floor" would miss them; their median ratio
-    stays below 2e-15.  A deep
+    few samples (peak ratio up to 1e-7), so "the whole response below the
+    floor" would miss them; their median ratio stays below 2e-15.  A deep
     isolation chain, on the other hand, is genuinely 1e-18 of its top stage
     over most of the band (the nine-stage chain's bottom mass has median
-    ratio 7e-18) but peaks as high as the top stage at its resonances (peak
-    ratio ~1, four decades above the floor): the peak condition keeps it.
+    ratio 7e-18) but peaks as high as the top stage at its resonances: the
+    peak condition keeps it.
 
     Parameters
     ----------
