@@ -47,6 +47,7 @@ def cmd_info(args):
         "elements": model.element_data(),
         "drives": {d: {ch: model._drive_weight(w) for ch, w in combo.items()} for d, combo in model.drives.items()},
         "control": None if model.control is None else model.control.describe(),
+        "loss_switches": model.noise_view.loss_switches,
     }
     if args.json:
         print(json.dumps(info, indent=2))
@@ -63,6 +64,8 @@ def cmd_info(args):
         print("derived: " + ", ".join(f"{k}={v:.6g}" for k, v in info["derived"].items()))
     if model.drives:
         print("drives:  " + ", ".join(model.drives))
+    if info["loss_switches"]:
+        print("loss switches (1 on, 0 off; thermal-noise breakdown): " + ", ".join(info["loss_switches"].values()))
     if info["control"] is not None:
         ctl = info["control"]
         print("sensors: " + ", ".join(f"{n} = " + " + ".join(f"{w}*{ch}" for ch, w in terms.items())
