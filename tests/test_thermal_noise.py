@@ -414,3 +414,18 @@ def test_noise_view_keeps_the_model_and_switches_every_element():
     # materials' losses carry their switch in the model itself (the mode finder's undamped start)
     thermal = e2esus.load_model("aligo_quad_thermal")
     assert set(thermal.loss_switches) == {"wire1", "wire2", "wire3", "fibre"} and thermal.noise_view is thermal
+
+
+def test_uniform_temperature_sets_the_materials_temperatures():
+    """temperature=T replaces the FDT temperature and every material temperature (the thermoelastic Delta ~ T)."""
+    model = e2esus.load_model("aligo_quad_thermal")
+    f = np.array([10.0, 100.0])
+    cold = model.thermal_noise(f, "test_mass.x", temperature=145.0, backend="numpy")
+    same = model.thermal_noise(f, "test_mass.x", backend="numpy",
+                               params={"fused_silica_temperature": 145.0, "c70_steel_temperature": 145.0})
+    assert set(cold.temperatures.values()) == {145.0} and set(same.temperatures.values()) == {145.0}
+    np.testing.assert_allclose(cold.total, same.total, rtol=1e-13)
+    warm = model.thermal_noise(f, "test_mass.x", backend="numpy")
+    # the FDT factor halves the PSD; the thermoelastic part of the loss halves too: between 1/4 and 1/2
+    ratio = cold.total**2 / warm.total**2
+    assert np.all((ratio > 0.25) & (ratio < 0.5))
