@@ -18,7 +18,10 @@ Variants (pygwinc's aLIGO budget, modified as below; temperature 290 K):
   surface losses.  e2esus model: ``aligo_quad_thermal`` (the shipped
   materials, the same constants).
 
-Run:  python benchmarks/compare_pygwinc_thermal.py
+Run:  python benchmarks/compare_pygwinc_thermal.py [--quad3d]
+
+``--quad3d`` adds the 3-D quad's vertical noise (``aligo_quad_3d_thermal``, its own masses, lengths and
+blade frequencies, which are not pygwinc's) next to pygwinc's vertical.
 """
 
 from __future__ import annotations
@@ -67,6 +70,26 @@ def pygwinc_noise(variant):
             np.sqrt(np.abs(sum(v.values()))))
 
 
+def vertical_comparison():
+    """The 3-D quad's vertical (times the tilt) next to pygwinc's, and the blades' stiffnesses of both."""
+    theta = 6.3e-4
+    model = e2esus.load_model("aligo_quad_3d_thermal", params={"g": gwinc.const.g})
+    ours = model.thermal_noise(F, "tm.z", backend="numpy")
+    mine_h = model.thermal_noise(F, "tm.x", backend="numpy", breakdown=False)
+    _, _, vert = pygwinc_noise("same_as_simple")
+    ifo = pygwinc_ifo("same_as_simple")
+    k_py = [st.K for st in ifo.Suspension.Stage[::-1]][:3]
+    data = model.element_data()
+    k_ours = [data[f"blade{k}_yp"]["stiffness"] for k in (1, 2, 3)]
+    print("\n--- vertical: e2esus aligo_quad_3d_thermal tm.z x 6.3e-4 vs pygwinc same_as_simple x theta (6.26e-4)")
+    print("  blade stiffness per blade [N/m]: e2esus " + ", ".join(f"{k:.0f}" for k in k_ours)
+          + "; pygwinc (per stage, two blades) " + ", ".join(f"{k:.0f}" for k in k_py))
+    print(f"{'f [Hz]':>8s} {'e2esus':>11s} {'pygwinc':>11s} {'ratio-1':>9s}   e2esus tm.x")
+    for k, fk in enumerate(F):
+        print(f"{fk:8g} {theta * ours.total[k]:11.4e} {vert[k]:11.4e} {theta * ours.total[k] / vert[k] - 1:+9.2%}"
+              f"   {mine_h.total[k]:11.4e}")
+
+
 def main():
     print(f"pygwinc {gwinc.__version__}; one test mass, horizontal, m/sqrt(Hz)")
     g = gwinc.const.g
@@ -86,6 +109,8 @@ def main():
             mine = "  ".join(f"{e}={c[k]:.2e}" for e, c in ours.contributions.items())
             theirs = "  ".join(f"{s}={stages[s][k]:.2e}" for s in STAGES)
             print(f"{fk:6g} Hz  {mine}  |  {theirs}")
+    if "--quad3d" in sys.argv:
+        vertical_comparison()
 
 
 if __name__ == "__main__":
