@@ -83,7 +83,7 @@ def vertical_comparison():
     k_ours = [data[f"blade{k}_yp"]["stiffness"] for k in (1, 2, 3)]
     print("\n--- vertical: e2esus aligo_quad_3d_thermal tm.z x 6.3e-4 vs pygwinc same_as_simple x theta (6.26e-4)")
     print("  blade stiffness per blade [N/m]: e2esus " + ", ".join(f"{k:.0f}" for k in k_ours)
-          + "; pygwinc (per stage, two blades) " + ", ".join(f"{k:.0f}" for k in k_py))
+          + "; pygwinc stage K " + ", ".join(f"{k:.0f}" for k in k_py))
     print(f"{'f [Hz]':>8s} {'e2esus':>11s} {'pygwinc':>11s} {'ratio-1':>9s}   e2esus tm.x")
     for k, fk in enumerate(F):
         print(f"{fk:8g} {theta * ours.total[k]:11.4e} {vert[k]:11.4e} {theta * ours.total[k] / vert[k] - 1:+9.2%}"
