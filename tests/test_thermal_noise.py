@@ -53,7 +53,7 @@ def test_structural_oscillator_against_closed_form(m, k, phi, f):
     w = 2 * math.pi * f
     closed = 4 * KB * 290 * k * phi / (w * ((k - m * w * w) ** 2 + k * k * phi * phi))
     n = model.thermal_noise([f], "mass.x", backend="numpy")
-    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11)
+    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11, abs=0)
 
 
 @settings(max_examples=40, deadline=None)
@@ -63,7 +63,7 @@ def test_viscous_oscillator_against_closed_form(m, k, c, f):
     w = 2 * math.pi * f
     closed = 4 * KB * 290 * c / ((k - m * w * w) ** 2 + (w * c) ** 2)
     n = model.thermal_noise([f], "mass.x", backend="numpy", temperature=290.0)
-    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11)
+    assert n.total[0] ** 2 == pytest.approx(closed, rel=1e-11, abs=0)
 
 
 def test_element_temperature_and_frequency_dependent_loss():
@@ -109,14 +109,14 @@ def test_thermoelastic_constants_of_a_silica_fibre():
     D = K / (rho * C)
     f_peak_zener = 13.55 * D / (2 * math.pi * d**2)
     tau = float(tau_round(rho, C, d, K))
-    assert 1 / (2 * math.pi * tau) == pytest.approx(f_peak_zener, rel=2e-3)     # 0.0737 vs 1/13.55
+    assert 1 / (2 * math.pi * tau) == pytest.approx(f_peak_zener, rel=2e-3, abs=0)     # 0.0737 vs 1/13.55
     assert 1 / (2 * math.pi * tau) == pytest.approx(43.8, abs=0.1)              # Hz
     delta0 = float(thermoelastic_strength(E, 290.0, alpha, beta, 0.0, rho, C))
-    assert delta0 == pytest.approx(E * alpha**2 * 290 / (rho * C), rel=1e-14)
-    assert delta0 == pytest.approx(1.87e-6, rel=5e-3)
+    assert delta0 == pytest.approx(E * alpha**2 * 290 / (rho * C), rel=1e-14, abs=0)
+    assert delta0 == pytest.approx(1.87e-6, rel=5e-3, abs=0)
     sigma_null = alpha * E / beta
     assert float(thermoelastic_strength(E, 290.0, alpha, beta, sigma_null, rho, C)) < 1e-30
-    assert sigma_null == pytest.approx(195e6, rel=0.06)
+    assert sigma_null == pytest.approx(195e6, rel=0.06, abs=0)
     # the loss of the element: Delta omega tau/(1 + omega^2 tau^2) at s = i omega, peak Delta/2 at 1/(2 pi tau)
     import sympy as sp
 
@@ -125,7 +125,7 @@ def test_thermoelastic_constants_of_a_silica_fibre():
     for f in (4.38, 43.8, 438.0):
         w = 2 * math.pi * f
         got = complex(loss.angle(sp.I * w, stress=0).evalf())
-        assert got.real == pytest.approx(delta0 * w * tau / (1 + (w * tau) ** 2), rel=1e-12)
+        assert got.real == pytest.approx(delta0 * w * tau / (1 + (w * tau) ** 2), rel=1e-12, abs=0)
         assert abs(got.imag) < 1e-25
 
 
@@ -143,12 +143,12 @@ def test_pendulum_loss_is_diluted_by_the_energy_ratio():
     phi_p = inv.imag / k_eff
     ref = dilutionref.dilution_loss(phi, *args)
     _f_dyn, q_inv = dilutionref.dynamic_loss(phi, *args[:5], FIBRE["rho"], FIBRE["g"])
-    assert abs(phi_p[1]) == pytest.approx(float(q_inv), rel=2e-5)
-    assert abs(phi_p[0]) == pytest.approx(ref, rel=2e-5)                # quasi-static, (f/f_violin)^2 ~ 2e-7
-    assert abs(k_eff[0]) == pytest.approx(dilutionref.k_eff_closed(*args), rel=1e-5)
+    assert abs(phi_p[1]) == pytest.approx(float(q_inv), rel=2e-5, abs=0)
+    assert abs(phi_p[0]) == pytest.approx(ref, rel=2e-5, abs=0)                # quasi-static, (f/f_violin)^2 ~ 2e-7
+    assert abs(k_eff[0]) == pytest.approx(dilutionref.k_eff_closed(*args), rel=1e-5, abs=0)
     # and the thermal noise at f0/3 is the FDT of that oscillator
     n = model.thermal_noise([f0 / 3], "tm.x", backend="numpy")
-    assert n.total[0] ** 2 == pytest.approx(4 * KB * 290 * abs(H[0].imag) / w[0], rel=1e-13)
+    assert n.total[0] ** 2 == pytest.approx(4 * KB * 290 * abs(H[0].imag) / w[0], rel=1e-13, abs=0)
 
 
 # -- cancellation-sensitive Im H: mpmath and the backends ----------------------------------------
@@ -326,7 +326,7 @@ def test_blade_thermoelastic_loss_against_pygwinc_numbers():
         phi = complex(blade.loss.angle(sp.I * 2 * sp.pi * f).xreplace(sub).evalf())
         assert phi.real == pytest.approx(ref, abs=6e-7)          # pygwinc's numbers have three digits
     info = model.element_data()["b"]
-    assert info["thermoelastic_peak_hz"] == pytest.approx(0.4735, rel=1e-3)
+    assert info["thermoelastic_peak_hz"] == pytest.approx(0.4735, rel=1e-3, abs=0)
 
 
 OSC_TOML = """
@@ -429,3 +429,29 @@ def test_uniform_temperature_sets_the_materials_temperatures():
     # the FDT factor halves the PSD; the thermoelastic part of the loss halves too: between 1/4 and 1/2
     ratio = cold.total**2 / warm.total**2
     assert np.all((ratio > 0.25) & (ratio < 0.5))
+
+
+def test_fibre_loss_angle_of_the_thermal_quad_from_its_terms():
+    """aligo_quad_thermal's fibre: phi(f) = phi_0 (1 + 8 d_s/d) + Delta(sigma) w tau/(1 + w^2 tau^2), written here
+    from the constants (Gretarsson & Harry's surface factor, Cagnoli & Willems's Delta with the stress term)."""
+    import sympy as sp
+
+    model = e2esus.load_model("aligo_quad_thermal")
+    mats = e2esus.loss.shipped_materials()["fused_silica"]
+    d = 2 * 205e-6
+    T = 39.6 * 9.81 / 4                        # tension of one fibre (N), the test mass's weight over four
+    sigma = T / (math.pi * (d / 2) ** 2)
+    E, rho, C, K = mats["youngs_modulus"], mats["density"], mats["specific_heat"], mats["conductivity"]
+    delta = E * 290 * (mats["alpha"] - mats["beta"] * sigma / E) ** 2 / (rho * C)
+    tau = 0.0737 * rho * C * d**2 / K
+    surface = 1 + 8 * mats["dissipation_depth"] / d
+    fibre = next(e for e in model.elements if e.name == "fibre")
+    sub = model._all_values(model._merged(None))
+    for f in (1.0, 10.0, 100.0):
+        w = 2 * math.pi * f
+        want = mats["loss_angle"] * surface + delta * w * tau / (1 + (w * tau) ** 2)
+        got = complex(fibre.loss.angle(sp.I * w, fibre.stress()).xreplace(sub).evalf(20))
+        assert got.real == pytest.approx(want, rel=1e-6, abs=0)      # g = 9.81 vs the statics' own tension
+    info = model.element_data()["fibre"]
+    assert info["surface_factor"] == pytest.approx(surface, rel=1e-12, abs=0)
+    assert info["thermoelastic_delta"] == pytest.approx(delta, rel=1e-6, abs=0)
