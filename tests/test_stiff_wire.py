@@ -80,16 +80,16 @@ def test_compliances_symmetry_and_units():
     same, cross = numeric(w)(2j * math.pi * 1e-3)
     mass = p["rho"] * p["l"]
     w0 = 2 * math.pi * 1e-3
-    assert same == pytest.approx(-1 / (mass * w0**2), rel=1e-9)   # free rigid wire, m/N
+    assert same == pytest.approx(-1 / (mass * w0**2), rel=1e-9, abs=0)   # free rigid wire, m/N
     d, L = flex(p), p["l"]
     # static odd compliance (l/2 - d tanh(l/2d))/T: the stretch shortened by the two boundary layers
     ce, co = numeric(w, "even_odd_compliances")(2j * math.pi * 1e-3)
-    assert co.real == pytest.approx((L / 2 - d * math.tanh(L / (2 * d))) / p["T"], rel=1e-6)
+    assert co.real == pytest.approx((L / 2 - d * math.tanh(L / (2 * d))) / p["T"], rel=1e-6, abs=0)
     # same - cross = C_odd (compared where the rigid-body terms do not swamp the difference)
     same, cross = numeric(w)(2j * math.pi * 1.0)
     ce, co = numeric(w, "even_odd_compliances")(2j * math.pi * 1.0)
-    assert same - cross == pytest.approx(co, rel=1e-9)
-    assert same + cross == pytest.approx(ce, rel=1e-12)
+    assert same - cross == pytest.approx(co, rel=1e-9, abs=0)
+    assert same + cross == pytest.approx(ce, rel=1e-12, abs=0)
 
 
 @pytest.mark.parametrize("ends", ["clamped", "pinned"])
@@ -206,9 +206,9 @@ def test_pendulum_dilution():
     K = 4 * T / (p["l"] - 2 * dc * np.tanh(p["l"] / (2 * dc)))
     wire_mass = 4 * p["rho"] * p["l"]
     assert mode[0].frequency == pytest.approx(math.sqrt(K.real / m) / (2 * math.pi), rel=wire_mass / m)
-    assert 1 / mode[0].q == pytest.approx(K.imag / K.real, rel=10 * wire_mass / m)
+    assert 1 / mode[0].q == pytest.approx(K.imag / K.real, rel=10 * wire_mass / m, abs=0)
     d = flex(dict(p, T=T))
-    assert 1 / mode[0].q == pytest.approx(phi * d / (p["l"] - 2 * d), rel=1e-3)
+    assert 1 / mode[0].q == pytest.approx(phi * d / (p["l"] - 2 * d), rel=1e-3, abs=0)
     # the undiluted loss would be phi: the dilution factor (l - 2d)/d is ~ 300
     assert mode[0].q * phi > 250
 
@@ -220,14 +220,14 @@ def test_axial_compliances_with_loss_angle():
     fn = sp.lambdify(S, [same, cross], modules=_MODULES)
     w = 2 * math.pi * 1e-2
     a, b = (complex(np.ravel(v)[0]) for v in fn(np.array([1j * w])))
-    assert a == pytest.approx(-1 / (rho * L * w**2), rel=1e-9)
+    assert a == pytest.approx(-1 / (rho * L * w**2), rel=1e-9, abs=0)
     # same - cross = tanh(kl/2)/(EA_c k) -> l/(2 EA_c), EA_c = EA (1 + i phi)
     w = 2 * math.pi * 10.0
     a, b = (complex(np.ravel(v)[0]) for v in fn(np.array([1j * w])))
     eac = EA * (1 + 1j * phi)
     k = 1j * w * np.sqrt(rho / eac)
-    assert a - b == pytest.approx(np.tanh(k * L / 2) / (eac * k), rel=1e-9)
-    assert a - b == pytest.approx(L / (2 * eac), rel=1e-4)
+    assert a - b == pytest.approx(np.tanh(k * L / 2) / (eac * k), rel=1e-9, abs=0)
+    assert a - b == pytest.approx(L / (2 * eac), rel=1e-4, abs=0)
 
 
 # -- model files --------------------------------------------------------------------
