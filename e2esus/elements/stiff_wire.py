@@ -105,6 +105,13 @@ suspension design: it is meant for ``s = i omega`` with ``omega > 0`` and is
 boundary value of a function analytic in the right half-plane; the poles
 with ``Im s > 0`` are the physical ones, with ``Q = 1/phi_mode``).  For
 Laplace-domain work keep the viscous ``gamma_over_rho``, which is causal.
+
+The loss angle may also depend on the frequency: an expression of ``f`` (Hz)
+given as ``loss_angle``, or a ``material``'s loss, ``phi_0 (1 + 8 d_s/d)``
+(surface loss of a round wire in bending) plus the thermoelastic
+``Delta omega tau/(1 + omega^2 tau^2)`` with the wire's static stress
+``T/(pi r^2)`` in ``Delta`` (:mod:`e2esus.loss`, ``docs/thermal_noise.md``).
+``E I`` then becomes ``E (1 + i phi(s)) I`` with ``phi`` written in ``s``.
 :func:`axial_compliances` gives the longitudinal compliances with the same
 complex modulus in the axial stiffness ``EA``.
 

@@ -61,6 +61,17 @@ wire, 3e-3 for a silica fibre), an effect of second order in the
 linearisation, like the change of ``A`` under strain; the code keeps the
 first-order, consistent convention.
 
+Losses and bending
+------------------
+``loss_angle`` (or a ``material``'s loss, :mod:`e2esus.loss`) makes the axial
+stiffness ``E A (1 + i phi(s))``: uniform extension, with the surface factor
+``1 + 4 d_s/d`` and no thermoelastic term.  ``transverse = "stiff"`` gives
+both transverse polarisations the clamped stiff wire of
+:mod:`e2esus.elements.stiff_wire` (``E I = E pi r^4/4`` with the bending loss,
+the dilution of the pendulum loss by gravity); the wire ends translate with
+the bodies' attachment points and keep their slope (no rotation of the
+clamp with the body), the same approximation as the 1-D chain's.
+
 ``count`` identical wires in parallel (a bundle at one attachment) act as
 one member with ``count`` times the tension, linear density and axial
 stiffness; wave speeds are unchanged, and :attr:`tension` stays the
