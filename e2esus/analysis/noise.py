@@ -197,16 +197,20 @@ class ThermalNoise:
         data = np.column_stack([self.f, self.total, *self.contributions.values()])
         return names, data
 
-    def save_csv(self, path):
-        """Write ``f_hz, total, <element>...`` (ASD in :attr:`unit`) with a commented header."""
+    def write_csv(self, fh):
+        """Write ``f_hz, total, <element>...`` (ASD in :attr:`unit`) with a commented header to the text file ``fh``."""
         names, data = self.columns()
+        fh.write(f"# thermal noise of {self._dof()} ({self.model}), amplitude spectral density in {self.unit}\n")
+        fh.write("# temperatures (K): " + ", ".join(f"{e}={t:g}" for e, t in self.temperatures.items()) + "\n")
+        wr = csv.writer(fh)
+        wr.writerow(names)
+        for row in data:
+            wr.writerow([f"{v:.10e}" for v in row])
+
+    def save_csv(self, path):
+        """Write :meth:`write_csv` to the file ``path``."""
         with open(path, "w", newline="") as fh:
-            fh.write(f"# thermal noise of {self._dof()} ({self.model}), amplitude spectral density in {self.unit}\n")
-            fh.write("# temperatures (K): " + ", ".join(f"{e}={t:g}" for e, t in self.temperatures.items()) + "\n")
-            wr = csv.writer(fh)
-            wr.writerow(names)
-            for row in data:
-                wr.writerow([f"{v:.10e}" for v in row])
+            self.write_csv(fh)
 
     def save_npz(self, path):
         """Write an NPZ: ``f_hz``, ``total``, ``contribution_<name>`` (ASD), ``contributions`` (their names),
@@ -240,7 +244,7 @@ class ThermalNoise:
         return "\n".join(lines)
 
 
-def _temperature_of(model, el, sub, override):
+def _temperature_of(el, sub, override):
     expr = el.loss_temperature()
     if override is not None:
         return float(override)
@@ -293,7 +297,7 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
     temps = {}
     for el in model.elements:
         if el.name in switches:
-            temps[el.name] = _temperature_of(model, el, sub, temperature)
+            temps[el.name] = _temperature_of(el, sub, temperature)
             texpr = el.loss_temperature()
             if temperature is not None and isinstance(texpr, sp.Symbol) and texpr.name in model.symbols:
                 vals[texpr.name] = float(temperature)

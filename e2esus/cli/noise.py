@@ -75,8 +75,7 @@ def cmd_noise(args):
     stem = "_noise_strain" if args.strain is not None else "_noise"
     written = []
     path = safe_output_path(out, model.name, stem + ".csv")
-    atomic_write(path, lambda fh: None)
-    noise.save_csv(path)
+    atomic_write(path, noise.write_csv, newline="")
     written.append(path)
     path = safe_output_path(out, model.name, stem + ".npz")
     noise.save_npz(path)
