@@ -41,6 +41,15 @@ def test_24_rigid_body_modes_match_the_lumped_model(light_modes, reference_modes
         assert m.dof in {"x", "y", "z", "roll", "pitch", "yaw"}
 
 
+def test_modes_do_not_depend_on_the_search_grid(quad, light_modes):
+    """The count's sign change can fall one grid interval away from a pitch mode of a body hung 1 mm above
+    its centre of mass (its eigenvalue places the root to 1e-3 only); the determinant's root is found anyway."""
+    from e2esus.analysis.modes import find_modes
+
+    other = find_modes(quad, 0.1, 20, params=LIGHT, n_grid=1990, shapes=False)
+    np.testing.assert_allclose([m.frequency for m in other], [m.frequency for m in light_modes], rtol=1e-9, atol=0)
+
+
 def test_families_follow_the_symmetry(light_modes):
     # 6 modes per family-pair by symmetry: 8 longitudinal-pitch, 8 transverse-roll, 4 vertical, 4 yaw
     count = {fam: sum(1 for m in light_modes if m.family == fam) for fam in FAMILIES}

@@ -572,8 +572,9 @@ def _undamped(prob, w_lo, w_hi, n_grid):
                 found.append((p, len(at)))
 
     span = math.log(w_hi / w_lo)
+    widened = {}    # index in found -> the eigenvalue's root, of roots taken from a widened bracket
 
-    def isolate(a, b, na, nb, depth=0):
+    def isolate(a, b, na, nb, lo, hi, depth=0):
         c = na - nb
         if c <= 0:
             return
@@ -588,9 +589,15 @@ def _undamped(prob, w_lo, w_hi, n_grid):
                 return
             # the eigenvalue brackets the root to 1e-9; the determinant polishes it to rounding
             root = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-9 * b, rtol=1e-9)
-            polished = _polish(prob, a, b, root)
-            if polished == root:       # no sign change of the determinant: refine on the eigenvalue
-                polished = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-15 * b, rtol=1e-15)
+            polished = _polish(prob, a, b, root, lo, hi)
+            if polished == root or not a <= polished <= b:
+                # no sign change of the determinant in the bracket: the eigenvalue refined, kept in case the
+                # widened bracket's root turns out to be another mode's (checked once all are found)
+                fallback = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-15 * b, rtol=1e-15)
+                if polished == root:
+                    polished = fallback
+                else:
+                    widened[len(found)] = fallback
             found.append((polished, 1))
             return
         if b - a <= 1e-13 * b or depth > 200:
@@ -598,8 +605,8 @@ def _undamped(prob, w_lo, w_hi, n_grid):
             return
         m = math.sqrt(a * b)
         nm = int(prob.neg([m])[0])
-        isolate(a, m, na, nm, depth + 1)
-        isolate(m, b, nm, nb, depth + 1)
+        isolate(a, m, na, nm, lo, hi, depth + 1)
+        isolate(m, b, nm, nb, lo, hi, depth + 1)
 
     for a, b in segments:
         if b <= a:
@@ -611,29 +618,82 @@ def _undamped(prob, w_lo, w_hi, n_grid):
             raise ModelError(prob.model.source, "modes",
                              "the flexibility matrix is not monotone in frequency (is the model lossless and reciprocal?)")
         for i in np.nonzero(nw[:-1] > nw[1:])[0]:
-            isolate(w[i], w[i + 1], int(nw[i]), int(nw[i + 1]))
+            isolate(w[i], w[i + 1], int(nw[i]), int(nw[i + 1]), a, b)
+    # a widened bracket may reach the root of a neighbouring mode (two nearly degenerate violin modes whose
+    # determinant has a double root): such a root found twice is replaced by the eigenvalue's roots
+    twice = [i for i in widened if any(j != i and abs(found[i][0] / x - 1) < 1e-9 for j, (x, _) in enumerate(found))]
+    for i in twice:
+        found[i] = (widened[i], 1)
     found.sort()
     return found
 
 
-def _polish(prob, a, b, root):
-    """A simple root bracketed in ``(a, b)`` refined on ``det T`` of the numeric form (:meth:`_Problem.det_sign`).
+def _polish(prob, a, b, root, lo=None, hi=None, reach=0.02):
+    """A simple root bracketed near ``(a, b)`` refined on ``det T`` of the numeric form (:meth:`_Problem.det_sign`).
 
-    The count's eigenvalue brackets the root correctly but, for modes whose
-    reactions differ by lever arms of millimetres (pitch of a body hung
-    1 mm above its centre of mass), places it only to about 1e-4; the
-    determinant of the bordered form changes sign at the same root and
-    resolves it to rounding.  ``root`` is kept if the determinant does not
-    change sign in the bracket (no bordered form, or a double root).
+    The count's eigenvalue brackets the root but, for modes whose reactions
+    differ by lever arms of millimetres (pitch of a body hung 1 mm above its
+    centre of mass), places it only to about 1e-3: the sign change of the
+    count can fall one grid interval away from the resonance.  The
+    determinant of the bordered form changes sign at the resonance and
+    resolves it to rounding.  Without a sign change in ``(a, b)`` the bracket
+    is widened step by step (doubling, within the segment ``(lo, hi)``
+    between pole cuts and at most ``reach`` relative on either side); the
+    first sign change found, on the side nearer ``root``, is refined.
+    ``root`` is kept if there is none (no bordered form, or a double root).
+
+    Parameters
+    ----------
+    prob : _Problem
+    a, b : float
+        Bracket of the count's sign change, rad/s.
+    root : float
+        Zero of the count's eigenvalue in ``(a, b)``, rad/s.
+    lo, hi : float, optional
+        Segment between pole cuts (rad/s) the widened bracket stays in.
+    reach : float
+        Largest relative widening on either side.
     """
     from scipy.optimize import brentq
 
+    lo = a if lo is None else lo
+    hi = b if hi is None else hi
     try:
         fa, ref = prob.det_sign(a)
         fb, _ = prob.det_sign(b, ref)
-        if not (fa != 0 and fb != 0 and (fa > 0) != (fb > 0)):
+
+        def sign(x):
+            return prob.det_sign(x, ref)[0]
+
+        def changes(fx, fy):
+            return fx != 0 and fy != 0 and (fx > 0) != (fy > 0)
+
+        bracket = None
+        if changes(fa, fb):
+            bracket = (a, b)
+        else:
+            step = max(b / a - 1.0, 1e-6)
+            la, lf, ra, rf = a, fa, b, fb
+            while bracket is None and step <= 2 * reach:
+                na_ = max(lo, a / (1 + step), root / (1 + reach))
+                nb_ = min(hi, b * (1 + step), root * (1 + reach))
+                sides = []
+                if na_ < la:
+                    fna = sign(na_)
+                    if changes(fna, lf):
+                        sides.append((root - la, (na_, la)))
+                    la, lf = na_, fna
+                if nb_ > ra:
+                    fnb = sign(nb_)
+                    if changes(rf, fnb):
+                        sides.append((ra - root, (ra, nb_)))
+                    ra, rf = nb_, fnb
+                if sides:
+                    bracket = min(sides)[1]
+                step *= 2
+        if bracket is None:
             return root
-        return brentq(lambda x: prob.det_sign(x, ref)[0], a, b, xtol=1e-15 * b, rtol=1e-15)
+        return brentq(sign, bracket[0], bracket[1], xtol=1e-15 * bracket[1], rtol=1e-15)
     except (ValueError, np.linalg.LinAlgError):
         return root
 
