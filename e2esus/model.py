@@ -352,6 +352,70 @@ class Model:
         return np.array([vals[k] for k in self._mech_names] + self._aux.values(vals) + switched
                         + [vals[k] for k in self._loop_names], dtype=float)
 
+    def parameter_jacobian(self, names, params=None):
+        """Derivatives of the parameter vector with respect to model parameters.
+
+        The parameter vector (:meth:`parameter_vector`) holds the model
+        parameters themselves (their columns are unit vectors) and the
+        quantities computed from them: the ``[derived]`` quantities, the 3-D
+        statics (tensions, restoring matrices) and the noise view's switched
+        losses.  Those rows are differentiated by central differences with
+        one Richardson step (relative step 1e-3, then 5e-4; truncation error
+        of the order of ``h^4``, about 1e-12 relative on these smooth
+        functions; one-sided differences for a parameter at zero).  Everything downstream of the vector (the responses, ``T``)
+        is differentiated exactly by :meth:`sensitivity`.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Model parameters (see :meth:`parameter_names`).
+        params : dict, optional
+            Parameter overrides ``{name: value}`` (SI units) of the point of
+            differentiation.
+
+        Returns
+        -------
+        pvec : ndarray, shape (n_p,)
+            The parameter vector at that point.
+        J : ndarray, shape (n_p, len(names))
+            ``d pvec / d name``, in pvec units per parameter unit.
+
+        Raises
+        ------
+        ParameterError
+            Unknown names, or a value for which the vector cannot be computed.
+        """
+        names = list(names)
+        vals = self._merged(params)
+        pvec = self.parameter_vector(params)
+        order = self.parameter_names
+        n_mech, n_loop = len(self._mech_names), len(self._loop_names)
+        J = np.zeros((len(pvec), len(names)))
+        for j, name in enumerate(names):
+            if name not in self.symbols or name not in order:
+                raise ParameterError(self.source, f"parameters.{name}",
+                                     f"unknown parameter (known: {', '.join(order)})")
+            i = order.index(name)
+            J[i if i < n_mech else len(pvec) - n_loop + (i - n_mech), j] = 1.0
+            lo, hi = n_mech, len(pvec) - n_loop
+            if hi <= lo:
+                continue
+            x = float(vals[name])
+
+            def mid(step):
+                return self.parameter_vector({**(params or {}), name: x + step})[lo:hi]
+
+            if x != 0:
+                h = 1e-3 * abs(x)
+                d1 = (mid(h) - mid(-h)) / (2 * h)
+                d2 = (mid(h / 2) - mid(-h / 2)) / h
+                J[lo:hi, j] = (4 * d2 - d1) / 3
+            else:
+                # a parameter at zero (a damping rate, which may not be negative): one-sided differences
+                h, m0 = 1e-6, mid(0.0)
+                J[lo:hi, j] = 2 * (mid(h / 2) - m0) / (h / 2) - (mid(h) - m0) / h
+        return pvec, J
+
     def _all_values(self, vals):
         """``{Symbol: value}`` of every parameter, derived quantity, tension and loop parameter."""
         sub = self._aux.all_values(vals)
@@ -691,6 +755,87 @@ class Model:
                 f"({self.outputs[oi[o]]} / {self.inputs[ii[i]]}): the parameter values overflow")
         return H
 
+    def sensitivity(self, f, params, outputs=None, inputs=None, backend="compiled", at=None, log=False,
+                    with_response=False, threads=1, mode="auto"):
+        """Exact derivatives of the frequency response with respect to model parameters.
+
+        ``dH/dp`` by algorithmic differentiation of the complex-pair
+        expressions the compiled backend evaluates, forward or adjoint
+        (reverse), whichever needs fewer right-hand sides for the shape
+        (:mod:`e2esus.backends.sensitivity`), compiled to C and cached like
+        the responses.  Parameters that enter through derived quantities or
+        the 3-D statics are followed through them
+        (:meth:`parameter_jacobian`).
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies, Hz.
+        params : sequence of str
+            Parameters to differentiate by (see :attr:`parameter_names`).
+        outputs, inputs : list of str, optional
+            Channel subsets (default all).
+        backend : {"compiled", "casadi"}
+            Generated C or CasADi's virtual machine.
+        at : dict, optional
+            Parameter overrides ``{name: value}`` (SI units): the point of differentiation.
+        log : bool
+            Return the logarithmic sensitivities ``(p / H) dH/dp`` (dimensionless)
+            instead.
+        with_response : bool
+            Also return ``H`` (computed with the derivatives).
+        threads : int
+            Worker threads of the compiled backend.
+        mode : {"auto", "forward", "reverse"}
+            Elimination of the derivative; ``"auto"`` picks the cheaper.
+
+        Returns
+        -------
+        dH : ndarray, complex, shape (len(f), n_out, n_in, len(params))
+            ``dH/dp`` in response units (m/m, m/N, ...) per SI unit of each
+            parameter; with ``with_response`` the tuple ``(H, dH)``, ``H`` of
+            shape ``(len(f), n_out, n_in)``.
+
+        Raises
+        ------
+        ParameterError
+            Unknown parameter names, or bad values in ``at``.
+        ChannelError, FrequencyError
+            As for :meth:`frequency_response`.
+        """
+        from .backends.sensitivity import sensitivity_evaluator
+
+        if isinstance(params, str):
+            params = [params]
+        params = list(params)
+        if not params:
+            raise ParameterError(self.source, "params", "no parameter to differentiate by")
+        f = check_frequencies(f, self.source)
+        threads = max(1, min(int(threads), os.cpu_count() or 1))
+        oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
+        pvec, D = self.parameter_jacobian(params, at)
+        for fn in self.assembly.functions.values():
+            if hasattr(fn, "check_band"):
+                fn.check_band(f)
+        asm = self.assembly.for_numerics()
+        # differentiate by the parameter-vector entries the parameters move, then combine
+        rows = np.flatnonzero(np.any(D != 0, axis=1))
+        ev = sensitivity_evaluator(asm, rows, backend, source=self.source, inputs=list(ii),
+                                   outputs=list(oi), mode=mode)
+        with np.errstate(all="ignore"):
+            H, dHp = ev(f, pvec, threads=threads)
+            dH = dHp @ D[rows, :]
+        if np.any(np.isnan(H)) or np.any(np.isnan(dH)):
+            k = int(np.argwhere(np.isnan(dH).any(axis=(1, 2, 3)) | np.isnan(H).any(axis=(1, 2)))[0, 0])
+            raise NumericalError(f"{self.source}: sensitivity: not finite (NaN) at f = {float(f[k])!r} Hz: "
+                                 "the parameter values overflow")
+        if log:
+            vals = self._merged(at)
+            scale = np.array([vals[p] for p in params], dtype=float)
+            with np.errstate(all="ignore"):
+                dH = dH * scale / H[..., None]
+        return (H, dH) if with_response else dH
+
     def sweep(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1, grid="exact"):
         """Like :meth:`frequency_response` but returns a :class:`FrequencyResponse` with channel names.
 
@@ -744,6 +889,33 @@ class Model:
         from .analysis.modes import find_modes
 
         return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes)
+
+    def mode_sensitivities(self, modes, names, params=None):
+        """Derivatives of the resonance frequencies and Q factors with respect to model parameters.
+
+        ``df/dp`` (Hz per unit of the parameter, SI), ``dQ/dp``, ``d(1/Q)/dp`` and
+        the relative ``(p/f) df/dp`` of every mode of ``modes``, exact: first-order
+        perturbation of the roots of ``det T`` with algorithmically differentiated
+        ``T``.  See :func:`e2esus.analysis.mode_sensitivity.mode_sensitivities`.
+
+        Parameters
+        ----------
+        modes : ~e2esus.analysis.modes.ModeTable or sequence of Mode
+            Resonances from :meth:`modes` at the same ``params``.
+        names : str or sequence of str
+            Parameter names (see :attr:`parameter_names`); a string is split at commas.
+        params : dict, optional
+            Parameter overrides ``{name: value}`` (SI units), those the modes were found at.
+
+        Returns
+        -------
+        ~e2esus.analysis.mode_sensitivity.ModeSensitivities
+            Per mode ``df_dp``, ``dq_dp`` (NaN when undamped), ``dinvq_dp``,
+            ``relative``, ``relative_q``, ``ds_dp``; ``.format()``, ``.to_json()``.
+        """
+        from .analysis.mode_sensitivity import mode_sensitivities
+
+        return mode_sensitivities(self, modes, names, params=params)
 
     def thermal_noise(self, f, output, temperature=None, params=None, backend="compiled", breakdown=True):
         """Thermal displacement noise (m/sqrt(Hz)) of an output from the fluctuation-dissipation theorem.

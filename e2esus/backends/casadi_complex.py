@@ -267,12 +267,16 @@ def sqrt(a: CSX) -> CSX:
         return CSX(ca.if_else(nonneg, t, 0.0), ca.if_else(nonneg, 0.0, t), re_nonneg=True)
     x, y = a.re, a.im
     t = ca.sqrt((ca.fabs(x) + absval(a)) * 0.5)
+    # |y| and copysign(t, y) as products with sgn = copysign(1, y): the same values bit for bit, and a derivative
+    # that is right on the negative real axis too (an undamped wire's s'^2 at zero damping, approached from
+    # Im > 0), where d|y|/dy = sign(0) = 0 would drop the first-order change
+    sgn = ca.copysign(1.0, y)
     # t == 0 only for a == 0, where the other component is 0 as well
-    other = ca.fabs(y) / (2.0 * ca.if_else(t > 0, t, 1.0))
+    other = (y * sgn) / (2.0 * ca.if_else(t > 0, t, 1.0))
     nonneg = x >= 0
     re = ca.if_else(nonneg, t, other)
     im = ca.if_else(nonneg, other, t)
-    return CSX(re, ca.copysign(im, y), re_nonneg=True)
+    return CSX(re, im * sgn, re_nonneg=True)
 
 
 def exp(a: CSX) -> CSX:
@@ -350,7 +354,7 @@ def hyperbolic_kernel(z: CSX):
             sgn, a = ca.SX(1.0), x
         else:
             sgn = ca.if_else(x >= 0, 1.0, -1.0)
-            a = ca.fabs(x)
+            a = sgn * x         # |x|, with the derivative sgn also at x = 0 (fabs's is 0 there)
         return HyperbolicKernel(sgn, CSX(-ca.expm1(-2.0 * a), 0.0), CSX(ca.exp(-a), 0.0))
     if _is_zero(z.re):
         # w = i y (sign of Re is +0): q = 1 - exp(-2iy) = 2 sin y (sin y + i cos y)
@@ -361,7 +365,9 @@ def hyperbolic_kernel(z: CSX):
         sgn, a, b = ca.SX(1.0), z.re, z.im
     else:
         sgn = ca.if_else(z.re >= 0, 1.0, -1.0)
-        a = ca.fabs(z.re)
+        # |Re z| as sgn Re z: the derivative is sgn also at Re z = 0 (a lossless wire at s = i w), where fabs's
+        # derivative is 0 and an exact sensitivity to a damping rate would lose its first-order term
+        a = sgn * z.re
         b = sgn * z.im
     # exp(-w) = e (cos b - i sin b) with e = exp(-a) (relatively accurate for any a);
     # 1 - exp(-2w) = -expm1(-2a - 2ib) with expm1(-2a) for small a

@@ -85,7 +85,7 @@ from .translate import Translator
 __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
            "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
            "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
-           "structure_evaluator", "selection_evaluator"]
+           "structure_evaluator", "selection_evaluator", "evaluator_from_parts"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -941,7 +941,49 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
         point = safe_parts.composed()
     else:
         point = parts.composed()
-    cc_path = _usable_compiler(compiler, stacklevel=3) if backend == "compiled" else None
+    return evaluator_from_parts(parts, blk, safe_blk, point, backend, block=block, compiler=compiler,
+                                cache_dir=cache_dir, flags=flags, shape=(len(out_idx), len(in_idx)),
+                                n_params=len(assembly.parameters), parameters=assembly.parameters,
+                                inputs=[assembly.inputs[i] for i in in_idx],
+                                outputs=[assembly.outputs[i] for i in out_idx], source=source, t0=t0)
+
+
+def evaluator_from_parts(parts, blk, safe_blk, point, backend, *, block, compiler, cache_dir, flags, shape,
+                         n_params, parameters, inputs, outputs, source, t0):
+    """A :class:`CasadiEvaluator` of block functions: compiled, cached and loaded, or on the VM.
+
+    Parameters
+    ----------
+    parts : PointFunctions
+        The point functions ``blk`` was made from (its lockstep variant, instruction count).
+    blk, safe_blk : casadi.Function
+        Block functions ``(f[1 x block], q) -> out[, bad]``; ``safe_blk`` (or
+        ``None``) recomputes flagged points.
+    point : casadi.Function
+        One point, kept on the evaluator.
+    backend : {"compiled", "casadi"}
+    block : int
+    compiler : str
+    cache_dir : path or None
+    flags : sequence of str
+        Compiler flags.
+    shape : (int, int)
+        ``(rows, columns)`` of one point's complex output.
+    n_params : int
+        Length of the vector ``q``.
+    parameters : sequence
+        Names of ``q``'s entries, for error messages.
+    inputs, outputs : sequence of str
+        Channel names.
+    source : str
+    t0 : float
+        ``time.perf_counter()`` at the start of the build.
+
+    Returns
+    -------
+    CasadiEvaluator
+    """
+    cc_path = _usable_compiler(compiler, stacklevel=4) if backend == "compiled" else None
     if cc_path is None:
         backend = "casadi"
     flags = large_function_flags(flags, parts.point.n_instructions())
@@ -960,7 +1002,7 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
                                             cc_path, cache_dir if cache_dir is not None else cache_directory(),
                                             tuple(flags))
         if message is not None:
-            warnings.warn(message, RuntimeWarning, stacklevel=2)
+            warnings.warn(message, RuntimeWarning, stacklevel=3)
         if res is None:
             backend = "casadi"
         else:
@@ -968,9 +1010,8 @@ def build_evaluator(assembly, backend="compiled", *, source="<model>", cache_dir
             fn = loaded[0]
             if safe_blk is not None:
                 safe_fn = loaded[1]
-    ev = CasadiEvaluator(fn, block, len(assembly.parameters), (len(out_idx), len(in_idx)), backend,
-                         [assembly.inputs[i] for i in in_idx], [assembly.outputs[i] for i in out_idx],
-                         assembly.parameters, time.perf_counter() - t0, lib, point, source, safe_fn)
+    ev = CasadiEvaluator(fn, block, n_params, shape, backend, inputs, outputs, parameters,
+                         time.perf_counter() - t0, lib, point, source, safe_fn)
     ev.freshly_compiled = fresh
     return ev
 
