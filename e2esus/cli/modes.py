@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import warnings
+
+from ..errors import ParameterError
 from ..progress import Reporter
 from .common import add_band_args, add_model_args, check_band, load_model_arg
 
@@ -17,7 +20,8 @@ def cmd_modes(args):
         Parsed arguments of the ``modes`` subparser: the search band
         ``fmin``/``fmax`` (Hz), the ``damping`` parameters set to zero for the
         undamped starting search (``None``: the loss parameters the elements
-        declare), ``json`` and ``quiet``.
+        declare), ``sensitivity`` (comma-separated parameter names, or
+        ``None``), ``json`` and ``quiet``.
 
     Returns
     -------
@@ -29,13 +33,23 @@ def cmd_modes(args):
     e2esus.errors.ModelError
         Invalid band (finite, within :data:`~e2esus.model.FREQUENCY_RANGE_HZ`,
         1e-6 Hz to 1e9 Hz, fmin < fmax), model file or damping parameter
-        name.
+        name; :class:`~e2esus.errors.ParameterError` for an unknown
+        ``--sensitivity`` name (checked before the search).
     """
     check_band(args.fmin, args.fmax, args.model)
     rep = Reporter(quiet=args.quiet or args.json)
     model = load_model_arg(args)
+    names = _sensitivity_names(model, getattr(args, "sensitivity", None))
     with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
         table = model.modes(args.fmin, args.fmax, damping=args.damping)
+    sens = None
+    if names:
+        from ..analysis.mode_sensitivity import mode_sensitivities
+
+        with rep.status(f"mode sensitivities to {', '.join(names)}"), warnings.catch_warnings():
+            # the modes without a derivative say why in the table
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sens = mode_sensitivities(model, table, names)
     reports = None
     if model.control is not None and model.control.loops:
         from ..analysis.loops import loop_reports
@@ -44,13 +58,16 @@ def cmd_modes(args):
             reports = loop_reports(model, fmin=min(args.fmin, 0.01), fmax=max(args.fmax, 100.0),
                                    resonances=[m.open_frequency for m in table])
     if args.json:
-        if reports is None:
+        if reports is None and sens is None:
             print(table.to_json())
         else:
             import json
 
             data = json.loads(table.to_json())
-            data["loops"] = [r.as_dict() for r in reports]
+            if reports is not None:
+                data["loops"] = [r.as_dict() for r in reports]
+            if sens is not None:
+                data["sensitivity"] = sens.as_dict()
             print(json.dumps(data, indent=2))
     else:
         print(f"{model.name}: {len(table)} resonance(s) in {args.fmin:g}-{args.fmax:g} Hz"
@@ -64,7 +81,31 @@ def cmd_modes(args):
             print(margins_text(reports))
             print("closed loop stable in the band" if ok else
                   "UNSTABLE: " + ", ".join(f"{m.frequency:.6g} Hz ({m.label})" for m in bad))
+        if sens is not None:
+            print("\nmode sensitivities (per unit of each parameter, SI; and per +1 % of it):")
+            print(sens.format())
     return 0
+
+
+def _sensitivity_names(model, text):
+    """The ``--sensitivity`` parameter names (``[]`` without the option), checked against the model's.
+
+    Raises
+    ------
+    e2esus.errors.ParameterError
+        An empty list or an unknown name (one line: the known names are listed).
+    """
+    if text is None:
+        return []
+    names = list(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    if not names:
+        raise ParameterError(model.source, "--sensitivity", "expected comma-separated parameter names, got none")
+    known = model.parameter_names
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ParameterError(model.source, "--sensitivity",
+                             f"unknown parameter(s) {', '.join(bad)} (known: {', '.join(known)})")
+    return names
 
 
 def register(subparsers):
@@ -81,6 +122,9 @@ def register(subparsers):
     md.add_argument("--damping", action="append", metavar="NAME",
                     help="damping parameter set to zero for the starting undamped search (repeatable; "
                          "default: the loss parameters the elements declare: damping rates, loss angles)")
+    md.add_argument("--sensitivity", metavar="P1,P2", default=None,
+                    help="also print df/dp and dQ/dp of every mode for these parameters (comma-separated; "
+                         "exact derivatives, the JSON gets a 'sensitivity' section)")
     md.add_argument("--json", action="store_true", help="print JSON")
     md.add_argument("--quiet", action="store_true", help="no progress display")
     md.set_defaults(func=cmd_modes)
