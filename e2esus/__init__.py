@@ -5,6 +5,7 @@ Green's functions map the forces at their attachment points to accelerations
 there; equating accelerations at every joint gives ``T R = A X``.
 """
 
+from .analysis.fit import FitResult, fit, read_measurements
 from .assembly import Assembly, Joint, assemble
 from .errors import BackendError, ChannelError, E2esusError, ModelError, ParameterError
 from .model import Model
@@ -14,6 +15,7 @@ from .response import FrequencyResponse
 __all__ = [
     "Assembly", "Joint", "assemble", "Model", "load_model", "FrequencyResponse",
     "E2esusError", "ModelError", "ParameterError", "ChannelError", "BackendError",
+    "fit", "FitResult", "read_measurements",
 ]
 
 __version__ = "0.1.0"

@@ -1049,3 +1049,125 @@ def noise_budget_plot(noise, title=None, max_terms=12, others=()):
     ax.legend(fontsize="x-small", ncol=2, loc="upper right")
     fig.tight_layout()
     return NoiseBudgetPlot(fig, ax)
+
+
+class FitPlot:
+    """What :func:`fit_plot` drew: the figure and ``{(output, input): (magnitude, phase, residual) axes}``."""
+
+    def __init__(self, figure, axes):
+        self.figure, self.axes = figure, axes
+
+
+def fit_plot(result, data=None, pairs=None, title=None, curves=None):
+    """Measured transfer functions against the model at the start and at the fit, with the residuals.
+
+    For every measured pair three panels over frequency (Hz, log): the
+    magnitude (log) and the phase (degrees, wrapped to (-180, 180]) of the
+    data as points with 1-sigma error bars, the model at the start (dashed)
+    and at the fit (solid); below them the normalised residuals at the fit
+    (the components of the fit's residual: real and imaginary parts, or
+    magnitude and phase) with the +-1 band shaded.
+
+    Parameters
+    ----------
+    result : e2esus.analysis.fit.FitResult
+        The fit (nothing is recomputed: the model lines are ``result.H_start``
+        and ``result.H_fit`` at the measured frequencies, or ``curves``).
+    data : e2esus.analysis.fit.Measurements, optional
+        The measurements fitted (default ``result.data``).
+    pairs : list of (str, str), optional
+        ``(output, input)`` pairs to draw (default every measured pair).
+    title : str, optional
+        Figure title (default: the model, the free parameters and chi2/dof).
+    curves : dict, optional
+        ``{(output, input): (f, H_start, H_fit)}`` on a denser grid, from
+        :meth:`~e2esus.analysis.fit.FitResult.curves` (Hz, units of the pair).
+
+    Returns
+    -------
+    FitPlot
+    """
+    plt = _pyplot()
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    data = result.data if data is None else data
+    pairs = [tuple(p) for p in (pairs or data.pairs())]
+    n = max(len(pairs), 1)
+    ncols = 1 if n == 1 else (2 if n <= 4 else 3)
+    nrows = -(-n // ncols)
+    fig = plt.figure(figsize=(6.6 * ncols, 7.4 * nrows), layout="constrained")
+    gs = fig.add_gridspec(3 * nrows, ncols, height_ratios=[2.3, 1.3, 1.1] * nrows)
+    labels = {"re": "Re", "im": "Im", "mag": "|H|", "phase": "phase"}
+    markers = ("o", "x")
+    axes = {}
+    for k, (o, i) in enumerate(pairs):
+        r, c = divmod(k, ncols)
+        am = fig.add_subplot(gs[3 * r, c])
+        ap = fig.add_subplot(gs[3 * r + 1, c], sharex=am)
+        ar = fig.add_subplot(gs[3 * r + 2, c], sharex=am)
+        axes[(o, i)] = (am, ap, ar)
+        idx = data.select(o, i)
+        f, hm, sig = data.f[idx], data.value[idx], data.sigma[idx]
+        mag = np.abs(hm)
+        am.errorbar(f, mag, yerr=[np.minimum(sig, 0.9 * mag), sig], fmt="o", ms=3, color="k", ecolor="0.55",
+                    elinewidth=0.8, capsize=0, label="data ±1σ", zorder=3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dph = np.degrees(sig / mag)
+        # the measured phase next to the fitted curve's (a real response's +-180 is one value, drawn where the fit is)
+        ph_fit = _wrap_deg(np.degrees(np.angle(result.H_fit[idx])))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ph = ph_fit + np.degrees(np.angle(hm / result.H_fit[idx]))
+        ap.errorbar(f, ph, yerr=dph, fmt="o", ms=3, color="k", ecolor="0.55", elinewidth=0.8, capsize=0, zorder=3)
+        if curves is not None and (o, i) in curves:
+            fc, h0, h1 = curves[(o, i)]
+        else:
+            fc, h0, h1 = f, result.H_start[idx], result.H_fit[idx]
+        for h, style, color, label in ((h0, "--", "C1", "start"), (h1, "-", "C0", "fit")):
+            am.plot(fc, np.abs(h), ls=style, color=color, lw=1.3, label=label, zorder=2)
+            ap.plot(*_break_wraps(np.asarray(fc), bode_phase(h, True)), ls=style, color=color, lw=1.3, zorder=2)
+        res = result.residuals_fit[idx]
+        ar.axhspan(-1.0, 1.0, color="C2", alpha=0.15, lw=0, label="±1")
+        ar.axhline(0.0, color="0.4", lw=0.7)
+        for j, comp in enumerate(result.residual_labels):
+            ar.plot(f, res[:, j], markers[j % 2], ms=3.5 if markers[j % 2] == "o" else 4.5, mfc="none",
+                    color=f"C{3 + j}", label=labels.get(comp, comp))
+        finite = np.abs(res[np.isfinite(res)])
+        lim = max(3.0, 1.15 * float(np.max(finite))) if finite.size else 3.0
+        ar.set_ylim(-lim, lim)
+        chi2 = float(np.sum(res[np.isfinite(res)] ** 2))
+        ar.text(0.01, 0.95, f"χ² = {chi2:.4g} ({len(idx)} points)", transform=ar.transAxes, va="top", ha="left",
+                fontsize="x-small", color="0.25")
+        unit = result.unit(o, i) if hasattr(result, "unit") else ""
+        am.set_title(f"{o} / {i}", fontsize="medium")
+        am.set_xscale("log")
+        am.set_yscale("log")
+        am.set_ylabel(f"magnitude [{unit}]" if unit else "magnitude")
+        _phase_axis(ap, [], True)
+        ar.set_ylabel("residual [σ]")
+        ar.set_xlabel("frequency [Hz]")
+        for a in (am, ap):
+            a.tick_params(which="both", labelbottom=False)
+        if float(np.max(fc)) < 100.0 * float(np.min(fc)):
+            # less than two decades: label 1, 2 and 5 times powers of ten, plainly, and no minor labels
+            ar.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+            ar.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+            ar.xaxis.set_minor_formatter(NullFormatter())
+        am.grid(True, which="major", alpha=0.3)
+        am.grid(True, which="minor", alpha=0.1)
+        ap.grid(True, which="major", alpha=0.3)
+        ar.grid(True, which="major", alpha=0.3)
+        lo, hi = float(np.min(fc)), float(np.max(fc))
+        if hi > lo:
+            am.set_xlim(lo / 1.05, hi * 1.05)
+        am.legend(fontsize="x-small", loc="best")
+        ar.legend(fontsize="x-small", loc="lower right", ncol=3)
+    if title is None:
+        names = ", ".join(result.names) if len(result.names) <= 6 else f"{len(result.names)} parameters"
+        title = (f"{result.model.name}: fit of {names} ({result.residual.replace('_', '/')} residuals), "
+                 f"χ²/dof = {result.reduced_chi2:.4g}")
+    fig.suptitle(title)
+    return FitPlot(fig, axes)
+
+
+__all__.append("fit_plot")
+__all__.append("FitPlot")

@@ -52,7 +52,6 @@ from __future__ import annotations
 import time
 
 import casadi as ca
-import numpy as np
 
 from ..errors import BackendError
 from . import casadi_complex as cc
