@@ -360,9 +360,10 @@ class Model:
         quantities computed from them: the ``[derived]`` quantities, the 3-D
         statics (tensions, restoring matrices) and the noise view's switched
         losses.  Those rows are differentiated by central differences with
-        one Richardson step (relative step 1e-3, then 5e-4; truncation error
-        of the order of ``h^4``, about 1e-12 relative on these smooth
-        functions; one-sided differences for a parameter at zero).  Everything downstream of the vector (the responses, ``T``)
+        two Richardson steps (relative steps 1e-2, 5e-3, 2.5e-3; truncation
+        of the order of ``h^6``; the statics' own rounding, about 1e-12
+        relative, limits the result to about 1e-9 relative; one-sided
+        differences for a parameter at zero).  Everything downstream of the vector (the responses, ``T``)
         is differentiated exactly by :meth:`sensitivity`.
 
         Parameters
@@ -406,10 +407,12 @@ class Model:
                 return self.parameter_vector({**(params or {}), name: x + step})[lo:hi]
 
             if x != 0:
-                h = 1e-3 * abs(x)
-                d1 = (mid(h) - mid(-h)) / (2 * h)
-                d2 = (mid(h / 2) - mid(-h / 2)) / h
-                J[lo:hi, j] = (4 * d2 - d1) / 3
+                h = 1e-2 * abs(x)
+
+                def central(step):
+                    return (mid(step) - mid(-step)) / (2 * step)
+
+                J[lo:hi, j] = (64 * central(h / 4) - 20 * central(h / 2) + central(h)) / 45
             else:
                 # a parameter at zero (a damping rate, which may not be negative): one-sided differences
                 h, m0 = 1e-6, mid(0.0)

@@ -7,6 +7,7 @@ import math
 import mpmath
 import numpy as np
 import pytest
+import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -32,7 +33,7 @@ CASES = {
 }
 FREQS = np.array([0.0713, 0.2271, 3.137, 17.21, 71.3])
 #: relative steps of the central differences (each then halved twice for two Richardson steps)
-STEPS = (4e-2, 1e-2, 2.5e-3, 6e-4)
+STEPS = (4e-2, 1e-2, 2.5e-3, 6e-4, 1.5e-4)
 
 
 def richardson(model, f, name, out, inp, at=None):
@@ -40,7 +41,7 @@ def richardson(model, f, name, out, inp, at=None):
 
     Of the extrapolations ``R(h)`` at the steps :data:`STEPS`, each frequency takes the one that agrees best
     with the next smaller step (truncation error falls and rounding error grows as ``h`` shrinks).  Returns the
-    derivative and, per frequency, the smallest step of the chosen extrapolation (parameter units).
+    derivative and, per frequency, that difference between the two: the differences' own error estimate.
     """
     at = dict(at or {})
     x = float(model._merged(at)[name])
@@ -50,7 +51,7 @@ def richardson(model, f, name, out, inp, at=None):
         lo = model.frequency_response(f, [out], [inp], backend="numpy", params={**at, name: x - step})
         return (hi - lo)[:, 0, 0] / (2 * step)
 
-    R, H = [], []
+    R = []
     for rel in STEPS:
         if x != 0:
             h = rel * abs(x)
@@ -64,10 +65,11 @@ def richardson(model, f, name, out, inp, at=None):
                 return (hi - model.frequency_response(f, [out], [inp], backend="numpy", params=at))[:, 0, 0] / step
 
             R.append((8 * one(h / 4) - 6 * one(h / 2) + one(h)) / 3)
-        H.append(h / 4)
     R = np.array(R)
-    best = np.argmin(np.abs(np.diff(R, axis=0)), axis=0) + 1
-    return R[best, np.arange(len(f))], np.array(H)[best]
+    change = np.abs(np.diff(R, axis=0))
+    best = np.argmin(change, axis=0)
+    cols = np.arange(len(f))
+    return R[best + 1, cols], change[best, cols]
 
 
 def _pair(model, case):
@@ -76,19 +78,49 @@ def _pair(model, case):
     return model.outputs[-1], model.inputs[0]
 
 
-def agreement(dH, fd, H, Hnp, h):
-    """Largest ``|dH - fd| / (1e-7 |dH| + r)``: below 1 where they agree to 1e-7 relative.
+def agreement(dH, fd, err, H, x):
+    """Largest ``|dH - fd| / (1e-7 |dH| + 10 err + 1e-13 |H/p|)``: below 1 where they agree to 1e-7 relative.
 
-    ``r = 10 eps |H| / h`` is the rounding error of the differences: the numpy backend's responses are good to
-    ``eps`` relative (measured at each frequency as their distance from CasADi's, ``|H_numpy - H| / |H|``,
-    1e-15 to 3e-12), a difference quotient with smallest step ``h`` carries ``eps |H| / h``, and the
-    Richardson weights sum to less than 10.  Where a logarithmic sensitivity is small (a yaw inertia seen in
-    pitch: 1e-15) that is all a difference can resolve.
+    ``err`` is the differences' own error estimate (the change between the extrapolations at two steps); it
+    underestimates their error by up to a factor 3 (measured on the 3-D quad's clamp heights and the 1-D
+    quad's thermoelastic constants), hence the factor 10.
+    Where a logarithmic sensitivity is small (a yaw inertia seen in pitch: 1e-15; a wire's clamp height seen in
+    the longitudinal response: 1e-11) the numpy backend's rounding, about 1e-14 |H| / h, is all a difference
+    can resolve, and ``err`` says so; where it is not, ``err`` is far below ``1e-7 |dH|``.  A derivative that
+    is zero (a yaw inertia in a longitudinal response: the differences give exactly 0) is rounding in the
+    exact one, compared at a logarithmic sensitivity of 1e-13.
     """
-    eps = np.maximum(np.abs(Hnp - H) / np.abs(np.where(H == 0, 1, H)), 1e-16)
-    allowed = 1e-7 * np.abs(dH) + 10 * eps * np.abs(H) / h
+    allowed = 1e-7 * np.abs(dH) + 10 * err + 1e-13 * np.abs(H) / max(abs(x), 1e-300)
     num = np.abs(dH - fd)
     return float(np.max(np.where(num == 0, 0.0, num / np.where(allowed == 0, 1e-300, allowed))))
+
+
+def mp_directional(model, f, out, inp, direction, dps=30):
+    """``dH/d theta`` at the frequencies ``f`` by a central difference along ``direction`` (``d pvec / d theta``)
+    of the assembled matrices evaluated in ``dps``-digit mpmath (the joint form, no conditioning, no AD)."""
+    asm = model.assembly
+    key = "test:mpmath-matrices"
+    fns = asm.cached(key, lambda: [sp.lambdify([asm.s, *asm.parameters], M, dummify=True, modules=[
+        {"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"]) for M in
+        (asm.T, asm.A, asm.C_R, asm.C_X)])
+    oi, ii = list(model.outputs).index(out), list(model.inputs).index(inp)
+    out_vals = []
+    with mpmath.workdps(dps):
+        base = [mpmath.mpf(float(v)) for v in model.parameter_vector()]
+        d = [mpmath.mpf(float(v)) for v in direction]
+        h = mpmath.mpf(10) ** (-(dps // 3))
+
+        def H(s, pv):
+            T, A, C, X = (mpmath.matrix(fn(s, *pv)) for fn in fns)
+            col = mpmath.lu_solve(T, A[:, ii])
+            return (C[oi, :] * col)[0] + X[oi, ii]
+
+        for fk in f:
+            s = 2j * mpmath.pi * mpmath.mpf(float(fk))
+            hi = [b + h * di for b, di in zip(base, d)]
+            lo = [b - h * di for b, di in zip(base, d)]
+            out_vals.append(complex((H(s, hi) - H(s, lo)) / (2 * h)))
+    return np.array(out_vals)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -97,14 +129,28 @@ def test_every_parameter_of_every_shipped_model_against_differences(name):
     out, inp = _pair(model, CASES[name])
     params = list(model.parameter_names)
     H, dH = model.sensitivity(FREQS, params, [out], [inp], backend="casadi", with_response=True)
-    H = H[:, 0, 0]
-    Hnp = model.frequency_response(FREQS, [out], [inp], backend="numpy")[:, 0, 0]
-    worst = {}
+    _, D = model.parameter_jacobian(params)
+    big = model.assembly.T.rows > 40
+    worst, strict, second = {}, 0, {}
     for j, p in enumerate(params):
-        fd, h = richardson(model, FREQS, p, out, inp)
-        worst[p] = agreement(dH[:, 0, 0, j], fd, H, Hnp, h)
-    bad = {p: f"{e:.2g}" for p, e in worst.items() if not e < 1}
+        fd, err = richardson(model, FREQS, p, out, inp)
+        worst[p] = agreement(dH[:, 0, 0, j], fd, err, H[:, 0, 0], model._merged(None)[p])
+        strict += int(np.sum(10 * err < 1e-8 * np.abs(dH[:, 0, 0, j])))
+        if not worst[p] < 1 and big:
+            # no 30-digit solve of the 3-D joint form (minutes): the differences, within 3x their error estimate
+            second[p] = 0.0 if worst[p] < 3 else worst[p]
+        elif not worst[p] < 1:
+            # the numpy backend's differences cannot decide (its rounding is smooth in p and escapes their error
+            # estimate): a 30-digit difference of the assembled matrices along the same direction of the vector
+            ref = mp_directional(model, FREQS, out, inp, D[:, j])
+            scale = np.abs(H[:, 0, 0]) / max(abs(model._merged(None)[p]), 1e-300)
+            second[p] = float(np.max(np.abs(dH[:, 0, 0, j] - ref) / np.maximum(np.abs(ref), 1e-6 * scale)))
+    bad = {p: f"{e:.2g}" for p, e in second.items() if not e < 1e-8}
     assert not bad, bad
+    # the second reference is the exception
+    assert len(second) <= 0.2 * len(params), sorted(second)
+    # most comparisons are decided by the 1e-7 relative tolerance, not by the differences' error estimate
+    assert strict >= 0.3 * len(params) * len(FREQS), strict
     # the derivatives are not all zero (the test can fail)
     assert np.max(np.abs(dH)) > 0
 
@@ -170,9 +216,8 @@ def test_derived_quantities_and_statics_are_followed(tmp_path):
     out, inp = "mass2.x", "top.x"
     p = max(model.parameter_names, key=lambda n: np.count_nonzero(D[:, model.parameter_names.index(n)]))
     H, dH = model.sensitivity(FREQS, [p], [out], [inp], backend="casadi", with_response=True)
-    fd, h = richardson(model, FREQS, p, out, inp)
-    Hnp = model.frequency_response(FREQS, [out], [inp], backend="numpy")[:, 0, 0]
-    assert agreement(dH[:, 0, 0, 0], fd, H[:, 0, 0], Hnp, h) < 1
+    fd, err = richardson(model, FREQS, p, out, inp)
+    assert agreement(dH[:, 0, 0, 0], fd, err, H[:, 0, 0], model.parameter_values[p]) < 1
     # without the statics' rows the derivative would be wrong
     rows_only = np.zeros_like(D[:, :1])
     rows_only[model.parameter_names.index(p), 0] = 1.0
@@ -187,18 +232,18 @@ def test_bad_parameter_names(chain):
 
 
 @settings(max_examples=15, deadline=None)
-@given(scale=st.floats(0.5, 2.0), f=st.floats(0.05, 300.0))
+@given(scale=st.floats(0.5, 2.0), f=st.floats(0.05, 150.0))
 def test_sensitivity_at_other_points(scale, f):
-    """At other parameter values (``at=``) the derivative still matches the differences."""
+    """At other parameter values (``at=``) the derivative still matches the differences (below the violin
+    modes, whose width, 1e-4 relative, no difference step resolves)."""
     model = _dp()
     at = {"m2": 898.0 * scale, "l1": 1.0 / math.sqrt(scale)}
     fr = np.array([f])
     H, dH = model.sensitivity(fr, ["m2", "l1"], ["mass2.x"], ["top.x"], backend="casadi", at=at,
                               with_response=True)
-    Hnp = model.frequency_response(fr, ["mass2.x"], ["top.x"], backend="numpy", params=at)[:, 0, 0]
     for j, p in enumerate(["m2", "l1"]):
-        fd, h = richardson(model, fr, p, "mass2.x", "top.x", at=at)
-        assert agreement(dH[:, 0, 0, j], fd, H[:, 0, 0], Hnp, h) < 1
+        fd, err = richardson(model, fr, p, "mass2.x", "top.x", at=at)
+        assert agreement(dH[:, 0, 0, j], fd, err, H[:, 0, 0], at.get(p, model.parameter_values[p])) < 1
 
 
 _DP = []
