@@ -70,6 +70,13 @@ def test_info_json(tmp_path, models_dir):
     assert r2.returncode == 0 and "violin" in r2.stdout
 
 
+def test_info_of_the_3d_quad_lists_its_blades(tmp_path):
+    """The blades' ``carries`` (wire names) are printed as names (they were formatted as numbers: a traceback)."""
+    r = run(["info", "aligo_quad_3d"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "blade1_yp" in r.stdout and "Traceback" not in r.stderr
+
+
 def test_tf_of_a_long_chain_prints_shared_subexpressions(tmp_path, models_dir):
     """The nine-stage closed form is printed as x_k = ... definitions and H = ...; evaluating them gives the sweep."""
     import sympy as sp

@@ -12,7 +12,9 @@ __all__ = ["register", "cmd_info"]
 def _fmt_list(v):
     if isinstance(v, list):
         return "[" + ", ".join(_fmt_list(x) for x in v) + "]"
-    return f"{v:.4g}"
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return f"{v:.4g}"
+    return str(v)      # names (a blade's carried wires)
 
 
 def cmd_info(args):
