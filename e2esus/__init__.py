@@ -11,11 +11,12 @@ from .errors import BackendError, ChannelError, E2esusError, ModelError, Paramet
 from .model import Model
 from .modelfile import load_model
 from .response import FrequencyResponse
+from .studies import study
 
 __all__ = [
     "Assembly", "Joint", "assemble", "Model", "load_model", "FrequencyResponse",
     "E2esusError", "ModelError", "ParameterError", "ChannelError", "BackendError",
-    "fit", "FitResult", "read_measurements",
+    "fit", "FitResult", "read_measurements", "study",
 ]
 
 __version__ = "0.1.0"

@@ -71,3 +71,7 @@ class FrequencyError(E2esusError, ValueError):
 
 class NumericalError(E2esusError, ArithmeticError):
     """A computation with finite inputs produced NaN or infinity (overflow, or a point exactly on a pole)."""
+
+
+class StudyError(E2esusError, RuntimeError):
+    """A parameter study cannot run: its directory holds another study, or its Dask scheduler is unreachable."""

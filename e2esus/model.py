@@ -164,6 +164,18 @@ class Model:
     #: prefix of the loss switches: parameter ``loss__NAME`` multiplies every dissipation of element ``NAME``
     LOSS_SWITCH = "loss__"
 
+    def __getstate__(self):
+        """Pickled without its assemblies: they and their caches (evaluators, compiled libraries) are rebuilt on use.
+
+        A model goes to another process or machine (a parameter study's
+        workers) as its resolved elements, joints, parameters and loops; the
+        symbolic assembly is made again there on first use, and with it
+        every evaluator, so nothing tied to this process is pickled.
+        """
+        state = dict(self.__dict__)
+        state["_assembly"] = state["_mech"] = None
+        return state
+
     def _loss_switches(self, elements):
         """The elements, with a loss switch ``loss__NAME`` (value 1) on each whose losses are not parameters.
 

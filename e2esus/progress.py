@@ -18,6 +18,19 @@ import numpy as np
 __all__ = ["Reporter", "sweep_with_progress"]
 
 
+def _rate_column(unit):
+    """A rich progress column showing the task's speed in ``unit``/s."""
+    from rich.progress import ProgressColumn
+    from rich.text import Text
+
+    class RateColumn(ProgressColumn):
+        def render(self, task):
+            speed = task.finished_speed or task.speed
+            return Text("" if speed is None else f"{speed:,.0f} {unit}/s")
+
+    return RateColumn()
+
+
 def _isatty(stream):
     try:
         return bool(stream.isatty())
@@ -61,15 +74,20 @@ class Reporter:
             yield
 
     @contextlib.contextmanager
-    def bar(self, description, total):
-        """Context manager yielding ``advance(n=1)`` for a progress bar of ``total`` steps."""
+    def bar(self, description, total, unit=None):
+        """Context manager yielding ``advance(n=1)`` for a progress bar of ``total`` steps.
+
+        With ``unit`` (e.g. ``"samples"``) the bar also shows the rate, ``unit``/s.
+        """
         if not self.enabled:
             yield lambda n=1: None
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                      console=self.console, transient=True) as prog:
+        columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn()]
+        if unit:
+            columns.append(_rate_column(unit))
+        with Progress(*columns, TimeRemainingColumn(), console=self.console, transient=True) as prog:
             task = prog.add_task(description, total=total)
             yield lambda n=1: prog.advance(task, n)
 

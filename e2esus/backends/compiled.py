@@ -739,6 +739,15 @@ class CasadiEvaluator:
     -----
     One evaluator must not be called from several Python threads at once
     (its CasADi buffers are shared); use ``threads=`` instead.
+
+    An evaluator pickles as what rebuilds it on any machine, without a
+    shared file system: the generated C source (and the serialised CasADi
+    functions).  Unpickling a compiled evaluator compiles that source into
+    the local cache (:func:`cache_directory`), or finds it there, so each
+    machine compiles it once; the values are those of the original bit for
+    bit (same source, compiler and flags).  Without a working compiler it
+    falls back to the serialised functions on CasADi's virtual machine,
+    with one warning.
     """
 
     def __init__(self, block_fn, block, n_params, shape, backend, inputs, outputs, parameters,
@@ -759,6 +768,42 @@ class CasadiEvaluator:
         self.source = source
         #: number of points recomputed with Smith's algorithm in the last call
         self.last_recomputed = 0
+        self._calls = {}
+        self._lock = threading.Lock()
+
+    #: attributes that are rebuilt, not pickled
+    _TRANSIENT = ("_fns", "_calls", "_lock", "point_function", "library", "freshly_compiled")
+
+    def __getstate__(self):
+        recipe = getattr(self, "_recipe", None)
+        if recipe is None:
+            raise BackendError("this evaluator was not built by build_evaluator: it cannot be pickled")
+        return {k: v for k, v in self.__dict__.items() if k not in self._TRANSIENT}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        recipe = self._recipe
+        vm = [ca.Function.deserialize(text) for text in recipe["vm"]]
+        self.point_function = ca.Function.deserialize(recipe["point"])
+        self.library, self.freshly_compiled = None, False
+        fns = vm
+        if self.backend == "compiled":
+            cc_path = _usable_compiler(recipe["compiler"], stacklevel=3)
+            res = None
+            if cc_path is not None:
+                def compile_one(codes, cc_path, cache_dir, flags, rebuild=False):
+                    return [_compile(codes[0], cc_path, cache_dir, flags, rebuild=rebuild)]
+
+                res, _, message = _load_or_fallback(compile_one, [recipe["code"]],
+                                                    [(recipe["names"], recipe["signatures"])], cc_path,
+                                                    cache_directory(), tuple(recipe["flags"]))
+                if message is not None:
+                    warnings.warn(message, RuntimeWarning, stacklevel=2)
+            if res is None:
+                self.backend = "casadi"
+            else:
+                self.library, self.freshly_compiled, fns = res[0]
+        self._fns = {"fast": fns[0], "safe": fns[1] if len(fns) > 1 else fns[0]}
         self._calls = {}
         self._lock = threading.Lock()
 
@@ -1013,6 +1058,12 @@ def evaluator_from_parts(parts, blk, safe_blk, point, backend, *, block, compile
     ev = CasadiEvaluator(fn, block, n_params, shape, backend, inputs, outputs, parameters,
                          time.perf_counter() - t0, lib, point, source, safe_fn)
     ev.freshly_compiled = fresh
+    # what rebuilds the evaluator in another process or on another machine (see CasadiEvaluator.__getstate__)
+    ev._recipe = {"vm": [f.serialize() for f in [blk] + ([safe_blk] if safe_blk is not None else [])],
+                  "point": point.serialize()}
+    if backend == "compiled":
+        ev._recipe.update(code=code, names=[f.name() for f in fns], signatures=[_signature(f) for f in fns],
+                          flags=tuple(flags), compiler=compiler)
     return ev
 
 
