@@ -1171,3 +1171,153 @@ def fit_plot(result, data=None, pairs=None, title=None, curves=None):
 
 __all__.append("fit_plot")
 __all__.append("FitPlot")
+
+
+class StudyPlot:
+    """What :func:`study_histograms` or :func:`corner_plot` drew: the figure and ``{column or (x, y): axes}``."""
+
+    def __init__(self, figure, axes):
+        self.figure, self.axes = figure, axes
+
+
+def _study_columns(results, columns):
+    """``{column: finite-or-NaN float array}`` of a study's results (a pyarrow Table or a mapping)."""
+    from .errors import StudyError
+
+    out = {}
+    names = list(getattr(results, "column_names", None) or results.keys())
+    ok = None
+    if "status" in names:
+        st = results["status"]
+        st = st.to_pylist() if hasattr(st, "to_pylist") else list(st)
+        ok = np.array([s in ("ok", "partial") for s in st], dtype=bool)
+    for c in columns:
+        if c not in names:
+            raise StudyError(f"no column {c!r} in the results (columns: {', '.join(names)})")
+        col = results[c]
+        if hasattr(col, "to_numpy"):
+            col = col.to_numpy(zero_copy_only=False) if hasattr(col, "chunks") else col.to_numpy()
+        try:
+            x = np.asarray(col, dtype=float)
+        except (TypeError, ValueError):
+            raise StudyError(f"column {c!r} is not numeric") from None
+        out[c] = np.where(ok, x, np.nan) if ok is not None else x
+    return out
+
+
+def _col_label(name, units):
+    u = (units or {}).get(name)
+    return f"{name} ({u})" if u else name
+
+
+def study_histograms(results, columns, bins=40, title=None, units=None, ncols=None):
+    """Histograms of a study's columns, one panel each, with the median and the 5-95 % range marked.
+
+    Parameters
+    ----------
+    results : pyarrow.Table or mapping
+        A study's results (:func:`e2esus.studies.read_results`) or
+        ``{column: values}``; failed samples (``status``) are left out.
+    columns : sequence of str
+        Numeric columns (parameters in SI units, quantities in theirs).
+    bins : int
+    title : str, optional
+    units : dict, optional
+        ``{column: unit}`` for the axis labels.
+    ncols : int, optional
+        Panels per row (default up to 3).
+
+    Returns
+    -------
+    StudyPlot
+    """
+    plt = _pyplot()
+    data = _study_columns(results, columns)
+    n = len(columns)
+    ncols = ncols or min(3, max(1, n))
+    nrows = -(-n // ncols)
+    fig, axs = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.0 * nrows), squeeze=False)
+    axes = {}
+    for k, c in enumerate(columns):
+        ax = axs[k // ncols][k % ncols]
+        x = data[c][np.isfinite(data[c])]
+        if x.size:
+            ax.hist(x, bins=bins, color="C0", alpha=0.8)
+            p5, p50, p95 = np.percentile(x, [5, 50, 95])
+            ax.axvline(p50, color="k", lw=1.2, label=f"median {p50:.5g}")
+            ax.axvspan(p5, p95, color="0.5", alpha=0.15, label="5-95 %")
+            ax.legend(fontsize=7, loc="upper right")
+        else:
+            ax.text(0.5, 0.5, "no finite values", ha="center", va="center", transform=ax.transAxes)
+        ax.set_xlabel(_col_label(c, units))
+        ax.set_ylabel("samples")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=True)
+        axes[c] = ax
+    for k in range(n, nrows * ncols):
+        axs[k // ncols][k % ncols].set_visible(False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return StudyPlot(fig, axes)
+
+
+def corner_plot(results, columns, bins=30, title=None, units=None):
+    """Corner plot of a study's columns: histograms on the diagonal, 2-D histograms below it.
+
+    Parameters
+    ----------
+    results : pyarrow.Table or mapping
+        See :func:`study_histograms`.
+    columns : sequence of str
+        Two or more numeric columns.
+    bins : int
+    title : str, optional
+    units : dict, optional
+        ``{column: unit}`` for the axis labels.
+
+    Returns
+    -------
+    StudyPlot
+        ``axes[(x, y)]`` below the diagonal, ``axes[c]`` on it.
+    """
+    plt = _pyplot()
+    data = _study_columns(results, columns)
+    n = len(columns)
+    fig, axs = plt.subplots(n, n, figsize=(2.3 * n + 0.8, 2.3 * n + 0.5), squeeze=False)
+    axes = {}
+    for i, cy in enumerate(columns):
+        for j, cx in enumerate(columns):
+            ax = axs[i][j]
+            if j > i:
+                ax.set_visible(False)
+                continue
+            x = data[cx]
+            if i == j:
+                v = x[np.isfinite(x)]
+                if v.size:
+                    ax.hist(v, bins=bins, color="C0", histtype="stepfilled", alpha=0.7)
+                ax.set_yticks([])
+                axes[cx] = ax
+            else:
+                y = data[cy]
+                good = np.isfinite(x) & np.isfinite(y)
+                if np.count_nonzero(good) > 1 and np.ptp(x[good]) > 0 and np.ptp(y[good]) > 0:
+                    ax.hist2d(x[good], y[good], bins=bins, cmap="Blues", cmin=1)
+                elif np.any(good):
+                    ax.plot(x[good], y[good], ".", ms=2)
+                axes[(cx, cy)] = ax
+            if i == n - 1:
+                ax.set_xlabel(_col_label(cx, units), fontsize=8)
+            else:
+                ax.set_xticklabels([])
+            if j == 0 and i > 0:
+                ax.set_ylabel(_col_label(cy, units), fontsize=8)
+            elif j > 0 and i != j:
+                ax.set_yticklabels([])
+            ax.tick_params(labelsize=7)
+            for t in ax.get_xticklabels():
+                t.set_rotation(40)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return StudyPlot(fig, axes)

@@ -19,12 +19,12 @@ import sys
 from threadpoolctl import threadpool_limits
 
 from ..errors import MAX_LINE, E2esusError, shorten
-from . import codegen, figures, fit, info, loops, models, modes, noise, report, simulate, sweep, tf
+from . import codegen, figures, fit, info, loops, models, modes, noise, report, simulate, study, sweep, tf
 
 __all__ = ["main", "build_parser"]
 
 #: Subcommand modules in the order of ``e2esus --help``.
-SUBCOMMANDS = (sweep, tf, info, modes, loops, noise, fit, report, figures, codegen, simulate, models)
+SUBCOMMANDS = (sweep, tf, info, modes, loops, noise, fit, study, report, figures, codegen, simulate, models)
 
 
 _PREFIX = "e2esus: error: "
@@ -53,7 +53,7 @@ def build_parser():
     -------
     argparse.ArgumentParser
         The parser with the subcommands ``sweep``, ``tf``, ``info``,
-        ``modes``, ``loops``, ``noise``, ``fit``, ``report``, ``figures``, ``codegen``, ``simulate`` and ``models``, in that order;
+        ``modes``, ``loops``, ``noise``, ``fit``, ``study``, ``report``, ``figures``, ``codegen``, ``simulate`` and ``models``, in that order;
         the parsed arguments carry the subcommand's function as ``func``.
     """
     p = _Parser(prog="e2esus", description="Frequency-domain mechanics of suspensions.")

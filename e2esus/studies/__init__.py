@@ -16,8 +16,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .quantities import QUANTITY_KINDS, Quantity, register_quantity
-from .results import Summary, read_manifest, read_results, summarize
-from .runner import StudyResult, run_study
+from .results import StudyResult, Summary, read_manifest, read_results, summarize
+from .runner import run_study
 from .spec import StudySpec, load_spec, parse_spec
 
 __all__ = ["study", "run_study", "load_spec", "parse_spec", "StudySpec", "StudyResult", "read_results",

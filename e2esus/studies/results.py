@@ -12,9 +12,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import StudyError
-from .runner import MANIFEST, PARTS
 
-__all__ = ["read_results", "read_manifest", "summarize", "Summary", "column_arrays", "DEFAULT_PERCENTILES"]
+__all__ = ["StudyResult", "MANIFEST", "PARTS", "read_results", "read_manifest", "summarize", "Summary", "column_arrays", "DEFAULT_PERCENTILES"]
+
+#: manifest file name in the study directory
+MANIFEST = "study.json"
+#: directory of the batch files
+PARTS = "samples"
 
 #: percentiles of :func:`summarize`
 DEFAULT_PERCENTILES = (5.0, 50.0, 95.0)
@@ -207,3 +211,32 @@ def summarize(directory, columns=None, percentiles=DEFAULT_PERCENTILES, status=(
     return Summary(rows=rows, percentiles=tuple(percentiles), samples=int(man.get("samples", 0)),
                    computed=table.num_rows, status=counts, messages=top, state=man.get("state", ""),
                    directory=str(directory))
+
+
+@dataclass
+class StudyResult:
+    """A study directory and what the run did.
+
+    Attributes
+    ----------
+    directory : pathlib.Path
+    manifest : dict
+        Contents of ``study.json``.
+    computed : int
+        Batches computed by this run (the others were already written).
+    seconds : float
+        Wall time of this run.
+    """
+
+    directory: Path
+    manifest: dict
+    computed: int = 0
+    seconds: float = 0.0
+
+    def table(self, columns=None):
+        """The results as one ``pyarrow.Table`` in sample order (see :func:`read_results`)."""
+        return read_results(self.directory, columns=columns)
+
+    def summary(self, **kw):
+        """Percentiles of the columns (see :func:`~e2esus.studies.results.summarize`)."""
+        return summarize(self.directory, **kw)

@@ -26,7 +26,6 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +35,11 @@ from threadpoolctl import threadpool_limits
 
 from ..errors import StudyError
 from .quantities import SampleFailure, make_quantities
+from .results import MANIFEST, PARTS, StudyResult
 from .spec import StudySpec
 
-__all__ = ["StudyTask", "StudyResult", "run_study", "MANIFEST", "PARTS"]
+__all__ = ["StudyTask", "run_study", "schema", "model_identity"]
 
-#: manifest file name in the study directory
-MANIFEST = "study.json"
-#: directory of the batch files
-PARTS = "samples"
 #: version of the directory layout
 LAYOUT_VERSION = 1
 
@@ -135,39 +131,6 @@ def _run_batch(task, b):
     t0 = time.perf_counter()
     table = task.run(b)
     return b, table, time.perf_counter() - t0
-
-
-@dataclass
-class StudyResult:
-    """A study directory and what the run did.
-
-    Attributes
-    ----------
-    directory : pathlib.Path
-    manifest : dict
-        Contents of ``study.json``.
-    computed : int
-        Batches computed by this run (the others were already written).
-    seconds : float
-        Wall time of this run.
-    """
-
-    directory: Path
-    manifest: dict
-    computed: int = 0
-    seconds: float = 0.0
-
-    def table(self, columns=None):
-        """The results as one ``pyarrow.Table`` in sample order (see :func:`read_results`)."""
-        from .results import read_results
-
-        return read_results(self.directory, columns=columns)
-
-    def summary(self, **kw):
-        """Percentiles of the columns (see :func:`~e2esus.studies.results.summarize`)."""
-        from .results import summarize
-
-        return summarize(self.directory, **kw)
 
 
 def _part_path(directory, b):

@@ -46,6 +46,7 @@ import hashlib
 import json
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -314,10 +315,13 @@ class StudySpec:
         if self.method == "sobol":
             from scipy.stats import qmc
 
-            eng = qmc.Sobol(d, scramble=True, seed=np.random.SeedSequence(self.seed))
+            eng = qmc.Sobol(d, scramble=True, seed=np.random.default_rng(np.random.SeedSequence(self.seed)))
             if start:
                 eng.fast_forward(start)
-            u = eng.random(n)
+            with warnings.catch_warnings():
+                # balance needs powers of 2 of the whole study, not of each batch
+                warnings.filterwarnings("ignore", message="The balance properties of Sobol")
+                u = eng.random(n)
             return np.clip(u, _U_EPS, 1 - _U_EPS)
         key = np.random.SeedSequence(self.seed).generate_state(2, np.uint64)
         words = 4 * -(-d // 4)
