@@ -174,6 +174,7 @@ class Model:
         """
         state = dict(self.__dict__)
         state["_assembly"] = state["_mech"] = None
+        state.pop("_constraint_fns", None)
         return state
 
     def _loss_switches(self, elements):
@@ -464,13 +465,21 @@ class Model:
         return vals
 
     def check_parameters(self, values):
-        """Raise :class:`ParameterError` if a value is non-finite or non-physical."""
+        """Raise :class:`ParameterError` if a value is non-finite or non-physical.
+
+        The constraints are first evaluated in double precision by one
+        compiled function (cached on the model per set of names); only when
+        that finds a violation (or cannot decide) are they evaluated one by
+        one with sympy, which names the first violated constraint.
+        """
         for k, v in values.items():
             if not math.isfinite(v):
                 raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not finite")
+        table = self._aux.table(values) if getattr(self, "_aux", None) is not None else {}
+        if self._constraints_hold(values, table):
+            return
         sub = {self.symbols[k]: sp.Float(v) for k, v in values.items()}
-        if getattr(self, "_aux", None) is not None:
-            sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in self._aux.table(values).items()})
+        sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in table.items()})
         for key, what, expr, rel in self.constraints:
             v = sp.sympify(expr).xreplace(sub)
             if v.free_symbols:
@@ -489,6 +498,47 @@ class Model:
             bad = (val <= 0) if rel == ">0" else (val < 0)
             if bad:
                 raise ParameterError(self.source, key, f"{what} must be {'> 0' if rel == '>0' else '>= 0'}, got {val:g}")
+
+    def _constraints_hold(self, values, table):
+        """Whether every constraint evaluates, in double precision, to a finite real value of its sign.
+
+        ``False`` means "check exactly" (a violation, a complex or
+        non-finite value, or an expression that does not compile), never an
+        error by itself.
+        """
+        if not self.constraints:
+            return True
+        key = (tuple(values), tuple(table), len(self.constraints))
+        cache = self.__dict__.get("_constraint_fns")
+        if cache is None or cache[0] is not self.constraints:
+            cache = self._constraint_fns = (self.constraints, {})
+        hit = cache[1].get(key)
+        if hit is None:
+            args = [self.symbols[k] for k in values] + [sp.Symbol(k, real=True) for k in table]
+            have = set(args)
+            used = [(sp.sympify(expr), rel) for _, _, expr, rel in self.constraints]
+            used = [(e, rel) for e, rel in used if e.free_symbols <= have]
+            try:
+                fn = sp.lambdify(args, [e for e, _ in used], modules="numpy") if used else None
+            except (TypeError, ValueError, SyntaxError, NameError):
+                fn = False
+            hit = cache[1][key] = (fn, np.array([r == ">0" for _, r in used]), np.array([r == ">=0" for _, r in used]))
+        fn, pos, nonneg = hit
+        if fn is None:
+            return True
+        if fn is False:
+            return False
+        try:
+            with np.errstate(all="ignore"):
+                c = np.asarray(fn(*(complex(v) for v in values.values()), *(complex(v) for v in table.values())),
+                               dtype=complex)
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError, AttributeError, NameError):
+            return False
+        if c.shape != pos.shape or not np.all(np.isfinite(c)):
+            return False
+        if np.any(np.abs(c.imag) > 1e-12 * np.abs(c.real)):
+            return False
+        return bool(np.all(c.real[pos] > 0) and np.all(c.real[nonneg] >= 0))
 
     def with_params(self, **params):
         """Return a model sharing this one's structure and evaluators, with new parameter values."""
