@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -397,3 +398,39 @@ f = [1.0, 10.0]
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and text in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
+
+
+def test_readme_study_example_runs(tmp_path, monkeypatch):
+    """The README's study example, as printed, on the default local cluster."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = re.search(r"### Parameter studies\n.*?```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    ns = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    res = ns["res"]
+    assert res.manifest["state"] == "complete" and res.manifest["last_run"]["mode"] == "dask"
+    t = read_results(tmp_path / "tol")
+    assert t.num_rows == 200 and set(t.column("status").to_pylist()) == {"ok"}
+    # the same study in a loop: the same bits
+    loop = run_study(DP, parse_spec(json.loads(json.dumps(res.manifest["spec"])), DP), tmp_path / "loop", workers=0)
+    assert _identical(read_results(loop.directory), t)
+
+
+def test_an_existing_scheduler_and_an_unreachable_one(tmp_path):
+    """--scheduler ADDRESS: the same results as the loop; a dead address is one clear error."""
+    import logging
+
+    from dask.distributed import LocalCluster
+
+    spec = parse_spec(_spec(study={"samples": 8, "seed": 5, "batch": 3}), DP)
+    ref = read_results(run_study(DP, spec, tmp_path / "loop", workers=0).directory)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster:
+        res = run_study(DP, spec, tmp_path / "remote", scheduler=cluster.scheduler_address)
+    assert res.manifest["last_run"]["scheduler"] == cluster.scheduler_address
+    assert _identical(read_results(res.directory), ref)
+    (tmp_path / "s.toml").write_text('[study]\nsamples = 2\n[[quantity]]\nkind = "modes"\nfmin = 0.1\nfmax = 1.0\n')
+    r = _cli("double_pendulum", "--spec", "s.toml", "--out", "o", "--scheduler", "tcp://127.0.0.1:9", cwd=tmp_path)
+    assert r.returncode == 2 and "cannot reach the Dask scheduler" in r.stderr and r.stderr.count("\n") == 1

@@ -202,7 +202,7 @@ def _local_client(workers):
 
     from dask.distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
@@ -303,6 +303,32 @@ def _write_part(directory, b, table):
     _write_atomic_bytes(path, lambda p: pq.write_table(table, p, compression="zstd"))
 
 
+def _worker_version():
+    """e2esus's version on a worker (``None`` without e2esus)."""
+    try:
+        import e2esus
+    except ImportError:
+        return None
+    return e2esus.__version__
+
+
+def _check_workers(client):
+    """Every worker of an existing cluster runs this e2esus version, else :class:`StudyError`."""
+    from .. import __version__
+
+    try:
+        versions = client.run(_worker_version)
+    except (OSError, TimeoutError) as exc:
+        raise StudyError(f"cannot reach the cluster's workers: {exc}") from None
+    if not versions:
+        raise StudyError("the Dask cluster has no workers")
+    bad = {w: v for w, v in versions.items() if v != __version__}
+    if bad:
+        w, v = next(iter(bad.items()))
+        raise StudyError(f"worker {w} has {'no e2esus' if v is None else 'e2esus ' + v} (this is e2esus "
+                         f"{__version__}): install the same version on every worker")
+
+
 def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_flight, info):
     from dask.distributed import Client, as_completed
 
@@ -310,7 +336,7 @@ def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_fli
     if client is None:
         if scheduler is not None:
             try:
-                client = Client(scheduler, timeout="20s")
+                client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as exc:
                 raise StudyError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
             own = (client, None)
@@ -321,6 +347,8 @@ def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_fli
             client, cluster = _local_client(n)
             own = (client, cluster)
     try:
+        if scheduler is not None or own is None:
+            _check_workers(client)
         info["workers"] = len(client.scheduler_info().get("workers", {}))
         info["scheduler"] = client.scheduler.address if scheduler is not None else "local"
         shipped = client.scatter(task, broadcast=True, hash=False)

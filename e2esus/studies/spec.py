@@ -443,7 +443,9 @@ def parse_spec(data, model, source="<spec>", base_dir="."):
         params[k] = _number(source, f"study.params.{k}", v)
     values.update(params)
     grid = _grid(source, data.get("grid", {}), names)
-    samples = _integer(source, "study.samples", study.get("samples", 1 if grid else None) or 0, 1)
+    if "samples" not in study and not grid:
+        raise _err(source, "study.samples", "missing (the number of random samples)")
+    samples = _integer(source, "study.samples", study.get("samples", 1), 1)
     seed = _integer(source, "study.seed", study.get("seed", 0), 0)
     method = study.get("method", "random")
     if method not in METHODS:
