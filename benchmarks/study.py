@@ -67,20 +67,27 @@ def run(model, spec_dict, label, root):
         t0 = time.perf_counter()
         res = run_study(model, spec, out, workers=workers)
         wall = time.perf_counter() - t0
-        run_info = res.manifest["last_run"]
-        rows.append((workers, wall, run_info["prepare_s"], spec.total / wall, run_info["task_s"]))
+        r = res.manifest["last_run"]
+        rows.append({"workers": workers, "wall": wall, "prep": r["prepare_s"], "start": r["start_s"],
+                     "compute": r["compute_s"], "task": r["task_s"], "rate": spec.total / r["compute_s"]})
         tables.append(read_results(out))
         shutil.rmtree(out)
     ident = all(same(tables[0], t) for t in tables[1:])
     print(f"\n{label}: {spec.total} samples, batch {spec.batch}; loop / 1 / 2 workers bit-identical: {ident}")
-    print(f"{'run':>10} {'wall s':>8} {'prep s':>7} {'samples/s':>10} {'us/sample':>10} {'task s':>8}")
-    for w, wall, prep, rate, task in rows:
+    print(f"{'run':>10} {'wall s':>8} {'prep s':>7} {'start s':>8} {'compute s':>10} {'samples/s':>10} "
+          f"{'us/sample':>10} {'in tasks s':>10}")
+    for r in rows:
+        w = r["workers"]
         name = "loop" if w == 0 else f"{w} worker" + ("s" if w > 1 else "")
-        print(f"{name:>10} {wall:8.1f} {prep:7.1f} {rate:10.1f} {1e6 / rate:10.1f} {task:8.1f}")
+        print(f"{name:>10} {r['wall']:8.1f} {r['prep']:7.1f} {r['start']:8.1f} {r['compute']:10.1f} "
+              f"{r['rate']:10.1f} {1e6 / r['rate']:10.1f} {r['task']:10.1f}")
     loop, one, two = rows
-    print(f"throughput 2 workers / 1 worker: {two[3] / one[3]:.2f}x;  2 workers / loop: {two[3] / loop[3]:.2f}x")
-    print(f"Dask overhead per sample (1 worker vs loop, wall): {1e6 * (one[1] - loop[1]) / spec.total:.1f} us "
-          f"({100 * (one[1] / loop[1] - 1):.1f} %)")
+    print(f"throughput (samples/s while computing) 2 workers / 1 worker: {two['rate'] / one['rate']:.2f}x; "
+          f"2 workers / loop: {two['rate'] / loop['rate']:.2f}x; wall with the cluster's start: "
+          f"{one['wall'] / two['wall']:.2f}x")
+    print(f"Dask path overhead per sample (1 worker against the loop, while computing): "
+          f"{1e6 * (one['compute'] - loop['compute']) / spec.total:.1f} us "
+          f"({100 * (one['compute'] / loop['compute'] - 1):.1f} %); cluster start {one['start']:.1f} s")
     return ident
 
 

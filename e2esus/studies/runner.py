@@ -277,8 +277,11 @@ def run_study(model, spec, out, *, workers=None, scheduler=None, client=None, re
 
     bar = reporter.bar("samples", n_todo, unit="samples") if reporter is not None else nullcontext(lambda n=1: None)
     with bar as advance:
-        if workers == 0 and client is None and scheduler is None:
+        if not todo:
+            info["mode"] = "none"
+        elif workers == 0 and client is None and scheduler is None:
             info["mode"] = "loop"
+            info["t_compute"] = time.perf_counter()
             for b in todo:
                 _, table, dt = _run_batch(task, b)
                 busy += dt
@@ -287,13 +290,18 @@ def run_study(model, spec, out, *, workers=None, scheduler=None, client=None, re
         else:
             info["mode"] = "dask"
             busy = _run_dask(task, todo, directory, workers, scheduler, client, advance, in_flight, info)
+    t_end = time.perf_counter()
+    t_compute = info.pop("t_compute", t_end)
+    # start_s: starting the cluster and shipping the task; compute_s: from then to the last batch written
+    start_s, compute_s = t_compute - t0 - prepare_s, t_end - t_compute
     done = _done_batches(directory, spec)
     wall = time.perf_counter() - t_start
     manifest.update(state="complete" if len(done) == spec.batches else "incomplete",
                     batches_done=len(done), last_run={
                         **info, "batches": len(todo), "samples": n_todo, "wall_s": round(wall, 3),
-                        "prepare_s": round(prepare_s, 3), "task_s": round(busy, 3),
-                        "samples_per_s": round(n_todo / max(wall - prepare_s, 1e-9), 3) if n_todo else None})
+                        "prepare_s": round(prepare_s, 3), "start_s": round(start_s, 3),
+                        "compute_s": round(compute_s, 3), "task_s": round(busy, 3),
+                        "samples_per_s": round(n_todo / max(compute_s, 1e-9), 3) if n_todo else None})
     _write_manifest(directory, manifest)
     return StudyResult(directory, manifest, computed=len(todo), seconds=wall)
 
@@ -352,6 +360,7 @@ def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_fli
         info["workers"] = len(client.scheduler_info().get("workers", {}))
         info["scheduler"] = client.scheduler.address if scheduler is not None else "local"
         shipped = client.scatter(task, broadcast=True, hash=False)
+        info["t_compute"] = time.perf_counter()
         limit = in_flight or max(2, 4 * max(1, info["workers"]))
         pending = iter(todo)
         busy = 0.0
