@@ -783,10 +783,10 @@ class CasadiEvaluator:
     def __setstate__(self, state):
         self.__dict__.update(state)
         recipe = self._recipe
-        vm = [ca.Function.deserialize(text) for text in recipe["vm"]]
-        self.point_function = ca.Function.deserialize(recipe["point"])
+        # the one-point function is kept serialised (nothing evaluates it): None here
+        self.point_function = None
         self.library, self.freshly_compiled = None, False
-        fns = vm
+        fns = None
         if self.backend == "compiled":
             cc_path = _usable_compiler(recipe["compiler"], stacklevel=3)
             res = None
@@ -803,6 +803,8 @@ class CasadiEvaluator:
                 self.backend = "casadi"
             else:
                 self.library, self.freshly_compiled, fns = res[0]
+        if fns is None:          # the virtual machine: the serialised block functions
+            fns = [ca.Function.deserialize(text) for text in recipe["vm"]]
         self._fns = {"fast": fns[0], "safe": fns[1] if len(fns) > 1 else fns[0]}
         self._calls = {}
         self._lock = threading.Lock()
