@@ -312,17 +312,18 @@ def _write_part(directory, b, table):
 
 
 def _worker_version():
-    """e2esus's version on a worker (``None`` without e2esus)."""
+    """The installed e2esus version on a worker (``None`` without e2esus)."""
+    from importlib.metadata import PackageNotFoundError, version
+
     try:
-        import e2esus
-    except ImportError:
+        return version("e2esus")
+    except PackageNotFoundError:
         return None
-    return e2esus.__version__
 
 
 def _check_workers(client):
     """Every worker of an existing cluster runs this e2esus version, else :class:`StudyError`."""
-    from .. import __version__
+    __version__ = _worker_version()
 
     try:
         versions = client.run(_worker_version)
