@@ -1205,6 +1205,11 @@ def _study_columns(results, columns):
     return out
 
 
+def _bins(most, n, dims=1):
+    """Histogram bins: at most ``most``, about ``sqrt(n)`` (``n**(1/4)`` per axis in 2-D), at least 5."""
+    return int(max(5, min(most, round(n ** (0.5 / dims)))))
+
+
 def _col_label(name, units):
     u = (units or {}).get(name)
     return f"{name} ({u})" if u else name
@@ -1232,6 +1237,8 @@ def study_histograms(results, columns, bins=40, title=None, units=None, ncols=No
     StudyPlot
     """
     plt = _pyplot()
+    from matplotlib.ticker import MaxNLocator
+
     data = _study_columns(results, columns)
     n = len(columns)
     ncols = ncols or min(3, max(1, n))
@@ -1242,7 +1249,7 @@ def study_histograms(results, columns, bins=40, title=None, units=None, ncols=No
         ax = axs[k // ncols][k % ncols]
         x = data[c][np.isfinite(data[c])]
         if x.size:
-            ax.hist(x, bins=bins, color="C0", alpha=0.8)
+            ax.hist(x, bins=_bins(bins, x.size), color="C0", alpha=0.8)
             p5, p50, p95 = np.percentile(x, [5, 50, 95])
             ax.axvline(p50, color="k", lw=1.2, label=f"median {p50:.5g}")
             ax.axvspan(p5, p95, color="0.5", alpha=0.15, label="5-95 %")
@@ -1252,6 +1259,7 @@ def study_histograms(results, columns, bins=40, title=None, units=None, ncols=No
         ax.set_xlabel(_col_label(c, units))
         ax.set_ylabel("samples")
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=True)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         axes[c] = ax
     for k in range(n, nrows * ncols):
         axs[k // ncols][k % ncols].set_visible(False)
@@ -1281,6 +1289,8 @@ def corner_plot(results, columns, bins=30, title=None, units=None):
         ``axes[(x, y)]`` below the diagonal, ``axes[c]`` on it.
     """
     plt = _pyplot()
+    from matplotlib.ticker import MaxNLocator
+
     data = _study_columns(results, columns)
     n = len(columns)
     fig, axs = plt.subplots(n, n, figsize=(2.3 * n + 0.8, 2.3 * n + 0.5), squeeze=False)
@@ -1295,14 +1305,14 @@ def corner_plot(results, columns, bins=30, title=None, units=None):
             if i == j:
                 v = x[np.isfinite(x)]
                 if v.size:
-                    ax.hist(v, bins=bins, color="C0", histtype="stepfilled", alpha=0.7)
+                    ax.hist(v, bins=_bins(bins, v.size), color="C0", histtype="stepfilled", alpha=0.7)
                 ax.set_yticks([])
                 axes[cx] = ax
             else:
                 y = data[cy]
                 good = np.isfinite(x) & np.isfinite(y)
                 if np.count_nonzero(good) > 1 and np.ptp(x[good]) > 0 and np.ptp(y[good]) > 0:
-                    ax.hist2d(x[good], y[good], bins=bins, cmap="Blues", cmin=1)
+                    ax.hist2d(x[good], y[good], bins=_bins(bins, np.count_nonzero(good), 2), cmap="Blues", cmin=1)
                 elif np.any(good):
                     ax.plot(x[good], y[good], ".", ms=2)
                 axes[(cx, cy)] = ax
@@ -1315,6 +1325,9 @@ def corner_plot(results, columns, bins=30, title=None, units=None):
             elif j > 0 and i != j:
                 ax.set_yticklabels([])
             ax.tick_params(labelsize=7)
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+            if i != j:
+                ax.yaxis.set_major_locator(MaxNLocator(4))
             for t in ax.get_xticklabels():
                 t.set_rotation(40)
     if title:
