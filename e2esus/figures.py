@@ -36,7 +36,7 @@ def default_models_dir():
 
 @dataclass
 class FigureSpec:
-    """One figure: note's figure number, caption, and the function drawing it from a :class:`_Context`."""
+    """One figure: note's figure number, caption, and the function drawing it from a ``_Context``."""
 
     number: str
     caption: str
@@ -265,6 +265,10 @@ def _los(number, outputs, weights, title):
 
 _X = {"susp1.x": 1.0, "susp2.x": 1.0}
 
+#: the figures of the note that :func:`build_figures` draws, in order: number, caption (what the note says
+#: about the figure, with the choices made where it leaves them open) and the drawing function
+#:
+#: :meta hide-value:
 FIGURES = [
     FigureSpec("2", "The modulus (and phase) of the X_s(s) to X_b(s) transfer function for gamma/rho = 1.0 "
                "(simple pendulum: m = 223 kg, l = 1 m, wire radius 2 mm, density 8000 kg/m^3).", _fig2),

@@ -26,7 +26,7 @@ from .errors import BackendError, ChannelError, FrequencyError, ModelError, Nume
 from .response import FrequencyResponse
 from .statics import AuxParameters, hanging_tensions
 
-__all__ = ["Model"]
+__all__ = ["Model", "FREQUENCY_RANGE_HZ"]
 
 BACKENDS = ("compiled", "casadi", "numpy")
 
@@ -42,7 +42,7 @@ def check_frequencies(f, source="<model>"):
     Parameters
     ----------
     f : array_like
-        Frequencies, Hz: real, finite, within :data:`FREQUENCY_RANGE_HZ`.
+        Frequencies, Hz: real, finite, within :data:`~e2esus.model.FREQUENCY_RANGE_HZ`.
     source : str
         Model file for the message.
 
@@ -259,7 +259,7 @@ class Model:
         """Values of :attr:`_switched_parameters` for parameter values ``vals`` and ``{Symbol: value}`` ``sub``."""
         return [float(sub[d]) * float(vals[sw]) for _sym, d, sw in self._switched_parameters]
 
-    #: the structure drives made by :meth:`_add_ground_drives` (units m for the first three, rad for the rest)
+    #: the structure drives made by ``_add_ground_drives`` (units m for the first three, rad for the rest)
     GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
 
     def _add_ground_drives(self):
@@ -356,7 +356,7 @@ class Model:
     def parameter_vector(self, params=None):
         """Numeric parameter vector (SI units), with optional overrides ``{name: value}``.
 
-        Its order is that of :attr:`Assembly.parameters`: the mechanical
+        Its order is that of :attr:`Assembly.parameters <e2esus.assembly.Assembly.parameters>`: the mechanical
         parameters, the derived quantities and statics tensions, then the
         loops' parameters (gains, root frequencies).
         """
@@ -788,7 +788,7 @@ class Model:
         ------
         FrequencyError
             ``f`` is not a 1-D array of real, finite frequencies within
-            :data:`FREQUENCY_RANGE_HZ`.
+            :data:`~e2esus.model.FREQUENCY_RANGE_HZ`.
         ChannelError
             Unknown channel names.
         NumericalError
@@ -914,7 +914,7 @@ class Model:
             ``"exact"``: evaluate at ``f``; ``"resonances"``: also at points
             around every resonance inside ``f``'s range (found by the mode
             finder, :func:`e2esus.analysis.grid.refine_around_resonances`),
-            marked in :attr:`FrequencyResponse.added`, so that sharp peaks
+            marked in :attr:`~e2esus.response.FrequencyResponse.added`, so that sharp peaks
             are resolved.
 
         Returns

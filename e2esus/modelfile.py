@@ -1,11 +1,12 @@
 """Model files (TOML): loading and validation.
 
-The format is documented in the README ("Model files").  This module only
-dispatches: every ``[[elements]]`` table goes to the class registered under
-its ``type`` (:func:`e2esus.elements.register`), which declares its keys and
-reads them (:class:`~e2esus.elements.table.TableContext`).  Every problem is
-reported as a :class:`~e2esus.errors.ModelError` naming the file, the key
-and the offending value.
+The format is described on the :ref:`modelfile` page of the documentation.
+This module only dispatches: every ``[[elements]]`` table goes to the class
+registered under its ``type`` (:func:`e2esus.elements.register`), which
+declares its keys and reads them
+(:class:`~e2esus.elements.table.TableContext`).  Every problem is reported
+as a :class:`~e2esus.errors.ModelError` naming the file, the key and the
+offending value.
 """
 
 from __future__ import annotations
@@ -485,7 +486,7 @@ def load_model(path, params=None):
     Parameters
     ----------
     path : str or Path
-        TOML model file (format in the README), or the name of a shipped
+        TOML model file (format: :ref:`modelfile`), or the name of a shipped
         model (:func:`shipped_models`; ``e2esus models`` lists them) when no
         file of that name exists.
     params : dict, optional

@@ -16,6 +16,13 @@ import numpy as np
 
 __all__ = [
     "ZERO_FLOOR",
+    "FitPlot",
+    "ModeShapePlot",
+    "StudyPlot",
+    "corner_plot",
+    "fit_plot",
+    "mode_shape_plot",
+    "study_histograms",
     "ZERO_PEAK_FLOOR",
     "BodePlot",
     "ErrorPlot",
@@ -373,7 +380,7 @@ def bode_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {inpu
     axes (side by side, two columns at most), its magnitude axis labelled
     with the unit.  Pairs zero to rounding (see :func:`rounding_zeros`) are
     not drawn; they are listed in a note on the figure and in
-    :attr:`BodePlot.zero`.
+    ``BodePlot.zero``.
 
     Parameters
     ----------
@@ -1169,8 +1176,6 @@ def fit_plot(result, data=None, pairs=None, title=None, curves=None):
     return FitPlot(fig, axes)
 
 
-__all__.append("fit_plot")
-__all__.append("FitPlot")
 
 
 class StudyPlot:

@@ -48,11 +48,21 @@ MODEL = textwrap.dedent("""
 
 
 def readme_example():
-    """The code of the README's registered-element example, exactly as printed."""
-    text = (ROOT / "README.md").read_text()
-    m = re.search(r"<!-- example: spring element -->\s*```python\n(.*?)```", text, re.S)
-    assert m, "README lost its spring example"
-    return m.group(1)
+    """The code of the registered-element example, exactly as printed.
+
+    It is in the README and on the documentation's "Writing your own element"
+    page (``docs/extending.md``); where both have it, they must agree.
+    """
+    found = {}
+    for page in ("README.md", "docs/extending.md"):
+        path = ROOT / page
+        if path.is_file():
+            m = re.search(r"<!-- example: spring element -->\s*```python\n(.*?)```", path.read_text(), re.S)
+            if m:
+                found[page] = m.group(1)
+    assert found, "README.md and docs/extending.md lost the spring example"
+    assert len(set(found.values())) == 1, f"the spring examples of {' and '.join(found)} differ"
+    return next(iter(found.values()))
 
 
 @pytest.fixture(scope="module")

@@ -1170,7 +1170,7 @@ class DigitalFilter:
         return out
 
     def to_json(self, path):
-        """Write the filters as JSON (format: see the README, "Digital filters")."""
+        """Write the filters as JSON (format: :ref:`digital-filters` in the documentation)."""
         doc = {
             "format": "e2esus-parallel-sos-1",
             "fs_hz": self.fs,

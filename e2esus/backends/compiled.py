@@ -2,7 +2,7 @@ r"""CasADi evaluators of ``H(f) = C_R T^{-1} A + C_X``: in-process VM or compile
 
 The assembled sympy matrices are translated once into a CasADi ``SX``
 function of one frequency ``f`` (Hz) and the parameter vector ``p`` (in the
-order of :attr:`Assembly.parameters`):
+order of ``Assembly.parameters``):
 
 .. code-block:: text
 
@@ -32,7 +32,7 @@ renamed into place atomically, and followed by ``<library>.sha256`` (the
 sha256 of its bytes, also written atomically); a library is opened only
 once its checksum is verified, and its functions must have the signature
 they were generated with, else it is rebuilt (once).  ``.build-*``
-directories older than :data:`STALE_BUILD_AGE` (left by killed compiles) are
+directories older than ``STALE_BUILD_AGE`` (left by killed compiles) are
 removed at the start of a build.  ``backend="casadi"`` evaluates the same
 function in CasADi's virtual machine; it is also the fallback, with one
 warning, when there is no working C compiler or a library cannot be built or
@@ -174,7 +174,7 @@ class PointFunctions:
         lockstep : int
             Points evaluated together by one inner function (a divisor of
             ``size``); that function, named ``{name}_x{lockstep}``, is the
-            one :func:`_generate_code` rewrites in lockstep form
+            one ``_generate_code`` rewrites in lockstep form
             (:data:`~e2esus.backends.lanes.POINTS` points).
         """
         f = ca.MX.sym("f", 1, size)
@@ -1173,7 +1173,7 @@ class StructureParts(PointFunctions):
     :func:`build_point_function` computes a selection solved in the same
     direction: entry ``(i, j)`` is the same expression, hence the same value
     bit for bit, whichever rows and columns a selection keeps.  With range
-    flags, ``bad`` has one entry per flag group of :attr:`layout`, the
+    flags, ``bad`` has one entry per flag group of ``layout``, the
     number of that group's flags raised at the point.
 
     Attributes
@@ -1620,7 +1620,7 @@ class StructureEvaluator:
 
     The libraries are cached in the cache directory under the code's hash,
     as :func:`build_evaluator`'s, and found again through small index files
-    keyed by everything the code depends on (:func:`_structure_recipe`), so
+    keyed by everything the code depends on (``_structure_recipe``), so
     that a new process loads them without translating the model again.
 
     Parameters
@@ -1816,7 +1816,7 @@ class StructureEvaluator:
         return fn
 
     def runner(self, direction):
-        """The :class:`_Runner` of ``direction``, built on first use (with the other one if :attr:`together`)."""
+        """The ``_Runner`` of ``direction``, built on first use (with the other one if ``together``)."""
         hit = self._runners.get(direction)
         if hit is None:
             self.prepare(DIRECTIONS if self.together else [direction])
@@ -2014,7 +2014,7 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     inputs=inputs, outputs=outputs)``, but every selection of one assembly
     is served by the same two libraries, built at the first evaluation: a
     second selection compiles nothing.  For a large model whose whole map
-    costs more than :data:`WHOLE_MAP_LIMIT` per point it is
+    costs more than ``WHOLE_MAP_LIMIT`` per point it is
     :func:`build_evaluator` of the selection itself (its own library,
     cached like every other).
 

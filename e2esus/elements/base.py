@@ -54,7 +54,7 @@ Registry
 --------
 :func:`register` makes a class known to the model-file loader under its
 ``type_name``; the built-in types register themselves on import.  A user
-element is one class (see the README, "Your own elements")::
+element is one class (see :ref:`extending` in the documentation)::
 
     from e2esus.elements import Element, Key, Stamp, register
 
@@ -368,7 +368,7 @@ class Element:
         Unique name of the element within its model.
     """
 
-    #: port names, in the order of the rows of :attr:`Stamp.Y`
+    #: port names, in the order of the rows of the stamp's ``Y`` (:class:`~e2esus.elements.base.Stamp`)
     port_names: tuple = ("p",)
     #: displacement components carried by every port
     dofs: tuple = ("x",)
@@ -609,7 +609,7 @@ class Element:
     def pole_arguments(self, s, stamp):
         """``(kind, z)`` of the hyperbolic functions whose poles are poles of the stamp entries.
 
-        Default: read from ``stamp.Y`` (:func:`hyperbolic_arguments`).
+        Default: read from ``stamp.Y`` (:func:`~e2esus.elements.base.hyperbolic_arguments`).
         """
         return hyperbolic_arguments(stamp.Y)
 

@@ -131,7 +131,7 @@ def _channel(model, source, key, value, kind):
 
 @register_quantity
 class ModesQuantity(Quantity):
-    """Resonances in a band: ``NAME.f1 .. NAME.fN`` (Hz), ``NAME.Q1 ..`` and ``NAME.label1 ..``.
+    """Resonances in a band: columns ``NAME.f1`` to ``NAME.fN`` (Hz), ``NAME.Q1`` to ``NAME.QN`` and ``NAME.label1`` to ``NAME.labelN``.
 
     Keys: ``fmin``, ``fmax`` (Hz, required); ``count`` (default: the number
     of modes at the study's base parameters, with multiplicity); ``labels``
