@@ -59,6 +59,8 @@ product's own scale if ``norm_hz`` is not given (the DC gain for filters
 without roots at 0).  Every number (gain, root frequencies, Q) becomes a
 parameter of the model, named ``LOOP_gain``, ``LOOP_zero0_hz``,
 ``LOOP_pole1_q`` ..., so a gain scan or a pole move never recompiles.
+
+The derivation and its checks: :doc:`/control` (``docs/control.md``).
 """
 
 from __future__ import annotations

@@ -40,6 +40,8 @@ thermoelastic
 user expression
     Any expression of the parameters and of ``f`` (Hz); ``f`` is replaced
     by ``s/(2 pi i)``, real and positive on the imaginary axis.
+
+The derivation and its checks: :doc:`/thermal_noise` (``docs/thermal_noise.md``).
 """
 
 from __future__ import annotations

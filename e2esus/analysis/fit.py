@@ -13,6 +13,8 @@ chi-square per degree of freedom far from one).
 
 The format of the data, the weights and the residuals are described in
 ``docs/fitting.md``.
+
+The derivation and its checks: :doc:`/fitting` (``docs/fitting.md``).
 """
 
 from __future__ import annotations

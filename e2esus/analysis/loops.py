@@ -28,6 +28,8 @@ parts :func:`stability` reports.  On the imaginary axis
 Unity-gain and phase-crossover frequencies are bracketed on a log grid,
 subdivided where the gain jumps (the flanks of sharp resonances), and
 refined with Brent's method on the exact responses (not interpolated).
+
+The derivation and its checks: :doc:`/control` (``docs/control.md``).
 """
 
 from __future__ import annotations

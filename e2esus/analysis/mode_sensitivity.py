@@ -130,6 +130,8 @@ imaginary axis only and have no ``\partial T/\partial s``; models with them
 raise :class:`~e2esus.errors.BackendError`, and so do models whose ``T``
 contains a non-analytic function of ``s`` (``Abs``, ``re``, ``im``,
 ``conjugate``, ``sign``, ``arg``).
+
+The derivation and its checks: :doc:`/sensitivity` (``docs/sensitivity.md``).
 """
 
 from __future__ import annotations

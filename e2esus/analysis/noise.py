@@ -48,6 +48,8 @@ The noise is that of the mechanics, loops open (:attr:`Model.plant
 <e2esus.model.Model.plant>`): an active damping loop does not add thermal
 noise but shapes it, and the fluctuation-dissipation theorem does not hold
 for the closed loop's response.
+
+The derivation and its checks: :doc:`/thermal_noise` (``docs/thermal_noise.md``).
 """
 
 from __future__ import annotations

@@ -45,6 +45,8 @@ Function layout
 ``point(f, c_ext) -> out[, bad]`` with ``out = [H; dH]`` in complex pairs,
 ``H`` row-major ``(output, input)`` and ``dH`` row-major ``(output, input,
 direction)``.
+
+The derivation and its checks: :doc:`/sensitivity` (``docs/sensitivity.md``).
 """
 
 from __future__ import annotations

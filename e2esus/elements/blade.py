@@ -67,6 +67,8 @@ the thickness, so no net axial stress shifts ``alpha`` (see
 :mod:`e2esus.loss`).
 
 The static load and deflection (``e2esus info``) come from the 3-D statics.
+
+The derivation and its checks: :doc:`/blade` (``docs/blade.md``).
 """
 
 from __future__ import annotations

@@ -83,6 +83,8 @@ six however many points hold the body.  A force ``F_k`` at ``P_k`` has
 ``B_q = (R; A(P_k) R)``, a force at the CM ``(R; 0)``, a torque ``(0; 1)``.
 The stamp offers this factorisation (:class:`~e2esus.elements.base.LowRank`)
 for the bordered form of the assembly.
+
+The derivation and its checks: :doc:`/rigid_body` (``docs/rigid_body.md``).
 """
 
 from __future__ import annotations

@@ -120,6 +120,8 @@ Bundles
 ``count`` identical wires in parallel multiply ``T``, ``rho``, ``gamma`` and
 ``EI`` by ``count``: ``lambda_1``, ``lambda_2`` are unchanged and the
 compliances are divided by ``count``.
+
+The derivation and its checks: :doc:`/stiff_wire` (``docs/stiff_wire.md``).
 """
 
 from __future__ import annotations

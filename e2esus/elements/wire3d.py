@@ -76,6 +76,8 @@ clamp with the body), the same approximation as the 1-D chain's.
 one member with ``count`` times the tension, linear density and axial
 stiffness; wave speeds are unchanged, and :attr:`tension` stays the
 tension of one wire.
+
+The derivation and its checks: :doc:`/los_model` (``docs/los_model.md``).
 """
 
 from __future__ import annotations

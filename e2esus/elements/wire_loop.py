@@ -49,6 +49,8 @@ joints (``NAME_1.top`` to ``A``, ``NAME_1.bottom`` to ``C``, and the same
 for leg 2 with ``B``, ``D``) are added to the model's ``connect``.  The
 loop does not check tangency: the legs end where the body's ports are, and
 the body's geometry puts them on its surface.
+
+The derivation and its checks: :doc:`/los_model` (``docs/los_model.md``).
 """
 
 from __future__ import annotations

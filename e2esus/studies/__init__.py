@@ -9,6 +9,8 @@ by default) or in a plain loop, and writes one Parquet file per batch
 (:mod:`~e2esus.studies.runner`); :mod:`~e2esus.studies.results` reads and
 summarises them, :func:`e2esus.plot.study_histograms` and
 :func:`e2esus.plot.corner_plot` draw them.
+
+The specification format, the results' layout and the scaling numbers: :doc:`/studies` (``docs/studies.md``).
 """
 
 from __future__ import annotations
