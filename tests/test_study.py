@@ -434,3 +434,21 @@ def test_an_existing_scheduler_and_an_unreachable_one(tmp_path):
     (tmp_path / "s.toml").write_text('[study]\nsamples = 2\n[[quantity]]\nkind = "modes"\nfmin = 0.1\nfmax = 1.0\n')
     r = _cli("double_pendulum", "--spec", "s.toml", "--out", "o", "--scheduler", "tcp://127.0.0.1:9", cwd=tmp_path)
     assert r.returncode == 2 and "cannot reach the Dask scheduler" in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_response_to_a_drive_equals_drive_response(tmp_path):
+    """An input that names a drive: the weighted sum of its inputs, as Model.drive_response computes it."""
+    m = e2esus.load_model("los_mirror")
+    drive = "x_1_minus_2"
+    out = m.outputs[0]
+    spec = parse_spec({"study": {"samples": 4, "seed": 1, "backend": "casadi"},
+                       "parameters": {m.parameter_names[0]: {"distribution": "normal", "rel_std": 0.01}},
+                       "quantity": [{"kind": "response", "output": out, "input": drive, "f": [0.8, 5.0],
+                                     "form": "complex"}]}, m)
+    t = read_results(run_study(m, spec, tmp_path / "d", workers=0).directory)
+    for row in t.to_pylist():
+        h = m.drive_response([0.8, 5.0], drive, [out], backend="casadi",
+                             params={m.parameter_names[0]: row[m.parameter_names[0]]})[:, 0]
+        got = np.array([row["response.re@0.8Hz"] + 1j * row["response.im@0.8Hz"],
+                        row["response.re@5Hz"] + 1j * row["response.im@5Hz"]])
+        np.testing.assert_allclose(got, h, rtol=1e-13, atol=0)

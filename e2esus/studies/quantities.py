@@ -194,7 +194,9 @@ _FORMS = {"mag": ("mag",), "db": ("db",), "magphase": ("mag", "phase"), "complex
 class ResponseQuantity(Quantity):
     """A transfer function at chosen frequencies: ``NAME.mag@10Hz`` etc.
 
-    Keys: ``output``, ``input`` (channel names), ``f`` (Hz, one or a list),
+    Keys: ``output`` (a channel), ``input`` (a channel, or a drive of the
+    model's ``[drives]`` table such as the 3-D quad's ``ground_x``: its
+    inputs moved together with their weights), ``f`` (Hz, one or a list),
     ``form``: ``"mag"`` (default; units of the response, e.g. m/m),
     ``"db"`` (20 log10 of the magnitude), ``"magphase"`` (magnitude and
     phase in degrees) or ``"complex"`` (real and imaginary parts).
@@ -209,8 +211,15 @@ class ResponseQuantity(Quantity):
             if k not in table:
                 raise ModelError(self.source, f"{key}.{k}", "missing")
         self.oi = _channel(model, self.source, f"{key}.output", table["output"], "output")
-        self.ii = _channel(model, self.source, f"{key}.input", table["input"], "input")
         self.output, self.input = table["output"], table["input"]
+        if isinstance(self.input, str) and self.input in model.drives and self.input not in model.inputs:
+            # a drive: its inputs, in the model's order, and their weights (which may depend on the parameters)
+            self.drive = self.input
+            self.inputs = sorted(model.drives[self.input], key=model.inputs.index)
+        else:
+            _channel(model, self.source, f"{key}.input", self.input, "input")
+            self.drive, self.inputs = None, [self.input]
+        self.ii = [model.inputs.index(c) for c in self.inputs]
         self.f = _frequencies(self.source, f"{key}.f", table["f"])
         form = table.get("form", "mag")
         if form not in _FORMS:
@@ -231,14 +240,19 @@ class ResponseQuantity(Quantity):
             from ..backends.compiled import build_evaluator
 
             self.evaluator = build_evaluator(model.assembly.for_numerics(), self.backend, source=model.source,
-                                             inputs=[self.ii], outputs=[self.oi])
+                                             inputs=list(self.ii), outputs=[self.oi])
 
     def evaluate(self, model, params):
         if self.evaluator is None:
-            h = model.frequency_response(self.f, [self.output], [self.input], backend="numpy", params=params)[:, 0, 0]
+            H = model.frequency_response(self.f, [self.output], self.inputs, backend="numpy", params=params)[:, 0, :]
         else:
             with np.errstate(all="ignore"):
-                h = self.evaluator(self.f, model.parameter_vector(params))[:, 0, 0]
+                H = self.evaluator(self.f, model.parameter_vector(params))[:, 0, :]
+        if self.drive is None:
+            h = H[:, 0]
+        else:
+            w = np.array([model._drive_weight(model.drives[self.drive][c], params) for c in self.inputs])
+            h = H @ w
         if np.any(np.isnan(h)):
             k = int(np.flatnonzero(np.isnan(h))[0])
             raise SampleFailure(f"{self.name}: response not finite (NaN) at {self.f[k]:g} Hz")
