@@ -440,7 +440,9 @@ class AuxParameters:
             raise ParameterError(self.source, "statics",
                                  f"the geometry is not an equilibrium: {st['labels'][bad]} is off by {res[bad]:.3g}")
         for i, (name, tv) in enumerate(zip(st["wires"], t)):
-            if not tv > 0:
+            # a tension at the rounding of the balance (1e-13 N of a 20 N load, of either sign by the BLAS
+            # kernel's last bits) is no tension: such a wire is slack
+            if not tv > 1e-9 * scale:
                 raise ParameterError(self.source, f"elements.{name}", self._push_message(name, tv, i, G, t, W, scale))
         return [float(v) for v in t]
 

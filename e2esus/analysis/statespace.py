@@ -574,6 +574,11 @@ def _prune(grid, poles, X, target, domain, relocate=5, tries=4):
     return poles, X, err
 
 
+#: a fit that cannot meet its tolerance (the reference's own rounding, at Q ~ 1e6) is pruned within this factor of
+#: the best error it reached: poles that only chase that rounding go
+_FLOOR_MARGIN = 1.5
+
+
 def _fit(s, H, tol, max_order, vf_iterations, max_rounds, domain, initial_poles, reduce, sample=None,
          prune_tol=None):
     """Fit ``H (n_points, n_channels)`` at ``s``.
@@ -606,7 +611,8 @@ def _fit(s, H, tol, max_order, vf_iterations, max_rounds, domain, initial_poles,
             err, poles, X = _vector_fit(grid.s, grid.H, grid.W, *args, poles)
         unreduced = (poles, X, err)
         if reduce:
-            poles, X, err = _prune(grid, poles, X, max(tol if prune_tol is None else prune_tol, err), domain)
+            poles, X, err = _prune(grid, poles, X, max(tol if prune_tol is None else prune_tol, _FLOOR_MARGIN * err),
+                                   domain)
     return poles, X, err, unreduced, grid
 
 
