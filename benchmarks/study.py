@@ -25,10 +25,9 @@ import shutil
 import tempfile
 import time
 
-import numpy as np
-
 import e2esus
 from e2esus.studies import parse_spec, read_results, run_study
+from e2esus.studies.results import identical_tables
 
 
 def response_spec(n, batch):
@@ -46,19 +45,6 @@ def mode_spec(n, batch):
             "quantity": [{"kind": "modes", "fmin": 0.1, "fmax": 5.0, "count": 2}]}
 
 
-def same(a, b):
-    if not a.schema.equals(b.schema) or a.num_rows != b.num_rows:
-        return False
-    for c in a.column_names:
-        x, y = a.column(c).to_numpy(zero_copy_only=False), b.column(c).to_numpy(zero_copy_only=False)
-        if x.dtype.kind == "f":
-            if not np.array_equal(x.view(np.int64), y.view(np.int64)):
-                return False
-        elif list(x) != list(y):
-            return False
-    return True
-
-
 def run(model, spec_dict, label, root):
     spec = parse_spec(spec_dict, model)
     rows, tables = [], []
@@ -72,7 +58,7 @@ def run(model, spec_dict, label, root):
                      "compute": r["compute_s"], "task": r["task_s"], "rate": spec.total / r["compute_s"]})
         tables.append(read_results(out))
         shutil.rmtree(out)
-    ident = all(same(tables[0], t) for t in tables[1:])
+    ident = all(identical_tables(tables[0], t) for t in tables[1:])
     print(f"\n{label}: {spec.total} samples, batch {spec.batch}; loop / 1 / 2 workers bit-identical: {ident}")
     print(f"{'run':>10} {'wall s':>8} {'prep s':>7} {'start s':>8} {'compute s':>10} {'samples/s':>10} "
           f"{'us/sample':>10} {'in tasks s':>10}")

@@ -452,3 +452,17 @@ def test_response_to_a_drive_equals_drive_response(tmp_path):
         got = np.array([row["response.re@0.8Hz"] + 1j * row["response.im@0.8Hz"],
                         row["response.re@5Hz"] + 1j * row["response.im@5Hz"]])
         np.testing.assert_allclose(got, h, rtol=1e-13, atol=0)
+
+
+def test_identical_tables_compares_bits():
+    import pyarrow as pa
+
+    from e2esus.studies.results import identical_tables
+
+    a = pa.table({"x": [1.0, math.nan, 0.0], "s": ["a", "", "b"]})
+    assert identical_tables(a, pa.table({"x": [1.0, math.nan, 0.0], "s": ["a", "", "b"]}))
+    assert not a.equals(a)                                          # pyarrow: NaN != NaN
+    assert not identical_tables(a, pa.table({"x": [1.0, math.nan, -0.0], "s": ["a", "", "b"]}))
+    assert not identical_tables(a, pa.table({"x": [1.0, math.nan, 0.0], "s": ["a", "", "c"]}))
+    assert not identical_tables(a, pa.table({"x": [1.0, math.nan, 5e-324], "s": ["a", "", "b"]}))
+    assert not identical_tables(a, a.slice(0, 2))

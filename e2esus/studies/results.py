@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 
 from ..errors import StudyError
 
-__all__ = ["StudyResult", "MANIFEST", "PARTS", "read_results", "read_manifest", "summarize", "Summary", "column_arrays", "DEFAULT_PERCENTILES"]
+__all__ = ["StudyResult", "MANIFEST", "PARTS", "identical_tables", "read_results", "read_manifest", "summarize", "Summary", "column_arrays", "DEFAULT_PERCENTILES"]
 
 #: manifest file name in the study directory
 MANIFEST = "study.json"
@@ -84,6 +84,32 @@ def read_results(directory, columns=None):
                   for c, t in man.get("columns", {}).items() if columns is None or c in columns]
         return pa.schema(fields).empty_table()
     return pa.concat_tables(tables)
+
+
+def identical_tables(a, b):
+    """Whether two results tables have the same schema and the same bits in every column.
+
+    Floats are compared as their bit patterns, so NaN equals NaN (``pyarrow.Table.equals`` calls
+    NaN unequal) and ``0.0`` differs from ``-0.0``.
+
+    Parameters
+    ----------
+    a, b : pyarrow.Table
+
+    Returns
+    -------
+    bool
+    """
+    if not a.schema.equals(b.schema) or a.num_rows != b.num_rows:
+        return False
+    for name in a.column_names:
+        x, y = a.column(name).to_numpy(zero_copy_only=False), b.column(name).to_numpy(zero_copy_only=False)
+        if x.dtype.kind == "f":
+            if not np.array_equal(x.view(np.int64), y.view(np.int64)):
+                return False
+        elif list(x) != list(y):
+            return False
+    return True
 
 
 def column_arrays(table, columns):
