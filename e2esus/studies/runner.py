@@ -34,6 +34,7 @@ import pyarrow.parquet as pq
 from threadpoolctl import threadpool_limits
 
 from ..errors import StudyError
+from ..response import atomic_write
 from .quantities import SampleFailure, make_quantities
 from .results import MANIFEST, PARTS, StudyResult
 from .spec import StudySpec
@@ -137,22 +138,9 @@ def _part_path(directory, b):
     return Path(directory) / PARTS / f"part-{b:06d}.parquet"
 
 
-def _write_atomic_bytes(path, writer):
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
-
-
 def _write_manifest(directory, manifest):
     text = json.dumps(manifest, indent=2, sort_keys=False)
-    _write_atomic_bytes(Path(directory) / MANIFEST, lambda p: p.write_text(text + "\n"))
+    atomic_write(Path(directory) / MANIFEST, lambda fh: fh.write(text + "\n"))
 
 
 def _done_batches(directory, spec):
@@ -190,9 +178,6 @@ def _prepare_directory(directory, fingerprint, overwrite):
                                  "use another --out, or --overwrite to discard it")
             for p in (directory / PARTS).glob("part-*.parquet"):
                 p.unlink()
-    elif directory.is_dir() and any(directory.iterdir()) and not (directory / PARTS).is_dir():
-        # a directory of other files is fine (the study adds study.json and samples/)
-        pass
     (directory / PARTS).mkdir(parents=True, exist_ok=True)
     return directory
 
@@ -308,7 +293,7 @@ def run_study(model, spec, out, *, workers=None, scheduler=None, client=None, re
 
 def _write_part(directory, b, table):
     path = _part_path(directory, b)
-    _write_atomic_bytes(path, lambda p: pq.write_table(table, p, compression="zstd"))
+    atomic_write(path, lambda fh: pq.write_table(table, fh, compression="zstd"), mode="wb")
 
 
 def _worker_version():
@@ -366,10 +351,15 @@ def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_fli
         pending = iter(todo)
         busy = 0.0
         futures = as_completed()
-        for b in pending:
-            futures.add(client.submit(_run_batch, shipped, b, pure=False, retries=1, key=f"e2esus-batch-{b}-{id(task)}"))
-            if futures.count() >= limit:
-                break
+
+        def submit_next():
+            b = next(pending, None)
+            if b is not None:
+                futures.add(client.submit(_run_batch, shipped, b, pure=False, retries=1,
+                                          key=f"e2esus-batch-{b}-{id(task)}"))
+
+        for _ in range(min(limit, len(todo))):
+            submit_next()
         failed = info.setdefault("failed_batches", [])
         for fut in futures:
             try:
@@ -378,19 +368,11 @@ def _run_dask(task, todo, directory, workers, scheduler, client, advance, in_fli
                 failed.append({"task": str(fut.key), "error": f"{type(exc).__name__}: {exc}"[:500]})
                 table = None
             fut.release()
-            if table is None:
-                nxt = next(pending, None)
-                if nxt is not None:
-                    futures.add(client.submit(_run_batch, shipped, nxt, pure=False, retries=1,
-                                              key=f"e2esus-batch-{nxt}-{id(task)}"))
-                continue
-            busy += dt
-            _write_part(directory, b, table)
-            advance(table.num_rows)
-            nxt = next(pending, None)
-            if nxt is not None:
-                futures.add(client.submit(_run_batch, shipped, nxt, pure=False, retries=1,
-                                          key=f"e2esus-batch-{nxt}-{id(task)}"))
+            if table is not None:
+                busy += dt
+                _write_part(directory, b, table)
+                advance(table.num_rows)
+            submit_next()
         return busy
     finally:
         if own is not None:
