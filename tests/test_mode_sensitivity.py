@@ -248,13 +248,14 @@ def test_degenerate_pair_moving_as_one():
     names = ["m1", "l1"]
     m3 = e2esus.load_model("double_pendulum_3d", params=base)
     pairs = m3.modes(0.1, 3, shapes=False)
-    assert len(pairs) == 4
+    # each degenerate pair is one line of multiplicity 2 (merged on its error estimate, not on the last bits)
+    assert [m.multiplicity for m in pairs] == [2, 2]
     s3 = mode_sensitivities(m3, pairs, names)
     m1 = e2esus.load_model("double_pendulum", params=base)
     s1 = mode_sensitivities(m1, m1.modes(0.1, 3, shapes=False), names)
     for k, m in enumerate(s3):
         assert m.degeneracy == 2 and m.reason == "" and not m.branches
-        ref = s1[k // 2]
+        ref = s1[k]
         for n in names:
             assert m.df_dp[n] == pytest.approx(ref.df_dp[n], rel=1e-8)
 

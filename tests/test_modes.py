@@ -156,3 +156,38 @@ def test_cli_modes(capsys):
     assert "violin 1 of wire1" in out and "Q" in out
     assert main(["modes", PEND, "--fmin", "10", "--fmax", "1"]) == 2
     assert "fmin" in capsys.readouterr().err
+
+
+# -- degenerate modes: decided from the roots' error estimates, not from the last bits -----------------------
+@pytest.mark.parametrize("ulps", [0, 1, -2, 3, -5, 8])
+def test_degenerate_pairs_survive_ulp_perturbations(ulps):
+    """The symmetric 3-D double pendulum has two x/y pairs below 3 Hz (the 1-D model's two modes, each
+    twice); a few ulps on every parameter change the bisection's last bits but not the table."""
+    base = e2esus.load_model("double_pendulum_3d", params={"gamma_over_rho": 0.0})
+    params = {}
+    for j, (k, v) in enumerate(sorted(base.parameter_values.items())):
+        x = np.float64(v)
+        for _ in range(abs(ulps) + j % 3 if ulps and v != 0 else 0):   # a different number of ulps on each
+            x = np.nextafter(x, np.inf if ulps > 0 else -np.inf)
+        params[k] = float(x)
+    table = base.modes(0.1, 3, params=params, shapes=False)
+    assert [m.multiplicity for m in table] == [2, 2]
+    one_d = e2esus.load_model("double_pendulum", params={"gamma_over_rho": 0.0}).modes(0.1, 3, shapes=False)
+    for m, r in zip(table, one_d):
+        assert m.frequency == pytest.approx(r.frequency, rel=1e-9)
+    # the point-mass double pendulum (massless wires: the wires' 0.08 kg against 142 and 898 kg)
+    m1, m2, g = 142.0, 898.0, 9.81
+    K = g * np.array([[(m1 + m2) + m2, -m2], [-m2, m2]])
+    lam = np.linalg.eigvals(np.linalg.solve(np.diag([m1, m2]), K))
+    assert [m.frequency for m in table] == pytest.approx(np.sort(np.sqrt(lam.real)) / (2 * math.pi), rel=2e-3)
+
+
+def test_double_pendulum_3d_damped_table_as_shipped():
+    """The shipped (damped) 3-D double pendulum: every degenerate pair followed into the damped plane once."""
+    table = e2esus.load_model("double_pendulum_3d").modes(0.1, 50)
+    one_d = e2esus.load_model("double_pendulum").modes(0.1, 50, shapes=False)
+    pend = [m for m in table if m.multiplicity == 2]
+    assert len(pend) == 2
+    for m, r in zip(pend, one_d):
+        assert m.frequency == pytest.approx(r.frequency, rel=1e-9)
+        assert m.q == pytest.approx(r.q, rel=1e-6)

@@ -625,7 +625,66 @@ def _undamped(prob, w_lo, w_hi, n_grid):
     for i in twice:
         found[i] = (widened[i], 1)
     found.sort()
-    return found
+    return _merge_degenerate(prob, found)
+
+
+#: two roots closer than this many times their estimated rounding errors are one degenerate mode
+MERGE_FACTOR = 100.0
+#: ... and never if farther apart than this (relative): the finder's stated resolution
+MERGE_MAX = 1e-9
+
+
+def _root_error(prob, w, mult):
+    """Estimated rounding error (rad/s) of a root ``w`` of the count's eigenvalue(s).
+
+    ``eigvalsh`` returns the eigenvalues of ``K`` to ``eps ||K||_2``; a root
+    moves by that over the eigenvalue's slope ``|d lambda / d omega|``.  The
+    ``mult`` eigenvalues nearest zero at ``w`` are the crossing ones; the
+    largest of their errors is returned.
+    """
+    h = 1e-6
+    with np.errstate(all="ignore"):
+        lam = np.linalg.eigvalsh(prob.K([w * (1 - h), w, w * (1 + h)]))
+    if not np.all(np.isfinite(lam)):
+        return MERGE_MAX * w
+    idx = np.argsort(np.abs(lam[1]))[:max(1, mult)]
+    slope = np.abs(lam[2, idx] - lam[0, idx]) / (2 * h * w)
+    norm = float(np.max(np.abs(lam[1])))
+    with np.errstate(divide="ignore"):
+        return float(np.max(np.finfo(float).eps * norm / slope))
+
+
+def _merge_degenerate(prob, found):
+    """Roots closer than their rounding errors merged into one mode of the summed multiplicity.
+
+    Exactly degenerate modes (the x and y pendulum modes of a symmetric
+    chain) come out of the bisection as one root of multiplicity 2 or as two
+    roots a few rounding errors apart, depending on the last bits of the
+    eigenvalues.  The decision is taken here from each root's error estimate
+    (:func:`_root_error`): roots within ``MERGE_FACTOR`` times the sum of
+    their errors, and within ``MERGE_MAX`` relative, are one mode (at their
+    mean).  A physical splitting is far larger than the rounding, a rounding
+    splitting far smaller than the threshold, so the table is the same on
+    every machine.  Modes exactly at a pole of T's entries are kept apart.
+    """
+    at_pole = getattr(prob, "pole_modes", {})
+    out, errs = [], []
+    for w, m in found:
+        if w in at_pole:
+            out.append((w, m))
+            errs.append(None)
+            continue
+        e = _root_error(prob, w, m)
+        if out and errs[-1] is not None:
+            w0, m0 = out[-1]
+            if w - w0 <= min(MERGE_FACTOR * (e + errs[-1]), MERGE_MAX * w):
+                w_new = (w0 * m0 + w * m) / (m0 + m)
+                out[-1] = (w_new, m0 + m)
+                errs[-1] = max(e, errs[-1])
+                continue
+        out.append((w, m))
+        errs.append(e)
+    return out
 
 
 def _polish(prob, a, b, root, lo=None, hi=None, reach=0.02):
