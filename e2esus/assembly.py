@@ -230,6 +230,50 @@ def check_ports(elements, joints, source="<model>"):
                 raise ModelError(source, f"elements.{el.name}.{p}", "port is not connected to anything")
 
 
+def _carry(elements, joints, stamps, port_rows, row_of, served, by_name, s, source):
+    """Give every carrier the compliant joints clamped to it (:meth:`~e2esus.elements.base.Element.carry`).
+
+    A compliant joint's carrier is the element its served ports are joined
+    to (a blade's body, or the structure point it hangs from).  The
+    carrier's stamp then covers the served ports' rows as well
+    (:attr:`~e2esus.elements.base.Stamp.served`): the rotation of the body
+    turns the compliance's axis (``docs/blade.md``).  Stamps and rows are
+    replaced in ``stamps`` and ``port_rows``.
+    """
+    from .elements.base import CarriedCompliance
+
+    partners = {}
+    for j in joints:
+        partners.setdefault(j.a, []).append(j.b)
+        partners.setdefault(j.b, []).append(j.a)
+    carried = {}
+    for el in elements:
+        if el.name not in served:
+            continue
+        jc = stamps[el.name].joint_compliance
+        Gc = jc.Gc
+        if Gc is None or jc.V is None or Gc.is_zero_matrix:
+            continue
+        own = set(jc.ports)
+        carriers = {q[0] for port in jc.ports for q in partners.get(port, ()) if q not in own}
+        if len(carriers) != 1:
+            raise ModelError(source, f"elements.{el.name}",
+                             f"its served ports are joined to {', '.join(sorted(carriers)) or 'nothing'}: a compliant "
+                             "joint is clamped to one body")
+        carrier = carriers.pop()
+        carried.setdefault(carrier, []).append(CarriedCompliance(el.name, tuple(jc.ports), jc.V, jc.K, Gc))
+    for name, items in carried.items():
+        el = by_name[name]
+        st = el.carry(s, stamps[name], items)
+        if st is stamps[name]:
+            continue
+        rows = port_rows[name] + [row_of[(e, p, d)] for e, p in st.served for d in by_name[e].dofs]
+        if st.Y.shape != (len(rows), len(rows)) or st.B.shape[0] != len(rows):
+            raise ModelError(source, f"elements.{name}", f"stamp carrying {', '.join(c.element for c in items)} has "
+                             f"shape {st.Y.shape}, expected {(len(rows),) * 2}")
+        stamps[name], port_rows[name] = st, rows
+
+
 def _add(d, key, value):
     if value == 0:
         return
@@ -476,6 +520,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             raise ModelError(source, f"elements.{el.name}",
                              f"joint compliance has shape {jc.C.shape}, expected {(len(srows),) * 2}")
         served[el.name] = srows
+    _carry(elements, joints, stamps, port_rows, row_of, served, by_name, s, source)
 
     # -- outputs -----------------------------------------------------------
     available = {}

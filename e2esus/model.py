@@ -288,7 +288,10 @@ class Model:
             combo = {}
             for ch, (pos, e) in points.items():
                 e = sp.Matrix(e)
-                w = axes[k].dot(e) if k < 3 else e.dot(axes[k - 3].cross(sp.Matrix(pos) - p0))
+                if pos is None:     # a frame's rotation about e (rad): turned by the structure's rotation alone
+                    w = 0 if k < 3 else axes[k - 3].dot(e)
+                else:
+                    w = axes[k].dot(e) if k < 3 else e.dot(axes[k - 3].cross(sp.Matrix(pos) - p0))
                 w = sp.nsimplify(w) if not sp.sympify(w).free_symbols else w
                 if w != 0:
                     combo[ch] = w

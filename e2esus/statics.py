@@ -401,6 +401,15 @@ class AuxParameters:
                 own = dict(loads.get(el.name, {}))
                 own.update(served_loads(el))
                 by_name[el.name] = by_name[el.name].with_statics(own, declarer(el.name))
+        # the bodies that compliant joints (blades) are clamped to: the element each served port is joined to
+        carried = {}
+        for el in self.elements:
+            for port in el.served_ports():
+                body = body_of.get(node_of.get(port))
+                if body is not None and body[0] != el.name:
+                    carried.setdefault(body[0], []).append(port)
+        for name, ports in carried.items():
+            by_name[name] = by_name[name].with_carried(tuple(ports))
         self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
         if declared:

@@ -1,727 +1,815 @@
-r"""Independent lumped reference model of a quadruple pendulum (24 DOF).
+r"""
+Independent reference model: 3-D quadruple pendulum with cantilever blade springs.
 
-This module is deliberately self-contained (numpy only, sympy/mpmath only for
-the optional cross-checks).  It does not use any code of the package under
-test.
+This module is written from the physics alone (it does not import or mirror the
+package under test).  It builds the *literal* potential energy of the chain with
+exact finite rotations, derives its exact Hessian at the loaded equilibrium
+analytically, condenses the massless blade-tip coordinates statically and
+provides eigenfrequencies and ground-to-body transfer functions.
 
-Model
------
-Frame (GRF): x along the beam, y transverse, z DOWN; gravity ``+g e_z`` with
-``g = 9.81 m/s^2``.  Four rigid bodies (top, uim, pum, tm) hang in a chain.
-Their principal axes coincide with the GRF axes at equilibrium.
+Frame and coordinates
+---------------------
+GRF: x along the beam, y transverse, z DOWN (gravity :math:`+g\,\hat e_z`).
+Angles roll/pitch/yaw are right-handed about the GRF x/y/z axes.  A body (or
+the structure) with angles :math:`\theta=(\alpha,\beta,\gamma)` has the exact
+rotation matrix
 
-Coordinates (24): for every body the CM displacement ``x, y, z`` [m] and the
-small rotation angles ``roll, pitch, yaw`` [rad] about the GRF x, y, z axes
-through its CM.  A body-fixed point with offset ``p`` (from the CM, in the
-equilibrium orientation) is at
+.. math::  R(\theta) = R_z(\gamma)\,R_y(\beta)\,R_x(\alpha).
 
-.. math::  r(q) = c_0 + u + R(\phi, \theta, \psi)\, p,
-           \qquad R = R_z(\psi) R_y(\theta) R_x(\phi),
+(Any parameterisation with the same Jacobian at :math:`\theta=0` gives the same
+Hessian at equilibrium because the gradient with respect to the body
+coordinates vanishes there; the structure--body block is also invariant since
+it only involves first derivatives of the structure rotation.)
 
-with exact finite rotations (linearisation ``R p ~ p + omega x p``).
+Generalised coordinates, 36 in total (``Q``):
 
-Auxiliary coordinates: one vertical tip deflection ``delta`` [m] per blade
-(6 blades: 2 each at the structure, the top and the uim), and the
-displacements of the two structure points (6 ground coordinates, ordered
-``[p_plus_y.x, .y, .z, p_minus_y.x, .y, .z]``).
+* ``Q[0:24]``   bodies top, uim, pum, tm, each ``(x, y, z, roll, pitch, yaw)``
+  (m, rad), displacements of the CM from equilibrium;
+* ``Q[24:30]``  blade tip deflections ``delta`` (m) of blade1_+y, blade1_-y,
+  blade2_+y, blade2_-y, blade3_+y, blade3_-y, from their loaded equilibrium;
+* ``Q[30:36]``  structure ``(tx, ty, tz, ax, ay, az)``: a structure point
+  :math:`p` goes to :math:`R(a)\,p + t`.
 
-Potential energy
+Kinematics of a wire end
+------------------------
+A wire end with body-frame point :math:`p` (point at loaded equilibrium,
+measured from the carrier's CM, or from the GRF origin for the structure) on
+carrier :math:`C` (centre :math:`c_C`, displacement :math:`u_C`, angles
+:math:`\theta_C`) is at
+
+.. math::  r = c_C + u_C + R(\theta_C)\,p                   \quad\text{(no blade)}
+
+.. math::  r = c_C + u_C + R(\theta_C)\,(p + \delta\,e)      \quad\text{(blade, ``blade_frame="body"``)}
+
+.. math::  r = c_C + u_C + R(\theta_C)\,p + \delta\,\hat e_z  \quad\text{(blade, ``blade_frame="ground"``)}
+
+with :math:`e = \hat e_z = (0,0,1)` the blade's compliant axis, fixed in the
+carrier in the "body" variant (it turns with the carrier; blade1 with the
+structure) and fixed in the GRF in the simplified "ground" variant.
+
+Derivatives at :math:`Q=0` (:math:`R=I`, :math:`\delta=0`):
 
 .. math::
-   V = \sum_b -m_b g z_b
-       + \sum_w \tfrac12 k_w (|d_w| - l_{0,w})^2
-       + \sum_j \tfrac12 k_j (\delta_j - \delta_{0,j})^2 ,
+   \partial r/\partial u = I,\qquad
+   \partial r/\partial\theta_i = \hat e_i\times p,\qquad
+   \partial r/\partial\delta = e,
 
-* wires: ``d_w = r_lower - r_upper``, axial stiffness
-  ``k_w = E pi a^2 / l`` (``a`` wire radius, ``l`` equilibrium length) and
-  rest length ``l_0 = l - t/k_w`` with the static tension ``t``;
-* a wire whose upper end sits on a blade has its upper end at
-  ``r_upper = (body or structure point) + delta_j e_z`` (the tip moves with
-  the body horizontally and along the GRF vertical by ``delta_j``);
-* blade stiffness ``k_j = 0.5 (2 pi f_c)^2 m`` per blade, rest deflection
-  ``delta_0 = -(sum of vertical wire-force components on the tip)/k_j`` so
-  that ``delta = 0`` is the loaded equilibrium (z down: the unloaded tip is
-  above, ``delta_0 < 0``).
+.. math::
+   \partial^2 r/\partial\theta_i\partial\theta_j = [\hat e_j]_\times[\hat e_i]_\times\,p
+   \quad (i\le j,\ \text{order } R_zR_yR_x),
 
-Statics: by symmetry all wires of a stage carry the same tension.  The
-vertical component of each wire of a stage carries ``g * (mass below)/n``,
-so ``t = g M_below / n * l / h`` with ``h`` the vertical extent of the wire.
-The code checks that the gradient of ``V`` (= minus the net generalised
-force on each body, blade and including the torques) vanishes.
+.. math::
+   \partial^2 r/\partial\theta_i\,\partial\delta =
+   \partial R/\partial\theta_i\big|_0\, e = \hat e_i\times e
+   \quad\text{("body")},\qquad = 0 \quad\text{("ground")}.
 
-Stiffness (exact Hessian at equilibrium)
-----------------------------------------
-With ``f(d) = 1/2 k (|d| - l_0)^2``,  ``grad f = t n`` and
-``Hess f = k n n^T + (t/l) (1 - n n^T)`` at equilibrium (``n = d/l``).  The
-chain rule gives, for every wire,
+All other second derivatives vanish.
 
-.. math::  H_w = J_d^T\, \mathrm{Hess} f\, J_d + \sum_k t n_k\,
-           \partial^2 d_k/\partial X\partial X ,
+Potential
+---------
+.. math::
+   V(Q) = -\sum_B m_B g\,(c_{Bz}+u_{Bz})
+          + \sum_w \tfrac12 k_w (|w| - l_{0w})^2
+          + \sum_b \tfrac12 k_b (\delta_b - \delta_{0b})^2,
 
-where ``J_d`` is the Jacobian of ``d`` (columns ``e_i`` for translations,
-``e_i x p`` for rotations, ``e_z`` for blade deflections, ``e_i`` for
-ground displacements) and the only non-zero second derivatives are those of
-``R p`` w.r.t. the angles.  From
-``R = (1 + psi Lz + psi^2 Lz^2/2)(1 + theta Ly + ...)(1 + phi Lx + ...)``
-(``L_i p = e_i x p``):
+with :math:`w = r_\text{lower} - r_\text{upper}`, :math:`k_w = E\pi r^2/l`,
+:math:`l_{0w} = l_w - t_w/k_w`, static tension
+:math:`t_k = g M_\text{below}/n_k \cdot l_k/\text{drop}_k`, and
+:math:`\delta_{0b} = -\sum_{w\in b} t_w n_{wz}/k_b` (minus the static vertical
+load over :math:`k_b`), so that :math:`\nabla V(0)` vanishes in all body and
+blade coordinates (checked numerically in :func:`selfcheck`).
 
-.. math::  \partial^2 (Rp)/\partial a_i^2 = L_i^2 p, \qquad
-           \partial^2 (Rp)/\partial a_i \partial a_j = L_j L_i p \quad (i<j)
+Hessian
+-------
+For one wire with unit vector :math:`n = w/L`, tension :math:`t = k(L-l_0)`
+and :math:`G = \partial w/\partial Q` (3 x 36),
 
-(angle order roll, pitch, yaw).  Gravity is linear in the coordinates and
-the blade energies are quadratic in ``delta``.  Because the gradient
-vanishes at equilibrium the resulting Hessian is independent of the choice
-of the angle parametrisation.  The test file cross-checks this analytic
-Hessian against a symbolic (sympy) Hessian of the literal ``V`` with exact
-rotations.
+.. math::
+   \partial^2 V_w = k\,G^T n n^T G + \frac{t}{L}\,G^T (I - n n^T)\,G
+                    + t\, n\cdot\partial^2 w ,
 
-The massless blade deflections are condensed statically (Schur complement),
+the three terms being the axial (elastic) stiffness, the transverse
+"string" stiffness of the pre-tensioned wire, and the curvature terms of the
+kinematics.  Gravity is linear in :math:`Q` and contributes nothing; each
+blade adds :math:`k_b` on its diagonal.
 
-.. math::  \tilde K = K_{aa} - K_{a\delta} K_{\delta\delta}^{-1} K_{\delta a},
+Blade/rotation cross term.  For a wire whose upper end sits on blade
+:math:`b` carried by :math:`C`, :math:`\partial^2 w/\partial\theta_{Ci}\partial\delta_b
+= -\hat e_i\times e`, hence
 
-``a`` = (24 body coordinates, 6 ground coordinates).  The returned ``K`` is
-the 24x24 body block and ``K_qg`` the 24x6 body/ground block.  The mass
-matrix is ``diag(m, m, m, Ixx, Iyy, Izz)`` per body.
+.. math::
+   \frac{\partial^2 V}{\partial\theta_{Ci}\,\partial\delta_b} \ni
+   -t\,n\cdot(\hat e_i\times e) = -t\,\hat e_i\cdot(e\times n).
 
-Equation of motion (undamped): ``(K - w^2 M) q = -K_qg u_g + Q``.
+With :math:`e=\hat e_z` and :math:`n=(0,n_y,n_z)` (wires inclined only in
+y-z), :math:`e\times n = -n_y\hat e_x`, so the only non-zero entry is the
+roll one, :math:`+t\,n_y` per wire: when the carrier rolls by
+:math:`\alpha` the compliant axis tilts by :math:`\alpha` about x and the
+static *transverse* component :math:`t n_y` of the wire pull acquires a
+component :math:`\alpha\,t n_y` along the blade axis (a generalised force on
+:math:`\delta` linear in :math:`\alpha`).  The +y and -y blades get opposite
+signs, so the term couples the carrier's roll with the antisymmetric blade
+motion :math:`\delta_+ - \delta_-`.  It vanishes when the static wire force is
+along :math:`e` (vertical wires) and its effect after condensation is
+:math:`O(1/k_b)` (rigid blades).  For blade1 the carrier is the structure, so
+the term appears in the structure-roll coupling ``Kqg[:, 3]``.
 
-Ground drives are defined per unit (1 m or 1 rad); a rotation ``omega``
-of the structure about the GRF origin moves a structure point ``p`` by
-``omega x p``.  Because both structure points lie on the y axis
-(``p = (0, +-0.25, 0)``), ``ground_pitch`` moves neither point and its
-transfer functions are identically zero in this model.
+Condensation
+------------
+Partition :math:`H` into bodies q (24), blades d (6), structure s (6):
+
+.. math::
+   K = H_{qq} - H_{qd}H_{dd}^{-1}H_{dq},\qquad
+   K_{qg} = H_{qs} - H_{qd}H_{dd}^{-1}H_{ds},
+
+:math:`M = \mathrm{diag}(m,m,m,I_{xx},I_{yy},I_{zz})` per body; modes from
+:math:`K v = \omega^2 M v`, transfer from
+:math:`(K-\omega^2 M)\,q = -K_{qg}\,g`.
+
+Run ``python quad3d_blade_ref.py`` to execute :func:`selfcheck` and print the
+frequencies and transfer functions.
 """
 
-from __future__ import annotations
-
-import math
-from dataclasses import dataclass, field
-
 import numpy as np
+import scipy.linalg as sla
 
-BODY_NAMES = ("top", "uim", "pum", "tm")
-DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
-COORD_NAMES = [f"{b}.{d}" for b in BODY_NAMES for d in DOF_NAMES]
-GROUND_NAMES = ["p_plus_y.x", "p_plus_y.y", "p_plus_y.z",
-                "p_minus_y.x", "p_minus_y.y", "p_minus_y.z"]
+__all__ = ["params", "QuadRef", "selfcheck", "BODIES", "DOFS", "DRIVES",
+           "COORD_NAMES", "BLADES"]
 
-_NG = 6           # ground coordinates (2 structure points x 3)
+BODIES = ("top", "uim", "pum", "tm")
+DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+COORD_NAMES = tuple(f"{b}.{d}" for b in BODIES for d in DOFS)
+BLADES = ("blade1_+y", "blade1_-y", "blade2_+y", "blade2_-y",
+          "blade3_+y", "blade3_-y")
+DRIVES = ("ground_x", "ground_y", "ground_z",
+          "ground_roll", "ground_pitch", "ground_yaw")
 
-# Skew generators: L[i] @ p == e_i x p
-_L = np.array([
-    [[0, 0, 0], [0, 0, -1], [0, 1, 0]],
-    [[0, 0, 1], [0, 0, 0], [-1, 0, 0]],
-    [[0, -1, 0], [1, 0, 0], [0, 0, 0]],
-], dtype=float)
-_EZ = np.array([0.0, 0.0, 1.0])
+_NQ, _ND, _NS = 24, 6, 6
+_N = _NQ + _ND + _NS
+_IB = _NQ           # first blade index in Q
+_IS = _NQ + _ND     # first structure index in Q
+_STRUCT = -1        # carrier id of the structure
 
 
-# ---------------------------------------------------------------------------
+# ----------------------------------------------------------------------------
 # parameters
-# ---------------------------------------------------------------------------
-def _cylinder_inertia(m, r, t):
-    """Principal inertias [kg m^2] of a solid cylinder with its axis along x.
-
-    Parameters
-    ----------
-    m : float   mass [kg]
-    r : float   radius [m]
-    t : float   thickness (length along x) [m]
-    """
-    return (0.5 * m * r ** 2,
-            m * (r ** 2 / 4.0 + t ** 2 / 12.0),
-            m * (r ** 2 / 4.0 + t ** 2 / 12.0))
-
-
-def quad_parameters():
-    """Default parameters of the quadruple pendulum.
+# ----------------------------------------------------------------------------
+def params():
+    """Default parameters (SI units), as a flat dict.
 
     Returns
     -------
     dict
-        ``g`` [m/s^2]; ``bodies``: list (top to bottom) of dicts with
-        ``name``, ``mass`` [kg], ``inertia`` (Ixx, Iyy, Izz) [kg m^2];
-        ``stages``: list (top to bottom) of dicts describing each wire stage:
+        Keys and units:
 
-        ``length`` [m] equilibrium wire length, ``radius`` [m], ``E`` [Pa],
-        ``upper_x``, ``upper_y`` [m] magnitudes of the upper attachment
-        offsets (all sign combinations; an offset 0 gives one value),
-        ``upper_dz`` [m] GRF-z offset of the upper ends relative to the CM of
-        the upper body (for the first stage: absolute z of the structure
-        points), ``lower_x``, ``lower_y``, ``lower_dz`` likewise for the lower
-        body (negative = above the CM, since z is down),
-        ``blade_fc`` [Hz] or None, ``blade_mass`` [kg] (mass used in
-        ``k = 0.5 (2 pi f_c)^2 m``).  One blade per y side carries all wires
-        of that side.
+        * ``m_top, m_uim, m_pum, m_tm`` : masses (kg)
+        * ``Ixx_<b>, Iyy_<b>, Izz_<b>`` : principal inertias (kg m^2) for
+          ``<b>`` in top, uim, pum, tm.  pum/tm values are the solid
+          cylinder (axis x) values from ``R_<b>``, ``L_<b>``; if a caller
+          overrides the mass or cylinder size of pum/tm but none of its
+          inertias, :class:`QuadRef` recomputes them.
+        * ``R_pum, L_pum, R_tm, L_tm`` : cylinder radius and thickness (m)
+        * ``l1..l4`` : loaded wire lengths (m)
+        * ``r1..r4`` : wire radii (m); ``E1..E4`` : Young's moduli (Pa)
+        * ``y1u, y1l, ..., y4u, y4l`` : half separations in y of upper/lower
+          wire ends (m)
+        * ``x2, x3, x4`` : half separations in x (m) (stage 1 has x = 0)
+        * ``d`` : vertical offset of wire ends from the CMs (m)
+        * ``g`` : gravitational acceleration (m/s^2)
+        * ``f_blade1..3`` : blade characteristic frequencies (Hz), stiffness
+          ``k_b = 0.5 (2 pi f)^2 m`` with m = m_top, m_uim, m_pum.
     """
-    m_top, m_uim, m_pum, m_tm = 22.11, 22.011, 39.6, 39.6
-    cyl = _cylinder_inertia(39.6, 0.17, 0.20)
-    bodies = [
-        dict(name="top", mass=m_top, inertia=(0.4558, 0.0712, 0.4547)),
-        dict(name="uim", mass=m_uim, inertia=(0.5174, 0.0598, 0.5205)),
-        dict(name="pum", mass=m_pum, inertia=cyl),
-        dict(name="tm", mass=m_tm, inertia=cyl),
-    ]
-    stages = [
-        dict(name="structure-top", length=0.445, radius=540e-6, E=2.2e11,
-             upper_x=0.0, upper_y=0.25, upper_dz=0.0,
-             lower_x=0.0, lower_y=0.09, lower_dz=-0.001,
-             blade_fc=2.33, blade_mass=m_top),
-        dict(name="top-uim", length=0.3085, radius=350e-6, E=2.2e11,
-             upper_x=0.003, upper_y=0.20, upper_dz=0.001,
-             lower_x=0.003, lower_y=0.06, lower_dz=-0.001,
-             blade_fc=2.48, blade_mass=m_uim),
-        dict(name="uim-pum", length=0.341, radius=310e-6, E=2.2e11,
-             upper_x=0.003, upper_y=0.14, upper_dz=0.001,
-             lower_x=0.003, lower_y=0.1762, lower_dz=-0.001,
-             blade_fc=1.78, blade_mass=m_pum),
-        dict(name="pum-tm", length=0.60, radius=200e-6, E=7e10,
-             upper_x=0.015, upper_y=0.1712, upper_dz=0.001,
-             lower_x=0.015, lower_y=0.1712, lower_dz=-0.001,
-             blade_fc=None, blade_mass=None),
-    ]
-    return dict(g=9.81, bodies=bodies, stages=stages)
+    m_pum = m_tm = 39.6
+    R, L = 0.17, 0.20
+    p = dict(
+        m_top=22.11, m_uim=22.011, m_pum=m_pum, m_tm=m_tm,
+        Ixx_top=0.4558, Iyy_top=0.0712, Izz_top=0.4547,
+        Ixx_uim=0.5174, Iyy_uim=0.0598, Izz_uim=0.5205,
+        R_pum=R, L_pum=L, R_tm=R, L_tm=L,
+        l1=0.445, l2=0.3085, l3=0.341, l4=0.60,
+        r1=540e-6, r2=350e-6, r3=310e-6, r4=200e-6,
+        E1=2.2e11, E2=2.2e11, E3=2.2e11, E4=7.0e10,
+        y1u=0.25, y1l=0.09, y2u=0.20, y2l=0.06,
+        y3u=0.14, y3l=0.1762, y4u=0.1712, y4l=0.1712,
+        x2=0.003, x3=0.003, x4=0.015,
+        d=0.001, g=9.81,
+        f_blade1=2.33, f_blade2=2.48, f_blade3=1.78,
+    )
+    for b in ("pum", "tm"):
+        p.update(_cyl_inertia(p[f"m_{b}"], p[f"R_{b}"], p[f"L_{b}"], b))
+    return p
 
 
-# ---------------------------------------------------------------------------
-# geometry / statics
-# ---------------------------------------------------------------------------
-@dataclass
-class Wire:
-    """One massless wire (equilibrium data).
-
-    ``upper_body`` is a body index or -1 (structure); ``upper_point`` is the
-    offset from the upper body CM [m] (for the structure: absolute position
-    of the structure point); ``ground`` the structure-point index (0: +y,
-    1: -y) or None; ``blade`` the blade index or None.
-    """
-    stage: int
-    upper_body: int
-    upper_point: np.ndarray
-    lower_body: int
-    lower_point: np.ndarray
-    k_ax: float
-    length: float
-    tension: float
-    blade: int | None
-    ground: int | None
-
-    @property
-    def rest_length(self):
-        return self.length - self.tension / self.k_ax
+def _cyl_inertia(m, R, L, b):
+    """Solid cylinder with axis along x: (Ixx, Iyy, Izz) in kg m^2."""
+    return {f"Ixx_{b}": m * R**2 / 2.0,
+            f"Iyy_{b}": m * (3 * R**2 + L**2) / 12.0,
+            f"Izz_{b}": m * (3 * R**2 + L**2) / 12.0}
 
 
-@dataclass
-class Blade:
-    """Massless blade: vertical stiffness ``k`` [N/m], rest deflection
-    ``delta0`` [m] and the indices of the wires hanging from its tip."""
-    stage: int
-    k: float
-    delta0: float = 0.0
-    wires: list = field(default_factory=list)
+def _resolve(overrides):
+    p = params()
+    ov = dict(overrides or {})
+    unknown = set(ov) - set(p)
+    if unknown:
+        raise KeyError(f"unknown parameter(s): {sorted(unknown)}")
+    p.update(ov)
+    for b in ("pum", "tm"):
+        geo = {f"m_{b}", f"R_{b}", f"L_{b}"} & set(ov)
+        inert = {f"Ixx_{b}", f"Iyy_{b}", f"Izz_{b}"} & set(ov)
+        if geo and not inert:
+            p.update(_cyl_inertia(p[f"m_{b}"], p[f"R_{b}"], p[f"L_{b}"], b))
+    return p
 
 
-@dataclass
-class QuadSystem:
-    """Linearised model.  ``M``, ``K`` 24x24 [kg, kg m^2; N/m, N m/rad ...],
-    ``K_qg`` 24x6 coupling to the ground coordinates ``ground_names``
-    (structure-point displacements [m]); ``K_full`` the (36x36) Hessian
-    before condensation over [24 q, n_blade delta, 6 ground]; ``grad`` the
-    gradient of V at equilibrium (should vanish on q and delta)."""
-    M: np.ndarray
-    K: np.ndarray
-    K_qg: np.ndarray
-    names: list
-    ground_names: list
-    K_full: np.ndarray
-    grad: np.ndarray
-    cm: np.ndarray
-    wires: list
-    blades: list
-    structure_points: np.ndarray
-    params: dict
-    g: float
-    masses: np.ndarray
-
-    @property
-    def nq(self):
-        """Number of body coordinates (24 for the quad)."""
-        return 6 * len(self.masses)
+# ----------------------------------------------------------------------------
+# rotations (exact, complex-safe for complex-step differentiation)
+# ----------------------------------------------------------------------------
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]],
+                     [v[2], 0.0, -v[0]],
+                     [-v[1], v[0], 0.0]])
 
 
-def _signs(a, b):
-    return (1.0, -1.0) if (a != 0.0 or b != 0.0) else (1.0,)
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]], dtype=np.result_type(a, float))
 
 
-def _build_geometry(params):
-    """CM positions, wires and blades of the equilibrium configuration."""
-    g = params["g"]
-    bodies = params["bodies"]
-    nbody = len(bodies)
-    masses = np.array([b["mass"] for b in bodies], float)
-    cm = np.zeros((nbody, 3))
-    wires, blades = [], []
-    struct_pts = []
-    z_upper_end = params["stages"][0]["upper_dz"]
-    for s, st in enumerate(params["stages"]):
-        upper = s - 1          # -1 = structure
-        lower = s
-        dx = st["lower_x"] - st["upper_x"]
-        dy = st["lower_y"] - st["upper_y"]
-        h = math.sqrt(st["length"] ** 2 - dx ** 2 - dy ** 2)
-        if upper >= 0:
-            z_upper_end = cm[upper, 2] + st["upper_dz"]
-        cm[lower, 2] = z_upper_end + h - st["lower_dz"]
-        sx_list = _signs(st["upper_x"], st["lower_x"])
-        sy_list = (1.0, -1.0)
-        n = len(sx_list) * len(sy_list)
-        load = g * masses[lower:].sum() / n       # vertical component
-        tension = load * st["length"] / h
-        k_ax = st["E"] * math.pi * st["radius"] ** 2 / st["length"]
-        blade_of_side = {}
-        if st["blade_fc"] is not None:
-            kb = 0.5 * (2 * math.pi * st["blade_fc"]) ** 2 * st["blade_mass"]
-            for sy in sy_list:
-                blade_of_side[sy] = len(blades)
-                blades.append(Blade(stage=s, k=kb))
-        for sy in sy_list:
-            for sx in sx_list:
-                up = np.array([sx * st["upper_x"], sy * st["upper_y"],
-                               st["upper_dz"]])
-                lo = np.array([sx * st["lower_x"], sy * st["lower_y"],
-                               st["lower_dz"]])
-                ground = None
-                if upper < 0:
-                    ground = 0 if sy > 0 else 1
-                    if len(struct_pts) <= ground:
-                        struct_pts.append(up.copy())
-                bl = blade_of_side.get(sy)
-                w = Wire(stage=s, upper_body=upper, upper_point=up,
-                         lower_body=lower, lower_point=lo, k_ax=k_ax,
-                         length=st["length"], tension=tension, blade=bl,
-                         ground=ground)
-                if bl is not None:
-                    blades[bl].wires.append(len(wires))
-                wires.append(w)
-    # blade rest deflections: loaded equilibrium at delta = 0
-    for bl in blades:
-        vert = 0.0
-        for iw in bl.wires:
-            w = wires[iw]
-            vert += w.tension * _wire_vector(w, cm)[2] / w.length
-        bl.delta0 = -vert / bl.k
-    return cm, wires, blades, np.array(struct_pts), masses
+def _ry(b):
+    c, s = np.cos(b), np.sin(b)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=np.result_type(b, float))
 
 
-def _end_position(w, cm, which):
-    if which == "upper":
-        if w.upper_body < 0:
-            return w.upper_point.copy()
-        return cm[w.upper_body] + w.upper_point
-    return cm[w.lower_body] + w.lower_point
+def _rz(g):
+    c, s = np.cos(g), np.sin(g)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=np.result_type(g, float))
 
 
-def _wire_vector(w, cm):
-    return _end_position(w, cm, "lower") - _end_position(w, cm, "upper")
+def _drx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[0, 0, 0], [0, -s, -c], [0, c, -s]], dtype=np.result_type(a, float))
 
 
-# ---------------------------------------------------------------------------
-# analytic gradient and Hessian
-# ---------------------------------------------------------------------------
-def _index_layout(nq, nblade):
-    iq = np.arange(nq)
-    idel = nq + np.arange(nblade)
-    ig = nq + nblade + np.arange(_NG)
-    return iq, idel, ig
+def _dry(b):
+    c, s = np.cos(b), np.sin(b)
+    return np.array([[-s, 0, c], [0, 0, 0], [-c, 0, -s]], dtype=np.result_type(b, float))
 
 
-def _end_jacobians(w, which, nvar, nq, nblade):
-    """Jacobian (3 x nvar) and second-derivative tensor (3 x nvar x nvar)
-    of a wire end position w.r.t. all variables at equilibrium."""
-    J = np.zeros((3, nvar))
-    D2 = np.zeros((3, nvar, nvar))
-    if which == "upper":
-        body, p = w.upper_body, w.upper_point
-    else:
-        body, p = w.lower_body, w.lower_point
-    if body >= 0:
-        i0 = 6 * body
-        J[:, i0:i0 + 3] = np.eye(3)
-        for i in range(3):
-            J[:, i0 + 3 + i] = _L[i] @ p
-        for i in range(3):
-            for j in range(3):
-                a, b = (i, j) if i <= j else (j, i)
-                S = _L[b] @ _L[a]            # i==j: L_i^2 ; i<j: L_j L_i
-                D2[:, i0 + 3 + i, i0 + 3 + j] = S @ p
-    else:
-        ig = nq + nblade + 3 * w.ground
-        J[:, ig:ig + 3] = np.eye(3)
-    if which == "upper" and w.blade is not None:
-        J[:, nq + w.blade] = _EZ
-    return J, D2
+def _drz(g):
+    c, s = np.cos(g), np.sin(g)
+    return np.array([[-s, -c, 0], [c, -s, 0], [0, 0, 0]], dtype=np.result_type(g, float))
 
 
-def _assemble(params):
-    cm, wires, blades, spts, masses = _build_geometry(params)
-    nblade = len(blades)
-    nq = 6 * len(masses)
-    nvar = nq + nblade + _NG
-    H = np.zeros((nvar, nvar))
-    grad = np.zeros(nvar)
-    g = params["g"]
-    for b in range(len(masses)):
-        grad[6 * b + 2] += -masses[b] * g
-    for w in wires:
-        d = _wire_vector(w, cm)
-        l = np.linalg.norm(d)
-        if abs(l - w.length) > 1e-12 * w.length:
-            raise RuntimeError("geometry inconsistent with wire length")
-        n = d / l
-        # t == k_ax (l - l0) by construction of l0; use the tension itself
-        # (avoids the cancellation in l - l0 for very stiff wires)
-        t = w.tension
-        gf = t * n
-        Hf = w.k_ax * np.outer(n, n) + (t / l) * (np.eye(3) - np.outer(n, n))
-        Ju, D2u = _end_jacobians(w, "upper", nvar, nq, nblade)
-        Jl, D2l = _end_jacobians(w, "lower", nvar, nq, nblade)
-        Jd = Jl - Ju
-        D2d = D2l - D2u
-        grad += Jd.T @ gf
-        H += Jd.T @ Hf @ Jd + np.einsum("k,kij->ij", gf, D2d)
-    for j, bl in enumerate(blades):
-        grad[nq + j] += bl.k * (0.0 - bl.delta0)
-        H[nq + j, nq + j] += bl.k
-    return H, grad, cm, wires, blades, spts, masses
-
-
-def _mass_matrix(params):
-    m = []
-    for b in params["bodies"]:
-        m += [b["mass"]] * 3 + list(b["inertia"])
-    return np.diag(np.array(m, float))
-
-
-_CACHE = {}
-
-
-def quad_system(params=None):
-    """Build the linearised 24-DOF model.
+def rot(th):
+    """Exact rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll).
 
     Parameters
     ----------
-    params : dict, optional
-        As returned by :func:`quad_parameters` (default values if None).
-
-    Returns
-    -------
-    QuadSystem
-        Attributes ``M`` (24x24, kg and kg m^2), ``K`` (24x24, SI units:
-        N/m, N/rad, N m/rad), ``K_qg`` (24x6, coupling to the structure-point
-        displacements ordered ``GROUND_NAMES`` = [p_plus_y.x, .y, .z,
-        p_minus_y.x, .y, .z], in N/m or N), ``names`` (24 coordinate names
-        ``"top.x" ... "tm.yaw"``), ``grad`` (gradient of V at equilibrium,
-        full variable set), ``K_full`` (Hessian before blade condensation),
-        ``cm`` (equilibrium CM positions [m]).
+    th : array_like, shape (3,)
+        (roll, pitch, yaw) in rad; may be complex (complex-step use).
     """
-    if params is None:
-        if "default" not in _CACHE:
-            _CACHE["default"] = quad_system(quad_parameters())
-        return _CACHE["default"]
-    H, grad, cm, wires, blades, spts, masses = _assemble(params)
-    nblade = len(blades)
-    nq = 6 * len(masses)
-    iq, idel, ig = _index_layout(nq, nblade)
-    ia = np.concatenate([iq, ig])
-    Haa = H[np.ix_(ia, ia)]
-    Had = H[np.ix_(ia, idel)]
-    Hdd = H[np.ix_(idel, idel)]
-    Kc = Haa - Had @ np.linalg.solve(Hdd, Had.T)
-    Kc = 0.5 * (Kc + Kc.T)
-    K = Kc[:nq, :nq]
-    Kqg = Kc[:nq, nq:]
-    names = [f"{b['name']}.{d}" for b in params["bodies"] for d in DOF_NAMES]
-    return QuadSystem(M=_mass_matrix(params), K=K, K_qg=Kqg,
-                      names=names, ground_names=list(GROUND_NAMES),
-                      K_full=H, grad=grad, cm=cm, wires=wires, blades=blades,
-                      structure_points=spts, params=params, g=params["g"],
-                      masses=masses)
+    a, b, g = th
+    return _rz(g) @ _ry(b) @ _rx(a)
 
 
-def equilibrium_residual(params=None):
-    """Gradient of V at the equilibrium restricted to body and blade
-    coordinates (= minus the net force [N] / torque [N m] on each body and
-    the net vertical force on each blade tip).  Should be ~1e-13."""
-    sysm = quad_system(params)
-    return sysm.grad[:sysm.nq + len(sysm.blades)]
+def drot(th):
+    """Partial derivatives [dR/droll, dR/dpitch, dR/dyaw] of :func:`rot`."""
+    a, b, g = th
+    Rx, Ry, Rz = _rx(a), _ry(b), _rz(g)
+    return [Rz @ Ry @ _drx(a), Rz @ _dry(b) @ Rx, _drz(g) @ Ry @ Rx]
 
 
-# ---------------------------------------------------------------------------
-# literal potential (for cross-checks with exact finite rotations)
-# ---------------------------------------------------------------------------
-def _rot(phi, theta, psi, cos, sin):
-    cx, sx = cos(phi), sin(phi)
-    cy, sy = cos(theta), sin(theta)
-    cz, sz = cos(psi), sin(psi)
-    Rx = [[1, 0, 0], [0, cx, -sx], [0, sx, cx]]
-    Ry = [[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]]
-    Rz = [[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]
-
-    def mm(A, B):
-        return [[sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)]
-                for i in range(3)]
-    return mm(Rz, mm(Ry, Rx))
+_E = np.eye(3)
+_SK = [_skew(_E[i]) for i in range(3)]
 
 
-def wire_energy_literal(w, X, cm, nq, cos, sin, sqrt):
-    """Literal energy 0.5 k (|d| - l0)^2 [J] of one wire for the variable
-    vector ``X`` (sequence of numbers or symbols over [nq body coordinates,
-    blade deflections, 6 ground]), exact finite rotations.  ``cos, sin,
-    sqrt`` select the backend (math, sympy, mpmath)."""
-    nblade = len(X) - nq - _NG
+def _d2rot0(i, j):
+    """Second derivative of R = Rz Ry Rx at 0 w.r.t. angles i, j."""
+    lo, hi = min(i, j), max(i, j)
+    return _SK[hi] @ _SK[lo]
 
-    def pos(body, p, ground, blade):
-        if body >= 0:
-            q = X[6 * body:6 * body + 6]
-            R = _rot(q[3], q[4], q[5], cos, sin)
-            r = [cm[body][i] + q[i] + sum(R[i][k] * p[k] for k in range(3))
-                 for i in range(3)]
-        else:
-            ig = nq + nblade + 3 * ground
-            r = [p[i] + X[ig + i] for i in range(3)]
+
+# ----------------------------------------------------------------------------
+# the model
+# ----------------------------------------------------------------------------
+class QuadRef:
+    """Reference linear model of the 3-D blade-spring quadruple pendulum.
+
+    Parameters
+    ----------
+    overrides : dict, optional
+        Parameter overrides (keys of :func:`params`), e.g.
+        ``{"f_blade1": 3000, "f_blade2": 3000, "f_blade3": 3000}``.
+    blade_frame : {"body", "ground"}
+        "body": each blade's compliant axis is fixed in its carrier (the
+        physical model).  "ground": simplified variant, the axis stays the
+        GRF vertical.
+
+    Attributes
+    ----------
+    p : dict
+        Resolved parameters.
+    K : ndarray, shape (24, 24)
+        Condensed stiffness (N/m, N/rad, N m/m, N m/rad) over the body
+        coordinates ``COORD_NAMES``.
+    M : ndarray, shape (24, 24)
+        Mass matrix diag(m, m, m, Ixx, Iyy, Izz) per body (kg, kg m^2).
+    Kqg : ndarray, shape (24, 6)
+        Condensed coupling of body coordinates to the structure coordinates
+        (tx, ty, tz, ax, ay, az) (N/m, N/rad, N m/m, N m/rad).
+    H : ndarray, shape (36, 36)
+        Full analytic Hessian of V at equilibrium (bodies, blades, structure).
+    z_cm : ndarray, shape (4,)
+        Equilibrium CM depths below the suspension points (m).
+    wires : list of dict
+        Wire data (carriers, points, blade, k, t, l, l0).
+    k_blade, delta0 : ndarray, shape (6,)
+        Blade stiffness (N/m) and unloaded tip offset (m) per blade.
+    """
+
+    def __init__(self, overrides=None, blade_frame="body"):
+        if blade_frame not in ("body", "ground"):
+            raise ValueError("blade_frame must be 'body' or 'ground'")
+        self.blade_frame = blade_frame
+        self.p = _resolve(overrides)
+        self._geometry()
+        self.H = self._hessian0()
+        self._condense()
+
+    # ---------------------------------------------------------------- setup
+    def _geometry(self):
+        p = self.p
+        d = p["d"]
+        g = p["g"]
+        self.masses = np.array([p[f"m_{b}"] for b in BODIES])
+        self.inertias = np.array([[p[f"I{a}_{b}"] for a in ("xx", "yy", "zz")]
+                                  for b in BODIES])
+        drop = np.array([np.sqrt(p[f"l{k}"]**2 - (p[f"y{k}u"] - p[f"y{k}l"])**2)
+                         for k in (1, 2, 3, 4)])
+        self.drop = drop
+        z = np.zeros(4)
+        z[0] = drop[0] + d
+        for i in (1, 2, 3):
+            z[i] = z[i - 1] + d + drop[i] + d
+        self.z_cm = z
+        self.centres = [np.array([0.0, 0.0, zi]) for zi in z]
+
+        m_below = [self.masses[k:].sum() for k in range(4)]
+        fb = [p["f_blade1"], p["f_blade2"], p["f_blade3"]]
+        mb = [p["m_top"], p["m_uim"], p["m_pum"]]
+        kb = [0.5 * (2 * np.pi * f)**2 * m for f, m in zip(fb, mb)]
+        self.k_blade = np.repeat(kb, 2).astype(float)
+
+        wires = []
+        for k in (1, 2, 3, 4):
+            l = p[f"l{k}"]
+            kw = p[f"E{k}"] * np.pi * p[f"r{k}"]**2 / l
+            yu, yl = p[f"y{k}u"], p[f"y{k}l"]
+            if k == 1:
+                xs, zu = (0.0,), 0.0
+            else:
+                xk = p[f"x{k}"]
+                xs, zu = (xk, -xk), d
+            n_k = 2 * len(xs)
+            t = g * m_below[k - 1] / n_k * l / drop[k - 1]
+            upper = _STRUCT if k == 1 else k - 2
+            lower = k - 1
+            for sy in (+1, -1):
+                blade = None if k == 4 else 2 * (k - 1) + (0 if sy > 0 else 1)
+                for x in xs:
+                    wires.append(dict(
+                        stage=k, upper=upper, lower=lower, blade=blade,
+                        p_up=np.array([x, sy * yu, zu]),
+                        p_low=np.array([x, sy * yl, -d]),
+                        k=kw, t=t, l=l, l0=l - t / kw))
+        self.wires = wires
+        # static blade loads and unloaded offsets (from the equilibrium geometry)
+        load = np.zeros(6)
+        for w in wires:
+            if w["blade"] is not None:
+                r_up = self._pos0(w["upper"], w["p_up"])
+                r_lo = self._pos0(w["lower"], w["p_low"])
+                v = r_lo - r_up
+                load[w["blade"]] += w["t"] * v[2] / np.sqrt(v @ v)
+        self._load = load
+        self.delta0 = -load / self.k_blade
+
+    def _pos0(self, carrier, pt):
+        return pt.copy() if carrier == _STRUCT else self.centres[carrier] + pt
+
+    @staticmethod
+    def _idx(carrier):
+        """(translation indices, rotation indices) of a carrier in Q."""
+        base = _IS if carrier == _STRUCT else 6 * carrier
+        return np.arange(base, base + 3), np.arange(base + 3, base + 6)
+
+    # ------------------------------------------------- literal potential (any Q)
+    def _end(self, Q, carrier, pt, blade):
+        """Exact position r(Q) of a wire end and its Jacobian (3 x 36)."""
+        ti, ri = self._idx(carrier)
+        c = np.zeros(3) if carrier == _STRUCT else self.centres[carrier]
+        th = Q[ri]
+        R = rot(th)
+        dR = drot(th)
+        J = np.zeros((3, _N), dtype=Q.dtype)
+        J[:, ti] = np.eye(3)
+        ez = _E[2]
+        pp = pt.astype(Q.dtype)
+        extra = np.zeros(3, dtype=Q.dtype)
         if blade is not None:
-            r[2] = r[2] + X[nq + blade]
-        return r
-    ru = pos(w.upper_body, [float(v) for v in w.upper_point], w.ground,
-             w.blade)
-    rl = pos(w.lower_body, [float(v) for v in w.lower_point], None, None)
-    d = [rl[i] - ru[i] for i in range(3)]
-    ln = sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
-    return 0.5 * w.k_ax * (ln - w.rest_length) ** 2
+            dl = Q[_IB + blade]
+            if self.blade_frame == "body":
+                pp = pp + dl * ez
+                J[:, _IB + blade] = R @ ez
+            else:
+                extra = dl * ez
+                J[:, _IB + blade] = ez
+        r = c + Q[ti] + R @ pp + extra
+        for j in range(3):
+            J[:, ri[j]] = dR[j] @ pp
+        return r, J
+
+    def potential(self, Q):
+        """Literal potential V(Q) (J) with exact rotations.
+
+        Parameters
+        ----------
+        Q : ndarray, shape (36,)
+            Bodies (24), blade deflections (6), structure (6); see module doc.
+        """
+        Q = np.asarray(Q)
+        g = self.p["g"]
+        V = 0.0
+        for b in range(4):
+            V = V - self.masses[b] * g * (self.centres[b][2] + Q[6 * b + 2])
+        for w in self.wires:
+            ru, _ = self._end(Q, w["upper"], w["p_up"], w["blade"])
+            rl, _ = self._end(Q, w["lower"], w["p_low"], None)
+            v = rl - ru
+            L = np.sqrt(v @ v)
+            V = V + 0.5 * w["k"] * (L - w["l0"])**2
+        dl = Q[_IB:_IS]
+        V = V + 0.5 * np.sum(self.k_blade * (dl - self.delta0)**2)
+        return V
+
+    def gradient(self, Q):
+        """Analytic gradient dV/dQ (36,) of :meth:`potential` at any Q.
+
+        Complex-analytic (no abs/conj), so it can be complex-step
+        differentiated.  Units: N for translations/blades, N m for angles.
+        """
+        Q = np.asarray(Q)
+        g = self.p["g"]
+        G = np.zeros(_N, dtype=Q.dtype)
+        for b in range(4):
+            G[6 * b + 2] -= self.masses[b] * g
+        for w in self.wires:
+            ru, Ju = self._end(Q, w["upper"], w["p_up"], w["blade"])
+            rl, Jl = self._end(Q, w["lower"], w["p_low"], None)
+            v = rl - ru
+            L = np.sqrt(v @ v)
+            t = w["k"] * (L - w["l0"])
+            G = G + t * ((v / L) @ (Jl - Ju))
+        G[_IB:_IS] += self.k_blade * (Q[_IB:_IS] - self.delta0)
+        return G
+
+    # ------------------------------------------------ analytic Hessian at Q = 0
+    def _end_derivs0(self, carrier, pt, blade):
+        """Jacobian (3 x 36) and list of second derivatives ((a, b), vec3)
+        of a wire end at Q = 0."""
+        ti, ri = self._idx(carrier)
+        J = np.zeros((3, _N))
+        J[:, ti] = np.eye(3)
+        for j in range(3):
+            J[:, ri[j]] = np.cross(_E[j], pt)
+        sec = []
+        for i in range(3):
+            for j in range(i, 3):
+                sec.append(((ri[i], ri[j]), _d2rot0(i, j) @ pt))
+        if blade is not None:
+            e = _E[2]
+            J[:, _IB + blade] = e
+            if self.blade_frame == "body":
+                for i in range(3):
+                    sec.append(((ri[i], _IB + blade), np.cross(_E[i], e)))
+        return J, sec
+
+    def _hessian0(self):
+        H = np.zeros((_N, _N))
+        I3 = np.eye(3)
+        for w in self.wires:
+            Ju, su = self._end_derivs0(w["upper"], w["p_up"], w["blade"])
+            Jl, sl = self._end_derivs0(w["lower"], w["p_low"], None)
+            v = self._pos0(w["lower"], w["p_low"]) - self._pos0(w["upper"], w["p_up"])
+            L = np.sqrt(v @ v)
+            n = v / L
+            t = w["k"] * (L - w["l0"])
+            Gm = Jl - Ju
+            P = I3 - np.outer(n, n)
+            H += w["k"] * np.outer(n @ Gm, n @ Gm) + (t / L) * Gm.T @ P @ Gm
+            for sign, sec in ((+1.0, sl), (-1.0, su)):
+                for (a, b), vec in sec:
+                    val = sign * t * (n @ vec)
+                    H[a, b] += val
+                    if a != b:
+                        H[b, a] += val
+        H[_IB:_IS, _IB:_IS] += np.diag(self.k_blade)
+        return H
+
+    def _condense(self):
+        H = self.H
+        q, dd, s = slice(0, _NQ), slice(_IB, _IS), slice(_IS, _N)
+        X = sla.solve(H[dd, dd], np.hstack([H[dd, q], H[dd, s]]), assume_a="sym")
+        self.K = H[q, q] - H[q, dd] @ X[:, :_NQ]
+        self.Kqg = H[q, s] - H[q, dd] @ X[:, _NQ:]
+        self.M = np.diag(np.concatenate([[m, m, m, *I]
+                                         for m, I in zip(self.masses, self.inertias)]))
+
+    # ------------------------------------------------------------- results
+    def modes(self):
+        """Eigen-analysis of K v = w^2 M v.
+
+        Returns
+        -------
+        f : ndarray, shape (24,)
+            Eigenfrequencies (Hz), sorted ascending.
+        V : ndarray, shape (24, 24)
+            Mass-normalised mode shapes (columns), V.T M V = I.
+        dominant : list of str
+            Coordinate name with the largest kinetic-energy fraction
+            M_ii V_ij^2 for each mode.
+        """
+        K = self.K
+        asym = np.max(np.abs(K - K.T)) / np.max(np.abs(K))
+        assert asym < 1e-12, f"K not symmetric (rel. asymmetry {asym:.2e})"
+        Ks = 0.5 * (K + K.T)
+        w2, V = sla.eigh(Ks, self.M)
+        order = np.argsort(w2)
+        w2, V = w2[order], V[:, order]
+        f = np.sign(w2) * np.sqrt(np.abs(w2)) / (2 * np.pi)
+        frac = np.diag(self.M)[:, None] * V**2
+        dom = [COORD_NAMES[i] for i in np.argmax(frac, axis=0)]
+        return f, V, dom
+
+    def frequencies(self):
+        """The 24 eigenfrequencies (Hz), sorted ascending.
+
+        A negative value would flag a negative eigenvalue w^2 (instability)
+        as -sqrt(|w^2|)/(2 pi).
+        """
+        return self.modes()[0]
+
+    def transfer(self, f, drive):
+        """Undamped response of all body coordinates to a unit ground drive.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies (Hz).
+        drive : str
+            One of ``DRIVES``: "ground_x", "ground_y", "ground_z" (unit
+            structure translation, m), "ground_roll", "ground_pitch",
+            "ground_yaw" (unit structure rotation about the GRF x/y/z axes
+            through the GRF origin, rad).
+
+        Returns
+        -------
+        ndarray, complex, shape (len(f), 24)
+            Body coordinates (m or rad) per unit drive (m or rad), solving
+            (K - w^2 M) q = -Kqg g, w = 2 pi f.
+
+        Notes
+        -----
+        With the nominal geometry "ground_pitch" gives an identically zero
+        response: the stage-1 wire tops (0, +-y1u, 0) lie on the rotation
+        axis and the static wire forces have no x component, so neither the
+        tip positions nor (to first order) the tilted blade1 axis act on the
+        chain.
+        """
+        if drive not in DRIVES:
+            raise ValueError(f"drive must be one of {DRIVES}")
+        j = DRIVES.index(drive)
+        rhs = -self.Kqg[:, j].astype(complex)
+        f = np.atleast_1d(np.asarray(f, dtype=float))
+        out = np.empty((f.size, _NQ), dtype=complex)
+        for i, fi in enumerate(f):
+            w = 2 * np.pi * fi
+            out[i] = np.linalg.solve(self.K - w**2 * self.M, rhs)
+        return out
+
+    def blade_static_loads(self):
+        """Static vertical load carried by each blade (N).
+
+        Returns
+        -------
+        dict
+            ``{blade name: load}``; equals g times the mass hanging below the
+            blade, divided by 2 (two blades per stage).
+        """
+        return dict(zip(BLADES, self._load.tolist()))
 
 
-def potential_literal(X, sysm, cos=math.cos, sin=math.sin, sqrt=math.sqrt):
-    """Total potential energy V(X) [J] (gravity + wires + blades) with exact
-    rotations; ``X`` over [24 q, n_blade delta, 6 ground]."""
-    V = 0
-    for b, m in enumerate(sysm.masses):
-        V = V - m * sysm.g * (sysm.cm[b][2] + X[6 * b + 2])
-    for w in sysm.wires:
-        V = V + wire_energy_literal(w, X, sysm.cm, sysm.nq, cos, sin, sqrt)
-    for j, bl in enumerate(sysm.blades):
-        V = V + 0.5 * bl.k * (X[sysm.nq + j] - bl.delta0) ** 2
-    return V
+# ----------------------------------------------------------------------------
+# self-check
+# ----------------------------------------------------------------------------
+def _fd_hessians(model, h_cd=1e-6, h_cs=1e-30):
+    """Hessian of the literal potential at 0 by (i) complex-step and
+    (ii) central differences of the literal analytic gradient."""
+    Hcs = np.zeros((_N, _N))
+    Hcd = np.zeros((_N, _N))
+    for j in range(_N):
+        e = np.zeros(_N)
+        e[j] = 1.0
+        Hcs[:, j] = np.imag(model.gradient(1j * h_cs * e)) / h_cs
+        Hcd[:, j] = (model.gradient(h_cd * e) - model.gradient(-h_cd * e)) / (2 * h_cd)
+    return Hcs, Hcd
 
 
-def hessian_sympy(sysm):
-    """Hessian and gradient of the literal V at equilibrium, obtained by
-    symbolic differentiation (sympy) wire by wire.  Independent of the
-    analytic chain-rule assembly (slow cross-check: about a minute).
-
-    Returns
-    -------
-    H : ndarray (nvar x nvar), grad : ndarray (nvar)
-    """
-    import sympy as sp
-    nq = sysm.nq
-    nvar = nq + len(sysm.blades) + _NG
-    X = sp.symbols(f"X0:{nvar}")
-    H = np.zeros((nvar, nvar))
-    grad = np.zeros(nvar)
-    zero = {s: sp.Integer(0) for s in X}
-    for w in sysm.wires:
-        e = wire_energy_literal(w, X, sysm.cm, nq, sp.cos, sp.sin, sp.sqrt)
-        vs = sorted(e.free_symbols, key=lambda s: X.index(s))
-        idx = [X.index(s) for s in vs]
-        for a, sa in enumerate(vs):
-            da = sp.diff(e, sa)
-            grad[idx[a]] += float(da.xreplace(zero))
-            for b in range(a, len(vs)):
-                val = float(sp.diff(da, vs[b]).xreplace(zero))
-                H[idx[a], idx[b]] += val
-                if b != a:
-                    H[idx[b], idx[a]] += val
-    for b, m in enumerate(sysm.masses):
-        grad[6 * b + 2] += -m * sysm.g
-    for j, bl in enumerate(sysm.blades):
-        H[nq + j, nq + j] += bl.k
-        grad[nq + j] += -bl.k * bl.delta0
-    return H, grad
+def _condensed(H):
+    q, dd, s = slice(0, _NQ), slice(_IB, _IS), slice(_IS, _N)
+    X = np.linalg.solve(H[dd, dd], np.hstack([H[dd, q], H[dd, s]]))
+    return H[q, q] - H[q, dd] @ X[:, :_NQ], H[q, s] - H[q, dd] @ X[:, _NQ:]
 
 
-def _wire_variables(w, nq, nblade):
-    idx = []
-    for body in (w.upper_body, w.lower_body):
-        if body >= 0:
-            idx += list(range(6 * body, 6 * body + 6))
-    if w.blade is not None:
-        idx.append(nq + w.blade)
-    if w.ground is not None:
-        ig = nq + nblade + 3 * w.ground
-        idx += [ig, ig + 1, ig + 2]
-    return sorted(idx)
-
-
-def hessian_mpmath(sysm, dps=40, h=1e-12):
-    """Hessian and gradient of the literal V at equilibrium by central
-    differences in high-precision arithmetic (mpmath, ``dps`` digits, step
-    ``h``).  Truncation error ~h^2 ~1e-24 and rounding ~10^-dps/h^2 ~1e-16
-    (relative), i.e. exact to double precision.  Independent of the
-    analytic chain-rule assembly; ~2 s.
-
-    Returns
-    -------
-    H : ndarray (nvar x nvar), grad : ndarray (nvar)
-    """
-    import mpmath as mp
-    nblade = len(sysm.blades)
-    nq = sysm.nq
-    nvar = nq + nblade + _NG
-    H = np.zeros((nvar, nvar))
-    grad = np.zeros(nvar)
-    with mp.workdps(dps):
-        hh = mp.mpf(h)
-        cm = [[mp.mpf(float(c)) for c in row] for row in sysm.cm]
-        for w in sysm.wires:
-            idx = _wire_variables(w, nq, nblade)
-
-            def E(shift):
-                X = [mp.mpf(0)] * nvar
-                for i, s in shift:
-                    X[i] += s
-                return wire_energy_literal(w, X, cm, nq, mp.cos, mp.sin,
-                                           mp.sqrt)
-            e0 = E([])
-            for a, ia in enumerate(idx):
-                ep, em = E([(ia, hh)]), E([(ia, -hh)])
-                grad[ia] += float((ep - em) / (2 * hh))
-                H[ia, ia] += float((ep - 2 * e0 + em) / hh ** 2)
-                for ib in idx[a + 1:]:
-                    v = (E([(ia, hh), (ib, hh)]) - E([(ia, hh), (ib, -hh)])
-                         - E([(ia, -hh), (ib, hh)])
-                         + E([(ia, -hh), (ib, -hh)])) / (4 * hh ** 2)
-                    H[ia, ib] += float(v)
-                    H[ib, ia] += float(v)
-    for b, m in enumerate(sysm.masses):
-        grad[6 * b + 2] += -m * sysm.g
-    for j, bl in enumerate(sysm.blades):
-        H[nq + j, nq + j] += bl.k
-        grad[nq + j] += -bl.k * bl.delta0
-    return H, grad
-
-
-# ---------------------------------------------------------------------------
-# modes and responses
-# ---------------------------------------------------------------------------
-def _generalised_eig(K, M):
-    mdiag = np.diag(M)
-    s = 1.0 / np.sqrt(mdiag)
-    A = (K * s[:, None]) * s[None, :]
-    A = 0.5 * (A + A.T)
-    w2, U = np.linalg.eigh(A)
-    V = U * s[:, None]          # mass-normalised: V^T M V = 1
-    return w2, V
-
-
-def quad_modes(params=None):
-    """Normal modes of the undamped model, ``K v = w^2 M v``.
-
-    Returns
-    -------
-    list of (float, str, ndarray)
-        Sorted by frequency: (frequency [Hz], dominant coordinate name,
-        mass-normalised eigenvector (24,)).  The dominant coordinate is the
-        one with the largest share of modal kinetic energy ``M_ii v_i^2``.
-    """
-    sysm = quad_system(params)
-    w2, V = _generalised_eig(sysm.K, sysm.M)
-    out = []
-    mdiag = np.diag(sysm.M)
-    for k in range(len(w2)):
-        v = V[:, k]
-        i = int(np.argmax(mdiag * v ** 2))
-        if v[i] < 0:
-            v = -v
-        out.append((math.sqrt(max(w2[k], 0.0)) / (2 * math.pi),
-                    sysm.names[i], v))
-    out.sort(key=lambda r: r[0])
-    return out
-
-
-_FORCE_DOF = {"fx": "x", "fy": "y", "fz": "z",
-              "troll": "roll", "tpitch": "pitch", "tyaw": "yaw"}
-
-
-def drive_vectors(drive, params=None):
-    """Ground displacement vector (6,) [m] and generalised force (24,)
-    [N, N m] of a unit drive.
-
-    Drives: ``ground_x|y|z`` (both structure points move 1 m along the GRF
-    axis), ``ground_roll|pitch|yaw`` (structure rotates 1 rad about the GRF
-    axis through the origin: ``u = omega x p``), ``<body>.fx|fy|fz`` (1 N at
-    the CM), ``<body>.troll|tpitch|tyaw`` (1 N m about the GRF axis through
-    the CM).
-    """
-    sysm = quad_system(params)
-    ug = np.zeros(_NG)
-    Q = np.zeros(sysm.nq)
-    axes = {"x": 0, "y": 1, "z": 2, "roll": 0, "pitch": 1, "yaw": 2}
-    if drive.startswith("ground_"):
-        key = drive[len("ground_"):]
-        if key not in axes:
-            raise ValueError(f"unknown drive {drive!r}")
-        e = np.zeros(3)
-        e[axes[key]] = 1.0
-        for s, p in enumerate(sysm.structure_points):
-            u = e if key in ("x", "y", "z") else np.cross(e, p)
-            ug[3 * s:3 * s + 3] = u
-    else:
-        body, _, comp = drive.partition(".")
-        name = f"{body}.{_FORCE_DOF.get(comp, '?')}"
-        if name not in sysm.names:
-            raise ValueError(f"unknown drive {drive!r}")
-        Q[sysm.names.index(name)] = 1.0
-    return ug, Q
-
-
-def quad_response(f, drive, output, params=None):
-    """Undamped transfer function from a unit drive to one coordinate.
-
-    Solves ``(K - w^2 M) q = -K_qg u_g + Q`` at each frequency.
+def match_modes(a, b):
+    """Pair the modes of two models by maximum MAC (assignment problem).
 
     Parameters
     ----------
-    f : float or array_like
-        Frequencies [Hz].
-    drive : str
-        See :func:`drive_vectors`.
-    output : str
-        Coordinate name, e.g. ``"tm.x"`` [m] or ``"tm.yaw"`` [rad].
+    a, b : QuadRef
+        Models with the same mass matrix.
 
     Returns
     -------
-    ndarray of complex
-        Transfer function (m/m, rad/m, m/rad, rad/rad, m/N, rad/(N m), ...)
-        with the shape of ``np.atleast_1d(f)``.
+    fa, fb : ndarray, shape (24,)
+        Frequencies (Hz) of ``a`` (sorted) and of the matched modes of ``b``.
+    mac : ndarray, shape (24,)
+        Modal assurance criterion of each pair, |va^T M vb|^2 (mass-normalised).
+    dom_a, dom_b : list of str
+        Dominant coordinates of the paired modes.
     """
-    sysm = quad_system(params)
-    ug, Q = drive_vectors(drive, params)
-    rhs = -sysm.K_qg @ ug + Q
-    io = sysm.names.index(output)
-    fa = np.atleast_1d(np.asarray(f, float))
-    out = np.empty(fa.shape, complex)
-    for k, fk in np.ndenumerate(fa):
-        w = 2 * math.pi * fk
-        q = np.linalg.solve(sysm.K - w ** 2 * sysm.M, rhs)
-        out[k] = q[io]
-    return out
+    from scipy.optimize import linear_sum_assignment
+    fa, Va, da = a.modes()
+    fb, Vb, db = b.modes()
+    mac = np.abs(Va.T @ a.M @ Vb)**2
+    _, col = linear_sum_assignment(-mac)
+    return fa, fb[col], mac[np.arange(_NQ), col], da, [db[c] for c in col]
 
 
-if __name__ == "__main__":        # pragma: no cover
-    for fr, name, _ in quad_modes():
-        print(f"{fr:12.6f} Hz  {name}")
-    for drv, outp in [("ground_x", "tm.x"), ("ground_y", "tm.y"),
-                      ("ground_z", "tm.z"), ("ground_yaw", "tm.yaw"),
-                      ("tm.fx", "tm.x")]:
-        h = quad_response([1.0, 10.0, 100.0], drv, outp)
-        print(drv, "->", outp, " ".join(f"{abs(v):.6e}" for v in h))
+def _freqs_of(K, M):
+    w2 = sla.eigh(0.5 * (K + K.T), M, eigvals_only=True)
+    return np.sort(np.sqrt(np.abs(w2)) / (2 * np.pi))
+
+
+def selfcheck(verbose=True):
+    """Verify the reference model.
+
+    Checks
+    ------
+    (a) zero gradient of the literal potential at equilibrium, in all body
+        and blade coordinates (forces N, torques N m, blade forces N);
+        gradient code checked against central differences of V;
+    (b) analytic Hessian vs complex-step and central-difference Hessians of
+        the literal potential (exact rotations), both blade_frame variants;
+        stated accuracy: complex-step max|dH|/max|H| < 1e-11, central
+        differences < 1e-7; condensed K/Kqg and frequencies likewise;
+    (c) physical limits: rigid blades and all-vertical wires make the two
+        blade_frame variants agree: vertical wires to rounding (< 1e-12);
+        rigid blades to O(1/k_b): < 1e-6 at f_blade = 3000 Hz (measured
+        ~2e-7), < 1e-8 at 30000 Hz, with ratio ~100 between the two; K symmetric, all (in particular the
+        6 lowest) frequencies positive, and static ground translations / yaw
+        give a rigid-body response.
+
+    Returns
+    -------
+    dict
+        Numbers from each check.
+    """
+    res = {}
+    say = print if verbose else (lambda *a, **k: None)
+    for bf in ("body", "ground"):
+        m = QuadRef(blade_frame=bf)
+        g0 = m.gradient(np.zeros(_N))
+        scale = m.masses.sum() * m.p["g"]
+        gmax = np.max(np.abs(g0[:_IS]))
+        res[f"grad0_{bf}"] = gmax
+        say(f"[a] {bf:6s}: max|dV/dQ| at equilibrium over bodies+blades = {gmax:.3e} "
+            f"(scale m_tot g = {scale:.1f} N) -> rel {gmax / scale:.2e}")
+        assert gmax / scale < 1e-12
+        # gradient code vs central differences of the literal V at a random Q
+        rng = np.random.default_rng(1)
+        Qr = 1e-3 * rng.standard_normal(_N)
+        gr = m.gradient(Qr)
+        h = 1e-6
+        gfd = np.array([(m.potential(Qr + h * e) - m.potential(Qr - h * e)) / (2 * h)
+                        for e in np.eye(_N)])
+        egr = np.max(np.abs(gr - gfd)) / np.max(np.abs(gr))
+        res[f"grad_vs_fdV_{bf}"] = egr
+        say(f"[a] {bf:6s}: gradient vs central diff. of V at random Q: rel {egr:.2e}")
+        assert egr < 1e-6
+
+        Hcs, Hcd = _fd_hessians(m)
+        Hn = np.max(np.abs(m.H))
+        ecs = np.max(np.abs(m.H - Hcs)) / Hn
+        ecd = np.max(np.abs(m.H - Hcd)) / Hn
+        Kcs, Gcs = _condensed(Hcs)
+        eK = np.max(np.abs(m.K - Kcs)) / np.max(np.abs(m.K))
+        eG = np.max(np.abs(m.Kqg - Gcs)) / np.max(np.abs(m.Kqg))
+        # relative, entry-wise on the nonzero pattern of K (small entries too)
+        mask = np.abs(Kcs) > 1e-9 * np.max(np.abs(Kcs))
+        eKrel = np.max(np.abs(m.K - Kcs)[mask] / np.abs(Kcs)[mask])
+        ef = np.max(np.abs(m.frequencies() / _freqs_of(Kcs, m.M) - 1))
+        ef_cd = np.max(np.abs(m.frequencies() / _freqs_of(_condensed(Hcd)[0], m.M) - 1))
+        res.update({f"H_cs_{bf}": ecs, f"H_cd_{bf}": ecd, f"K_cs_{bf}": eK,
+                    f"K_cs_entrywise_{bf}": eKrel, f"Kqg_cs_{bf}": eG,
+                    f"freq_cs_{bf}": ef, f"freq_cd_{bf}": ef_cd})
+        say(f"[b] {bf:6s}: analytic H vs complex-step H: max|dH|/max|H| = {ecs:.2e}; "
+            f"vs central diff.: {ecd:.2e}")
+        say(f"[b] {bf:6s}: condensed K vs complex-step: {eK:.2e} (entry-wise {eKrel:.2e}), "
+            f"Kqg: {eG:.2e}; freq rel diff: cs {ef:.2e}, cd {ef_cd:.2e}")
+        assert ecs < 1e-11 and ecd < 1e-7 and eK < 1e-11 and eG < 1e-11 and ef < 1e-11
+
+        # symmetric K, positive frequencies
+        asym = np.max(np.abs(m.K - m.K.T)) / np.max(np.abs(m.K))
+        f = m.frequencies()
+        res[f"K_asym_{bf}"] = asym
+        res[f"fmin_{bf}"] = f[0]
+        say(f"[c] {bf:6s}: K asymmetry {asym:.1e}; 6 lowest f = {np.round(f[:6], 5)} Hz")
+        assert asym < 1e-13 and np.all(f[:6] > 0) and np.all(f > 0)
+
+        # static rigid-body responses
+        dc = {}
+        for drv, expect in (("ground_x", "x"), ("ground_y", "y"), ("ground_z", "z"),
+                            ("ground_yaw", "yaw")):
+            q = np.linalg.solve(m.K, -m.Kqg[:, DRIVES.index(drv)])
+            ref = np.array([1.0 if n.endswith("." + expect) else 0.0 for n in COORD_NAMES])
+            dc[drv] = np.max(np.abs(q - ref))
+        res[f"dc_rigid_{bf}"] = max(dc.values())
+        say(f"[c] {bf:6s}: static response to ground x/y/z/yaw vs rigid body: "
+            + ", ".join(f"{k} {v:.1e}" for k, v in dc.items()))
+        assert max(dc.values()) < 1e-9
+
+    # variant comparisons in physical limits
+    def vdiff(ov):
+        fb, fg, _, _, _ = match_modes(QuadRef(ov, "body"), QuadRef(ov, "ground"))
+        fs = QuadRef(ov, "ground").frequencies()  # plain sorted order, too
+        return max(np.max(np.abs(fb / fg - 1)), np.max(np.abs(fb / fs - 1))
+                   if ov is not None else 0.0)
+
+    rigid = {"f_blade1": 3000.0, "f_blade2": 3000.0, "f_blade3": 3000.0}
+    rigid10 = {k: 10 * v for k, v in rigid.items()}
+    vert = {"y1u": 0.09, "y2u": 0.06, "y3u": 0.1762, "y4u": 0.1712, "y4l": 0.1712}
+    d_nom = vdiff(None)
+    d_rig = vdiff(rigid)
+    d_rig10 = vdiff(rigid10)
+    d_ver = vdiff(vert)
+    res.update(variant_diff_nominal=d_nom, variant_diff_rigid3000=d_rig,
+               variant_diff_rigid30000=d_rig10, variant_diff_vertical=d_ver)
+    say(f"[c] max rel. freq. difference body vs ground: nominal {d_nom:.3e}; "
+        f"rigid blades 3000 Hz {d_rig:.3e}; 30000 Hz {d_rig10:.3e} "
+        f"(ratio {d_rig / d_rig10:.1f}, expect ~100 for O(1/k_b)); vertical wires {d_ver:.3e}")
+    # The variants differ by the blade/rotation cross term C ~ t n_y, whose
+    # effect on the condensed K is first order in C / k_b (see module doc):
+    # ~2e-7 at 3000 Hz, ~2e-9 at 30000 Hz.  A 1e-8 agreement therefore
+    # needs f_blade >~ 1.5e4 Hz; at 3000 Hz we check < 1e-6 and the 1/k_b law.
+    assert d_rig < 1e-6, f"rigid-blade (3000 Hz) variant difference {d_rig:.2e}"
+    assert d_rig10 < 1e-8, f"rigid-blade (30000 Hz) variant difference {d_rig10:.2e}"
+    assert 90 < d_rig / max(d_rig10, 1e-300) < 110
+    assert d_ver < 1e-12
+    say("selfcheck passed")
+    return res
+
+
+def _main():
+    np.set_printoptions(linewidth=160)
+    selfcheck()
+    mb, mg = QuadRef(blade_frame="body"), QuadRef(blade_frame="ground")
+    fb, fg, mac, domb, domg = match_modes(mb, mg)
+    fgs = mg.frequencies()
+    print("\nblade static loads (N):",
+          {k: round(v, 3) for k, v in mb.blade_static_loads().items()})
+    print("\nmodes of 'body' paired with 'ground' modes by maximum MAC")
+    print(f"{'#':>2} {'f_body (Hz)':>13} {'f_ground (Hz)':>13} {'rel diff':>11} {'MAC':>8}"
+          f"  {'dominant(body)':<14} {'dominant(ground)':<16} {'ground sorted':>13}")
+    for i in range(24):
+        print(f"{i:2d} {fb[i]:13.8f} {fg[i]:13.8f} {fb[i] / fg[i] - 1:11.3e} {mac[i]:8.5f}"
+              f"  {domb[i]:<14} {domg[i]:<16} {fgs[i]:13.8f}")
+    rel = fb / fg - 1
+    for i in np.argsort(-np.abs(rel))[:6]:
+        print(f"  |rel diff| {abs(rel[i]):.3e}: mode {i} ({domb[i]}) "
+              f"{fb[i]:.5f} Hz (body) vs {fg[i]:.5f} Hz (ground)")
+    fr = np.array([0.05, 0.3, 2.0, 7.0])
+    cols = [COORD_NAMES.index(f"tm.{d}") for d in DOFS]
+    print("\ntransfer functions (blade_frame='body'), ground drive -> tm coordinates"
+          "\n(real parts shown; undamped, the imaginary parts are exactly zero)")
+    for drv in DRIVES:
+        T = mb.transfer(fr, drv)[:, cols]
+        print(f"\n{drv}:")
+        print(f"{'f (Hz)':>7} " + " ".join(f"{'tm.' + d:>12}" for d in DOFS))
+        for k, fk in enumerate(fr):
+            print(f"{fk:7.2f} " + " ".join(f"{T[k, c].real:12.4e}" for c in range(6)))
+
+
+if __name__ == "__main__":
+    _main()

@@ -107,8 +107,10 @@ def test_all_eight_violin_modes_are_counted(models):
 
 def test_modes_at_the_pole_are_the_fixed_fixed_string_frequency(models):
     sym, _ = models
-    (at,) = [m for m in sym.modes(230.0, 240.0) if m.multiplicity > 1]
-    assert at.multiplicity == 5
+    # (two of the other three are a pair 5e-11 apart, within their rounding errors: one line of multiplicity 2)
+    table = sym.modes(230.0, 240.0)
+    assert sorted(m.multiplicity for m in table) == [1, 2, 5]
+    (at,) = [m for m in table if m.multiplicity == 5]
     # vertical legs of length 0.5 m each carry a quarter of the weight; a/(2 l) written out here
     tension = 10.0 * 9.81 / 4
     f_ff = math.sqrt(tension / 4.4e-4) / (2 * 0.5)

@@ -1,5 +1,6 @@
 """The 3-D quadruple suspension against an independent lumped model (tests/quad3d_ref.py: rigid bodies,
-massless elastic wires and blade springs, stiffness from the Hessian of the potential energy)."""
+massless elastic wires and blade springs whose axes are fixed in the bodies that carry them, exact
+rotations, stiffness from the Hessian of the potential energy)."""
 
 import math
 
@@ -12,6 +13,9 @@ from e2esus.modelfile import load_model
 #: wire densities scaled down by 1e-6: the wires of e2esus become as light as the reference's massless ones
 LIGHT = {"steel_density": 7800e-6, "silica_density": 2200e-6}
 FAMILIES = {"longitudinal-pitch", "transverse-roll", "vertical", "yaw"}
+#: the package's parameters -> the reference's
+RIGID_BLADES = {"f_blade1": 1e5, "f_blade2": 1e5, "f_blade3": 1e5}
+VERTICAL_WIRES = {"y1u": 0.09, "y2u": 0.06, "y3u": 0.1762}
 
 
 @pytest.fixture(scope="module")
@@ -25,20 +29,52 @@ def light_modes(quad):
 
 
 @pytest.fixture(scope="module")
-def reference_modes():
-    return ref.quad_modes()
+def reference():
+    return ref.QuadRef()
 
 
-def test_24_rigid_body_modes_match_the_lumped_model(light_modes, reference_modes):
+def test_24_rigid_body_modes_match_the_lumped_model(light_modes, reference):
+    """All four families, transverse-roll included (the blades turn with the top mass and the UIM)."""
     assert len(light_modes) == 24 and all(m.multiplicity == 1 for m in light_modes)
     f = np.array([m.frequency for m in light_modes])
-    fr = np.array([r[0] for r in reference_modes])
-    assert np.max(np.abs(f / fr - 1)) < 1e-4
+    fr = np.asarray(reference.frequencies())
+    # measured: 1.1e-10 (the wires' remaining mass)
+    assert np.max(np.abs(f / fr - 1)) < 1e-8
     # every mode is labelled with its family and its dominant body and degree of freedom
     for m in light_modes:
         assert m.family in FAMILIES
         assert m.label.startswith(m.family + ": ") and f"({m.element})" in m.label
         assert m.dof in {"x", "y", "z", "roll", "pitch", "yaw"}
+
+
+@pytest.mark.parametrize("limit", [RIGID_BLADES, VERTICAL_WIRES], ids=["rigid-blades", "vertical-wires"])
+def test_limits_reproduce_the_ground_fixed_blade_axes(quad, limit):
+    """Where the blades' turning axis cannot matter (stiff blades; wires along the axis, so no static load
+    across it), the model agrees to 1e-9 with the reference whose blade axes stay vertical in the GRF (the
+    model e2esus had before; see docs/blade.md)."""
+    table = quad.modes(0.1, 100, params={**LIGHT, **limit}, shapes=False)     # stiff blades: bounce up to 55 Hz
+    f = np.array([m.frequency for m in table for _ in range(m.multiplicity)])
+    fixed = np.asarray(ref.QuadRef(limit, blade_frame="ground").frequencies())
+    turning = np.asarray(ref.QuadRef(limit, blade_frame="body").frequencies())
+    assert len(f) == 24
+    assert np.max(np.abs(f / fixed - 1)) < 1e-9
+    assert np.max(np.abs(f / turning - 1)) < 1e-9
+
+
+def test_the_turning_blades_move_only_the_transverse_roll_family(light_modes):
+    """Against the GRF-fixed axes: the other three families are untouched (e x F_0 has no component about
+    z or along e, and the wires are not inclined in x); transverse-roll moves by up to 17 %."""
+    fixed = ref.QuadRef(blade_frame="ground")
+    fr, _, dom = fixed.modes()
+    f = np.array([m.frequency for m in light_modes])
+    for m in light_modes:
+        k = int(np.argmin(np.abs(fr - m.frequency)))
+        if m.family != "transverse-roll":
+            assert abs(m.frequency / fr[k] - 1) < 1e-8, m.label
+    roll = [m for m in light_modes if m.family == "transverse-roll"]
+    worst = max(min(abs(m.frequency / x - 1) for x in fr) for m in roll)
+    assert 0.1 < worst < 0.25
+    assert len(f) == 24
 
 
 def test_modes_do_not_depend_on_the_search_grid(quad, light_modes):
@@ -83,24 +119,38 @@ def _away_from_modes(f, modes, margin=0.05):
     return all(abs(f / m.frequency - 1) > margin for m in modes)
 
 
-@pytest.mark.parametrize("drive, output", [("ground_x", "tm.x"), ("ground_y", "tm.y"), ("ground_z", "tm.z"),
-                                           ("ground_yaw", "tm.yaw"), ("ground_x", "tm.pitch"),
-                                           ("ground_y", "top.roll")])
-def test_ground_responses_match_the_lumped_model(quad, light_modes, drive, output):
+_TM = ["tm.x", "tm.y", "tm.z", "tm.roll", "tm.pitch", "tm.yaw"]
+
+
+@pytest.mark.parametrize("drive", ["ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw"])
+def test_ground_responses_match_the_lumped_model(quad, light_modes, reference, drive):
+    """Every structure drive to every test-mass degree of freedom, away from the resonances; ground_roll
+    turns the blades clamped to the structure as well."""
     f = np.array([0.05, 0.15, 0.8, 1.7, 6.0, 15.0, 40.0, 100.0])
     f = np.array([x for x in f if _away_from_modes(x, light_modes)])
-    h = quad.drive_response(f, drive, [output], backend="numpy", params=LIGHT)[:, 0]
-    hr = ref.quad_response(f, drive, output)
-    np.testing.assert_allclose(h, hr, rtol=1e-4, atol=0)
+    h = quad.drive_response(f, drive, _TM, backend="numpy", params=LIGHT)
+    hr = reference.transfer(f, drive)[:, 18:24]
+    scale = max(float(np.max(np.abs(hr))), 1e-300)
+    # measured: 5e-9 relative where the response is above 1e-6 of its largest entry, 1e-12 of it elsewhere
+    assert np.all(np.abs(h - hr) <= 1e-7 * np.abs(hr) + 1e-11 * scale)
 
 
-def test_test_mass_force_response_matches_the_lumped_model(quad, light_modes):
+def _reference_force_response(reference, f, coord):
+    """Response of every body coordinate to a unit generalised force on ``coord`` (0..23), from K and M."""
+    out = []
+    for x in f:
+        w = 2 * math.pi * x
+        e = np.zeros(24)
+        e[coord] = 1.0
+        out.append(np.linalg.solve(reference.K - w**2 * reference.M, e))
+    return np.array(out)
+
+
+def test_test_mass_force_response_matches_the_lumped_model(quad, light_modes, reference):
     f = np.array([0.05, 0.8, 6.0, 40.0, 200.0])
-    h = quad.frequency_response(f, ["tm.x"], ["tm.x"], backend="numpy", params=LIGHT)[:, 0, 0]
-    np.testing.assert_allclose(h, ref.quad_response(f, "tm.fx", "tm.x"), rtol=1e-4, atol=0)
-    # a torque drives the angle: yaw torque on the test mass against the reference
-    h = quad.frequency_response(f, ["tm.yaw"], ["tm.yaw"], backend="numpy", params=LIGHT)[:, 0, 0]
-    np.testing.assert_allclose(h, ref.quad_response(f, "tm.tyaw", "tm.yaw"), rtol=1e-4, atol=0)
+    for k, out in ((18, "tm.x"), (19, "tm.y"), (21, "tm.roll"), (23, "tm.yaw")):
+        h = quad.frequency_response(f, [out], [out], backend="numpy", params=LIGHT)[:, 0, 0]
+        np.testing.assert_allclose(h, _reference_force_response(reference, f, k)[:, k], rtol=1e-7, atol=0)
 
 
 _ZERO = {"ground_x": ("y", "roll", "yaw", "z"), "ground_y": ("x", "pitch", "yaw", "z"),
@@ -119,15 +169,18 @@ def test_each_family_stays_in_its_family(quad, drive):
 
 
 def test_ground_pitch_about_the_suspension_points_moves_nothing(quad):
-    # both suspension points lie on the y axis through the reference point
-    assert quad.drives["ground_pitch"] == {}
+    # both suspension points lie on the y axis through the reference point: a pitch of the structure only turns
+    # the frames of the blades clamped to it, whose static loads have no torque about y (e x F_0 is along x)
+    assert quad.drives["ground_pitch"] == {"susp_yp.pitch": 1, "susp_ym.pitch": 1}
+    h = quad.drive_response(np.array([0.3, 2.0]), "ground_pitch", backend="numpy")
+    assert np.all(h == 0)
     assert set(quad.drives["ground_x"]) == {"susp_yp.x", "susp_ym.x"}
 
 
 def test_statics_balance_every_body(quad):
     """Tensions (e2esus info) against the reference's statics, and every body's force and torque balance."""
     g = 9.81
-    tensions = {"w1": 648.240, "w2": 278.555, "w3": 195.342, "w4": 97.119}     # N, the reference's statics
+    tensions = {"w1": 648.240, "w2": 278.555, "w3": 195.342, "w4": 97.119}     # N, the lumped statics
     for name, data in quad.element_data(LIGHT).items():
         if name.startswith("w") and "tension" in data:
             # the reference's wires are massless: compare with light wires

@@ -385,6 +385,23 @@ class _Problem:
         K = -T / (w**2)[:, None, None]
         return 0.5 * (K + np.swapaxes(K, 1, 2))
 
+    def K_scaled(self, w):
+        """``S K(w) S`` with ``S = diag(|K_ii|^{-1/2})``: the same inertia (Sylvester), better-resolved signs.
+
+        A nearly massless wire keeps its end-force sum as an unknown whose
+        diagonal entry ``1/(rho l w^2)`` reaches 1e10 while the modes live in
+        eigenvalues of 1e-6; ``eigvalsh`` resolves eigenvalues to ``eps``
+        times the largest, so unscaled their signs would be rounding.  The
+        symmetric diagonal scaling brings every diagonal entry to one
+        without changing the number of negative eigenvalues or the
+        frequencies at which an eigenvalue crosses zero.
+        """
+        K = self.K(w)
+        d = np.abs(np.diagonal(K, axis1=1, axis2=2))
+        with np.errstate(divide="ignore"):
+            sc = np.where(d > 0, 1.0 / np.sqrt(d), 1.0)
+        return K * sc[:, :, None] * sc[:, None, :]
+
     #: within this relative distance of a pole of T's entries, counts use extended precision
     NEAR_POLE = 1e-7
 
@@ -421,7 +438,7 @@ class _Problem:
         """Number of negative eigenvalues of ``K(w)`` at every ``w``."""
         w = np.atleast_1d(np.asarray(w, dtype=float))
         with np.errstate(all="ignore"):
-            lam = np.linalg.eigvalsh(self.K(w))
+            lam = np.linalg.eigvalsh(self.K_scaled(w))
         out = np.sum(lam < 0, axis=1)
         near = np.nonzero(self._near_pole(w))[0]
         if len(near):
@@ -451,7 +468,7 @@ class _Problem:
     def eig(self, w, k):
         if self.n <= self.MP_MAX and self._near_pole(np.array([w]))[0]:
             return float(self._mp_eigs(w)[k])
-        return np.linalg.eigvalsh(self.K([w])[0])[k]
+        return np.linalg.eigvalsh(self.K_scaled([w])[0])[k]
 
     def poles_on_axis(self, w_lo, w_hi, n_grid=400):
         """Pole frequencies (rad/s) of T's entries on the imaginary axis in ``(w_lo, w_hi)``."""
@@ -514,7 +531,10 @@ def _pole_modes(prob, p, jump, gap):
     B = 0.5 * (K[0] - K[1]) * delta
     Kreg = 0.5 * (K[0] + K[1])
     lam, U = np.linalg.eigh(0.5 * (B + B.T))
-    big = lam > 1e-8 * max(float(lam.max()), 1e-300)
+    # B = A A^T - K_reg' delta^2: the regular part's slope (K_reg' >= 0, Foster) adds a negative part that can be
+    # far larger than the residue (the end forces of nearly massless wires, 1/(rho l w^2)); the residue's rank is
+    # counted above the rounding of the whole of B
+    big = lam > 1e-8 * max(float(np.max(np.abs(lam))), 1e-300)
     rank = int(np.count_nonzero(big))
     count = rank - jump
     if count <= 0:
@@ -644,7 +664,7 @@ def _root_error(prob, w, mult):
     """
     h = 1e-6
     with np.errstate(all="ignore"):
-        lam = np.linalg.eigvalsh(prob.K([w * (1 - h), w, w * (1 + h)]))
+        lam = np.linalg.eigvalsh(prob.K_scaled([w * (1 - h), w, w * (1 + h)]))
     if not np.all(np.isfinite(lam)):
         return MERGE_MAX * w
     idx = np.argsort(np.abs(lam[1]))[:max(1, mult)]

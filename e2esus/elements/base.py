@@ -82,7 +82,7 @@ import sympy as sp
 
 from .table import Key
 
-__all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "Composite", "register", "element_types", "element_type", "import_plugin",
+__all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "CarriedCompliance", "rotation_coupling", "Composite", "register", "element_types", "element_type", "import_plugin",
            "DOF_WORDS", "hyperbolic_arguments"]
 
 #: entry-point group under which installed packages declare element classes
@@ -330,6 +330,67 @@ class JointCompliance:
     C: sp.Matrix
     V: sp.Matrix | None = None
     K: sp.Matrix | None = None
+    #: ``(3, r)`` rotation coupling (N, GRF components; :func:`rotation_coupling`), or ``None``: the compliance
+    #: turns with the body it is clamped to (:meth:`Element.carry`)
+    Gc: sp.Matrix | None = None
+
+
+def rotation_coupling(V, loads):
+    r"""``G_c`` (3 x r, N): the first-order coupling of a carrier's rotation to a compliance's coordinates.
+
+    A compliant joint (a blade) is clamped to the body that carries it, so
+    its directions ``V`` turn with that body.  A port held at
+    ``x_body + R(omega) (p_k + V_k delta)`` under the static load ``F_k``
+    gives the potential the term ``-sum_k F_k . (omega x V_k delta)``, i.e.
+    ``-omega^T G_c delta`` with ``G_c[:, a] = sum_k V_k[:, a] x F_k`` (GRF
+    components).  Condensing ``delta`` for a massless compliance of
+    stiffness ``K``: ``delta = K^{-1} (V^T f + G_c^T omega)``, and the body
+    receives the torque ``G_c delta`` (``docs/blade.md``).
+
+    Parameters
+    ----------
+    V : sympy.Matrix
+        ``(3 n, r)`` directions (dimensionless) of the compliance's ``r`` coordinates at its ``n`` ports.
+    loads : sequence of sympy.Matrix
+        Static force (N, GRF, 3x1) that each served port's element exerts on the compliance.
+
+    Returns
+    -------
+    sympy.Matrix
+        ``(3, r)``, N.
+    """
+    r = V.cols
+    Gc = sp.zeros(3, r)
+    for k, F in enumerate(loads):
+        F = sp.Matrix(F)
+        for a in range(r):
+            Gc[:, a] += V[3 * k:3 * k + 3, a].cross(F)
+    return Gc
+
+
+@dataclass
+class CarriedCompliance:
+    """A compliant joint clamped to the element that carries it, as the carrier's :meth:`Element.carry` receives it.
+
+    Attributes
+    ----------
+    element : str
+        Name of the compliant element (a blade).
+    ports : tuple of (str, str)
+        The served ports (other elements' ports, GRF components ``x, y, z``).
+    V : sympy.Matrix
+        ``(3 len(ports), r)`` directions of the compliance's coordinates.
+    K : sympy.Matrix
+        ``(r, r)`` stiffness, N/m (may depend on ``s``).
+    Gc : sympy.Matrix
+        ``(3, r)`` rotation coupling (:func:`rotation_coupling`), N, GRF components.
+    """
+
+    element: str
+    ports: tuple
+    V: sp.Matrix
+    K: sp.Matrix
+    Gc: sp.Matrix
 
 
 @dataclass
@@ -357,6 +418,9 @@ class Stamp:
     extra_outputs: list = field(default_factory=list)
     low_rank: LowRank | None = None
     joint_compliance: JointCompliance | None = None
+    #: other elements' ports (``(element, port)``, components ``x, y, z``) whose rows follow the element's own
+    #: in ``Y``, ``B`` and the output rows: the ports of compliant joints this element carries (:meth:`Element.carry`)
+    served: tuple = ()
 
 
 class Element:
@@ -549,7 +613,8 @@ class Element:
         """Inputs that displace a point of the structure: ``{input: (GRF position, unit direction)}``.
 
         A displacement source at ``p`` returns its three inputs with the GRF
-        axes.  A model's structure drives (``ground_x`` ... ``ground_yaw``)
+        axes, and the rotation inputs of its frame (where a blade is clamped
+        to it) with position ``None`` and their axes.  A model's structure drives (``ground_x`` ... ``ground_yaw``)
         move all of them as one rigid body.  Default: none.
         """
         return {}
@@ -653,6 +718,7 @@ class Element:
 
         def energy(s, F, y):
             Y = np.asarray(numeric_Y(s), dtype=complex)
+            Y = Y[:len(F), :len(F)]      # its own ports (a carrier's stamp has the served ports' rows after them)
             x = (Y @ F) / s**2 if Y.size else np.zeros(0)
             return abs(s) ** 2 * m * float(np.sum(np.abs(x) ** 2)) / nports, {"x": x}
 
@@ -702,6 +768,40 @@ class Element:
         elements given in closed form.
         """
         return {}
+
+    # -- compliant joints clamped to this element ------------------------------
+    def with_carried(self, ports):
+        """A copy prepared to carry compliant joints at the served ``ports`` (default ``self``).
+
+        Called by the 3-D statics for every element a compliant joint (a
+        blade) is clamped to, with the served ports ``(element, port)`` it
+        carries.  A prescribed structure point uses it to declare the inputs
+        of its frame's rotation.
+        """
+        return self
+
+    def carry(self, s, stamp, carried):
+        """This element's stamp with the compliant joints clamped to it (default: ``stamp`` unchanged).
+
+        A compliance clamped to a body turns with it: its coordinates
+        ``delta = K^{-1} (V^T f + G_c^T omega)`` follow the body's rotation
+        ``omega`` and exert the torque ``G_c delta`` on it
+        (:func:`rotation_coupling`).  An element that rotates
+        returns a :class:`Stamp` whose :attr:`Stamp.served` rows (the served
+        ports, after its own) hold the served ports' accelerations
+        ``s^2 V K^{-1} G_c^T omega`` and whose own rows include the torques.
+        An element that does not rotate (a point mass) keeps its stamp.
+
+        Parameters
+        ----------
+        s : sympy.Symbol
+            Laplace variable, rad/s.
+        stamp : Stamp
+            The element's own stamp.
+        carried : list of CarriedCompliance
+            The compliant joints clamped to it.
+        """
+        return stamp
 
     # -- Step 1 and 2 -------------------------------------------------
     def stamp(self, s: sp.Symbol) -> Stamp:

@@ -78,7 +78,7 @@ import math
 import sympy as sp
 
 from ..loss import Loss
-from .base import Element, JointCompliance, Stamp, register
+from .base import Element, JointCompliance, Stamp, register, rotation_coupling
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
 
@@ -219,6 +219,9 @@ class Blade(Element):
         self.axis = sp.Matrix([0, 0, 1]) if axis is None else sp.Matrix([sp.sympify(c) for c in axis])
         #: static load (N) along the axis, a Symbol set by the statics (``None`` before)
         self.load = None
+        #: ``G_c = e x F`` (N, GRF; :func:`~e2esus.elements.base.rotation_coupling`) of the static load ``F`` on
+        #: the tip, set by the statics as Symbols (``None`` before): the tip turns with the body it is clamped to
+        self.coupling = None
 
     # -- declarations -----------------------------------------------------
     def served_ports(self):
@@ -232,6 +235,8 @@ class Blade(Element):
     def symbols(self):
         exprs = [*self.axis]
         exprs += [self.stiffness] if self.stiffness is not None else list(self.beam.values())
+        if self.coupling is not None:
+            exprs += list(self.coupling)
         out = set(self.loss.free_symbols())
         for e in exprs:
             out |= e.free_symbols
@@ -276,12 +281,20 @@ class Blade(Element):
         return []                # no balance of its own: it passes the wires' loads to its body
 
     def with_statics(self, loads, declare):
-        """A copy holding its static load (N along the axis) as the declared Symbol ``NAME_load``."""
+        """A copy holding its static load (N along the axis) as the declared Symbol ``NAME_load``, and the
+        static force on its tip at every carried port (they turn with the body it is clamped to)."""
         total = sp.zeros(3, 1)
+        forces = []
         for e, p in self.carries:
+            f = sp.zeros(3, 1)
             for _pos, force in loads.get(f"{e}.{p}", ()):
-                total += force
-        return self.replace(load=declare(f"{self.name}_load", (self.axis.T * total)[0]))
+                f += force
+            forces.append(f)
+            total += f
+        # the tip turns with the body the blade is clamped to: its rotation coupling (N), one Symbol per component
+        Gc = rotation_coupling(sp.Matrix.vstack(*([self.axis] * len(self.carries))), forces)
+        coupling = sp.Matrix([0 if Gc[i, 0] == 0 else declare(f"{self.name}_G{'xyz'[i]}", Gc[i, 0]) for i in range(3)])
+        return self.replace(load=declare(f"{self.name}_load", (self.axis.T * total)[0]), coupling=coupling)
 
     def info(self, num):
         k = num(self.static_stiffness())
@@ -333,7 +346,8 @@ class Blade(Element):
         V = sp.Matrix.vstack(*([e] * n))
         K = sp.Matrix([[1 / self.compliance(s)]]) if self.beam is not None else \
             sp.Matrix([[self.stiffness * (1 + sp.I * self._phi(s)) if not self.loss.is_zero else self.stiffness]])
-        return Stamp(Y=sp.zeros(0, 0), B=sp.zeros(0, 0), joint_compliance=JointCompliance(self.carries, C, V=V, K=K))
+        jc = JointCompliance(self.carries, C, V=V, K=K, Gc=self.coupling)
+        return Stamp(Y=sp.zeros(0, 0), B=sp.zeros(0, 0), joint_compliance=jc)
 
 
 register(Blade)

@@ -323,8 +323,21 @@ class RigidBody(Element):
             D += skew(self.points[p]) * skew(self.rotation * self.equilibrium_forces[p])
         return D
 
-    def _jinv(self, s):
+    def _J(self, s, carried=()):
+        """``J(s) = s^2 diag(I) - D - sum_c (R G_c) K_c^{-1} (R G_c)^T`` (N m/rad, space frame).
+
+        The last term is the compliant joints clamped to the body
+        (:meth:`carry`): a blade's deflection follows the body's rotation and
+        relieves the torque of the static loads it carries (``docs/blade.md``).
+        """
         J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
+        for c in carried:
+            RG = self.rotation * c.Gc
+            J = J - RG * _inverse(c.K) * RG.T
+        return J
+
+    def _jinv(self, s, carried=()):
+        J = self._J(s, carried)
         # explicit cofactors: no simplification of possibly large entries
         c = [[J[(i + 1) % 3, (k + 1) % 3] * J[(i + 2) % 3, (k + 2) % 3]
               - J[(i + 1) % 3, (k + 2) % 3] * J[(i + 2) % 3, (k + 1) % 3] for k in range(3)] for i in range(3)]
@@ -344,12 +357,38 @@ class RigidBody(Element):
             cols += [(R, zero), (zero, eye)]
         return cols
 
-    def low_rank(self, s):
+    def _levers(self, carried=()):
+        """Torque (space frame) per GRF force of every row: the ports ``A(p) R``, then the served ports.
+
+        A served port's row carries the force ``F`` on the element that owns
+        it (a wire end: ``F = -f``, ``f`` the force it exerts on the blade's
+        tip) and, like an accelerance, minus the tip's motion relative to
+        the body (the joint reads ``a_wire - s^2 u = a_body``).  The tip's
+        deflection ``K^{-1} (V^T f + G_c^T omega)`` exerts the torque
+        ``R G_c K^{-1} V_k^T f = -R G_c K^{-1} V_k^T F`` and moves the port by
+        ``V_k K^{-1} G_c^T omega``: the lever of the row is
+        ``-R G_c K^{-1} V_k^T`` both ways (reciprocity).  The row has no
+        translation of its own (the port it is joined to has).  Returns
+        ``(levers, translating)``.
+        """
+        R = self.rotation
+        levers = [skew(self.points[p]) * R for p in self.port_names]
+        moving = [True] * len(levers)
+        for c in carried:
+            N = self.rotation * c.Gc * _inverse(c.K)
+            for k in range(len(c.ports)):
+                levers.append(-N * c.V[3 * k:3 * k + 3, :].T)
+                moving.append(False)
+        return levers, moving
+
+    def low_rank(self, s, carried=()):
         """The factored stamp ``Y = G M_q^{-1} G^T``, ``B = G M_q^{-1} B_q`` (see the module notes)."""
         R, eye = self.rotation, sp.eye(3)
-        J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
+        J = self._J(s, carried)
         Mq = sp.diag(self.m * eye, J / s**2)
-        G = sp.Matrix.vstack(*[R.T * sp.Matrix.hstack(eye, -skew(self.points[p])) for p in self.port_names])
+        levers, moving = self._levers(carried)
+        G = sp.Matrix.vstack(*[sp.Matrix.hstack(R.T if mv else sp.zeros(3, 3), L.T)
+                               for L, mv in zip(levers, moving)])
         cols = self._input_columns()
         Bq = sp.Matrix.hstack(*[sp.Matrix.vstack(f, tq) for f, tq in cols]) if cols else sp.zeros(6, 0)
         outs = {}
@@ -367,33 +406,35 @@ class RigidBody(Element):
                 outs[f"{self.name}.{f}.{_XYZ[d]}"] = Gf[d, :]
         return LowRank(G=G, M=Mq, Bq=Bq, names=("ax", "ay", "az", "aroll", "apitch", "ayaw"), outputs=outs)
 
-    def stamp(self, s):
+    def stamp(self, s, carried=()):
         R = self.rotation
         M = self.m
-        Jinv = self._jinv(s)
-        ports = [self.points[p] for p in self.port_names]
-        Ap = [skew(p) for p in ports]
+        Jinv = self._jinv(s, carried)
+        levers, moving = self._levers(carried)
         cols = self._input_columns()
-        eye = sp.eye(3)
-        n, m = len(ports), len(cols)
+        eye, zero = sp.eye(3), sp.zeros(3, 3)
+        n, m = len(levers), len(cols)
         Y = sp.zeros(3 * n, 3 * n)
         B = sp.zeros(3 * n, 3 * m)
         # per input column: CM acceleration (S) per unit input and s^2 omega per unit input
         # a force column's CM acceleration is the same in GRF components (R^T R = 1): keep it as 1/M
         forced = [not fp.is_zero_matrix for fp, _ in cols]
         for j in range(n):
-            left = s**2 * Ap[j] * Jinv
-            for i in range(n):
-                blk = eye / M - left * Ap[i]
-                Y[3 * j:3 * j + 3, 3 * i:3 * i + 3] = R.T * blk * R
+            left = s**2 * levers[j].T * Jinv
+            for i in range(j, n):
+                blk = left * levers[i]
+                blk = blk + eye / M if moving[j] and moving[i] else blk
+                # reciprocity by construction: the (i, j) block is the transpose of the (j, i) expressions
+                Y[3 * j:3 * j + 3, 3 * i:3 * i + 3] = blk
+                Y[3 * i:3 * i + 3, 3 * j:3 * j + 3] = blk.T
             for k, (_, tq) in enumerate(cols):
-                rot = R.T * left * tq
-                B[3 * j:3 * j + 3, 3 * k:3 * k + 3] = (eye / M - rot) if forced[k] else -rot
+                rot = left * tq
+                B[3 * j:3 * j + 3, 3 * k:3 * k + 3] = (eye / M + rot) if forced[k] and moving[j] else rot
         extras = []
-        cm_f = sp.Matrix.hstack(*([eye / (M * s**2)] * n))
-        cm_u = (sp.Matrix.hstack(*[eye / (M * s**2) if fk else sp.zeros(3, 3) for fk in forced])
+        cm_f = sp.Matrix.hstack(*[eye / (M * s**2) if mv else zero for mv in moving])
+        cm_u = (sp.Matrix.hstack(*[eye / (M * s**2) if fk else zero for fk in forced])
                 if m else sp.zeros(3, 0))
-        ang_f = sp.Matrix.hstack(*[Jinv * A * R for A in Ap])
+        ang_f = sp.Matrix.hstack(*[Jinv * L for L in levers])
         ang_u = sp.Matrix.hstack(*[Jinv * tq for _, tq in cols]) if m else sp.zeros(3, 0)
         AP = [skew(self.forces[f]) for f in self.forces]
         for d in range(3):
@@ -406,7 +447,23 @@ class RigidBody(Element):
             pu = cm_u - rot * ang_u
             for d in range(3):
                 extras.append(ExtraOutput(f"{fname}.{_XYZ[d]}", pf[d, :], pu[d, :], "m"))
-        return Stamp(Y=Y, B=B, extra_outputs=extras, low_rank=self.low_rank(s))
+        served = tuple(p for c in carried for p in c.ports)
+        return Stamp(Y=Y, B=B, extra_outputs=extras, low_rank=self.low_rank(s, carried), served=served)
+
+    def carry(self, s, stamp, carried):
+        """The stamp with the compliant joints clamped to the body (blades): they turn with it.
+
+        Their served ports' rows follow the body's own (:attr:`Stamp.served`);
+        see :meth:`_levers` and :meth:`_J`, and ``docs/blade.md``.
+        """
+        return self.stamp(s, carried) if carried else stamp
+
+
+def _inverse(K):
+    """Inverse of a small stiffness matrix (1 x 1 without simplification)."""
+    if K.shape == (1, 1):
+        return sp.Matrix([[1 / K[0, 0]]])
+    return K.inv()
 
 
 register(RigidBody)

@@ -18,6 +18,7 @@ import sympy as sp
 
 from .base import Element, Stamp, register
 from .mass import XYZ
+from .rigid_body import ANGLES, _inverse
 from .table import Key
 
 __all__ = ["DisplacementSource"]
@@ -51,12 +52,48 @@ class DisplacementSource(Element):
         super().__init__(name)
         self.position = None if position is None else sp.Matrix([sp.sympify(v) for v in position])
         self.dofs = tuple(dofs)
+        #: True once a compliant joint (a blade) is clamped to the structure here: the inputs
+        #: ``NAME.roll|pitch|yaw`` (rad, about the GRF axes) turn the structure's frame at this point
+        self.frame = False
 
     def inputs(self):
-        return [f"{self.name}.{d}" for d in self.dofs]
+        return [f"{self.name}.{d}" for d in self.dofs] + [f"{self.name}.{a}" for a in self._angles()]
 
     def input_units(self):
-        return ["m"] * len(self.dofs)
+        return ["m"] * len(self.dofs) + ["rad"] * len(self._angles())
+
+    def _angles(self):
+        return ANGLES if self.frame else ()
+
+    def with_carried(self, ports):
+        """A 3-D point that carries a blade: the structure's frame turns with the inputs ``NAME.roll|pitch|yaw``."""
+        if self.position is None or tuple(self.dofs) != XYZ:
+            return self
+        return self.replace(frame=True)
+
+    def carry(self, s, stamp, carried):
+        r"""The structure's rotation ``a`` (inputs ``NAME.roll|pitch|yaw``, rad) turns the blades clamped here.
+
+        A served port moves by ``u = V K^{-1} G_c^T a`` relative to the
+        point (the blade's deflection under its static load seen along the
+        turned axis); its row, like an accelerance, holds ``-s^2 u`` (see
+        :meth:`RigidBody._levers <e2esus.elements.rigid_body.RigidBody._levers>`).
+        The prescribed structure takes no torque back.
+        """
+        if not self.frame:
+            return stamp
+        n = len(self.dofs)
+        served = tuple(p for c in carried for p in c.ports)
+        rows = n + 3 * len(served)
+        Y = sp.zeros(rows, rows)
+        B = sp.zeros(rows, n + 3)
+        B[:n, :n] = s**2 * sp.eye(n)
+        r0 = n
+        for c in carried:
+            block = -s**2 * c.V * _inverse(c.K) * c.Gc.T
+            B[r0:r0 + block.rows, n:n + 3] = block
+            r0 += block.rows
+        return Stamp(Y=Y, B=B, served=served)
 
     def holds_weight(self):
         return True
@@ -65,7 +102,10 @@ class DisplacementSource(Element):
         if self.position is None or tuple(self.dofs) != XYZ:
             return {}
         axes = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
-        return {f"{self.name}.{d}": (self.position, axes[d]) for d in self.dofs}
+        out = {f"{self.name}.{d}": (self.position, axes[d]) for d in self.dofs}
+        # the frame's rotation inputs: no position (a rotation of the structure turns them by its angle)
+        out.update({f"{self.name}.{a}": (None, axes[d]) for a, d in zip(self._angles(), XYZ)})
+        return out
 
     def load_ports(self, entered):
         return None          # a prescribed point holds whatever hangs on it
@@ -78,7 +118,10 @@ class DisplacementSource(Element):
 
     def stamp(self, s):
         n = len(self.dofs)
-        return Stamp(Y=sp.zeros(n, n), B=s**2 * sp.eye(n))
+        B = s**2 * sp.eye(n)
+        if self.frame:
+            B = B.row_join(sp.zeros(n, 3))        # a point's own motion does not depend on its frame's rotation
+        return Stamp(Y=sp.zeros(n, n), B=B)
 
 
 register(DisplacementSource)
