@@ -30,9 +30,11 @@ but is consistent for an equilibrium geometry; with more wires it can be
 statically indeterminate, and the axial elasticity of the wires decides:
 the tensions are those of a linear-elastic structure whose wires would be
 just taut at the given geometry without load, i.e. the compatible solution
-``t = K G^T lambda`` with ``(G K G^T) lambda = W`` and ``K = diag(Y_w/l_w)``
-(equivalently the minimum of the complementary energy
-``sum t_w^2 l_w/(2 Y_w)`` under the balance equations).  For a determinate
+``t = K G^T lambda`` with ``(G K G^T) lambda = W`` and ``K = F^{-1}``,
+``F = diag(l_w/Y_w) + sum_b C_b c_b c_b^T`` (equivalently the minimum of the
+complementary energy ``sum t_w^2 l_w/(2 Y_w)`` plus that of the blades in
+series with the wires, ``C_b (sum_w c_w t_w)^2/2``, under the balance
+equations; :meth:`AuxParameters._spring_compliances`).  For a determinate
 system this is the unique solution.  A geometry that is not an equilibrium
 (residual of the balance) or that would need a wire to push is an error.
 
@@ -423,11 +425,40 @@ class AuxParameters:
             "G": sp.lambdify(args, sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0), modules="numpy", dummify=True),
             "W": sp.lambdify(args, sp.Matrix(W), modules="numpy", dummify=True),
             "K": sp.lambdify(args, [1 / w.axial_compliance() for w in unknown], modules="numpy", dummify=True),
+            "springs": self._spring_compliances(by_name, unknown, member_force, args),
             "wires": [w.name for w in unknown],
             "n_rows": len(rows),
         }
         # validate now, with the model's own values
         self._solve(known_vals)
+
+    def _spring_compliances(self, by_name, unknown, member_force, args):
+        r"""The compliant joints (blades) in the load sharing: ``(c(args), C(args))`` per joint, numeric functions.
+
+        A blade of static compliance ``C`` (m/N along its axis ``e``) holding
+        wire ends ``w`` deflects by ``C sum_w t_w c_w`` with
+        ``c_w = e . dF_w/dt_w`` (the end's static force per unit tension);
+        its complementary energy ``C (sum_w c_w t_w)^2 / 2`` joins the wires'
+        ``sum_w t_w^2 l_w / (2 E A_w)``, so the compatible tensions minimise
+        ``t^T F t / 2`` with ``F = diag(l_w/(E A_w)) + sum_b C_b c_b c_b^T``.
+        """
+        index = {w.name: k for k, w in enumerate(unknown)}
+        out = []
+        for el in by_name.values():
+            spec = el.statics_compliance()
+            if spec is None:
+                continue
+            ports, axis, compliance = spec
+            coeff = [sp.Integer(0)] * len(unknown)
+            for e, p in ports:
+                if e in index and (e, p) in member_force:
+                    tsym = self.tension_symbols[e]
+                    coeff[index[e]] += (sp.Matrix(axis).T * sp.diff(member_force[(e, p)], tsym))[0]
+            if all(c == 0 for c in coeff):
+                continue
+            out.append((sp.lambdify(args, coeff, modules="numpy", dummify=True),
+                        sp.lambdify(args, compliance, modules="numpy", dummify=True)))
+        return out
 
     def _solve(self, known_vals):
         st = self._statics
@@ -437,7 +468,11 @@ class AuxParameters:
         G = np.asarray(st["G"](*known_vals), dtype=float).reshape(st["n_rows"], nt)
         W = np.asarray(st["W"](*known_vals), dtype=float).reshape(-1)
         if nt:
-            K = np.diag(np.asarray(st["K"](*known_vals), dtype=float).reshape(-1))
+            F = np.diag(1.0 / np.asarray(st["K"](*known_vals), dtype=float).reshape(-1))
+            for cfun, Cfun in st.get("springs", ()):
+                c = np.asarray(cfun(*known_vals), dtype=float).reshape(-1)
+                F += float(Cfun(*known_vals)) * np.outer(c, c)
+            K = np.linalg.inv(F)
             lam = np.linalg.lstsq(G @ K @ G.T, W, rcond=1e-13)[0]
             t = K @ G.T @ lam
         else:

@@ -156,3 +156,101 @@ def test_blade_coupling_keeps_T_symmetric_and_reports_in_info(tmp_path):
 
         T = NumpyEvaluator(form).matrices(np.array([2j * math.pi * 1.3]), model.parameter_vector())["T"][0]
         assert np.max(np.abs(T - T.T)) <= 1e-13 * np.max(np.abs(T))
+
+
+# -- statics: the blades share the load of a statically indeterminate suspension ----------------------------
+THREE = """
+[model]
+name = "three_wires"
+connect = [["w1.top", "s1"], ["w1.bottom", "body.p1"], ["w2.top", "s2"], ["w2.bottom", "body.p2"],
+           ["w3.top", "s3"], ["w3.bottom", "body.p3"]]
+outputs = ["body.z", "body.roll"]
+
+[parameters]
+m = 20.0
+a = 0.2
+l = 0.5
+c = 0.001
+EA = 2.0e4
+k1 = 3000.0
+k2 = 8000.0
+k3 = 1500.0
+g = 9.81
+
+[derived]
+h = "l + c"
+
+[[elements]]
+name = "s1"
+type = "displacement"
+position = [0, "-a", 0]
+[[elements]]
+name = "s2"
+type = "displacement"
+position = [0, 0, 0]
+[[elements]]
+name = "s3"
+type = "displacement"
+position = [0, "a", 0]
+[[elements]]
+name = "w1"
+type = "wire3d"
+linear_density = 1e-9
+axial_stiffness = "EA"
+[[elements]]
+name = "w2"
+type = "wire3d"
+linear_density = 1e-9
+axial_stiffness = "EA"
+[[elements]]
+name = "w3"
+type = "wire3d"
+linear_density = 1e-9
+axial_stiffness = "EA"
+[[elements]]
+name = "b1"
+type = "blade"
+carries = ["w1.top"]
+stiffness = "k1"
+[[elements]]
+name = "b2"
+type = "blade"
+carries = ["w2.top"]
+stiffness = "k2"
+[[elements]]
+name = "b3"
+type = "blade"
+carries = ["w3.top"]
+stiffness = "k3"
+[[elements]]
+name = "body"
+type = "rigid_body"
+mass = "m"
+inertia = [0.3, 0.2, 0.4]
+position = [0, 0, "h"]
+points = { p1 = [0, "-a", "-c"], p2 = [0, 0, "-c"], p3 = [0, "a", "-c"] }
+"""
+
+
+def test_blades_share_the_load_of_an_indeterminate_suspension(tmp_path):
+    """Three vertical wires in a row on blades of different stiffness: the rigid body sinks and rolls so that
+    every support's stretch ``t_i (l/EA + 1/k_i)`` lies on one straight line (compatibility), and the tensions
+    balance the weight and its torque.  Closed form written here; without the blades in the load sharing
+    the tensions would follow the (equal) wires alone."""
+    path = tmp_path / "three.toml"
+    path.write_text(THREE)
+    model = e2esus.load_model(path)
+    m, a, l, EA, g = 20.0, 0.2, 0.5, 2.0e4, 9.81
+    ys = np.array([-a, 0.0, a])
+    f = l / EA + 1 / np.array([3000.0, 8000.0, 1500.0])
+    S0, S1, S2 = np.sum(1 / f), np.sum(ys / f), np.sum(ys**2 / f)
+    z = m * g / (S0 - S1**2 / S2)
+    theta = -z * S1 / S2
+    t = (z + theta * ys) / f
+    info = model.element_data()
+    got = np.array([info[f"w{k}"]["tension"] for k in (1, 2, 3)])
+    np.testing.assert_allclose(got, t, rtol=1e-10)
+    assert np.max(np.abs(got - m * g / 3)) > 0.05 * m * g / 3      # far from the equal shares of the wires alone
+    for k in (1, 2, 3):
+        # the blade holds the wire's tension and its own weight
+        assert info[f"b{k}"]["load"] == pytest.approx(got[k - 1] + 1e-9 * l * g, rel=1e-12)

@@ -627,6 +627,15 @@ class Element:
         """
         return ()
 
+    def statics_compliance(self):
+        """``(served ports, axis (GRF 3-vector), static compliance (m/N))`` of a compliant joint in the
+        load sharing of a statically indeterminate suspension, or ``None`` (default).
+
+        The 3-D statics adds its complementary energy to the wires' (see
+        :mod:`e2esus.statics`).
+        """
+        return None
+
     def statics_member(self):
         """``(top port, bottom port)`` if this element is a straight tension member of the 3-D statics.
 

@@ -280,6 +280,10 @@ class Blade(Element):
     def statics_rows(self, g, loads):
         return []                # no balance of its own: it passes the wires' loads to its body
 
+    def statics_compliance(self):
+        """Its static compliance ``1/k`` (or ``L^3/(3 E I)``) along the axis, for the load sharing."""
+        return self.carries, self.axis, 1 / self.static_stiffness()
+
     def with_statics(self, loads, declare):
         """A copy holding its static load (N along the axis) as the declared Symbol ``NAME_load``, and the
         static force on its tip at every carried port (they turn with the body it is clamped to)."""
