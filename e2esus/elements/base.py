@@ -392,6 +392,12 @@ class CarriedCompliance:
     K: sp.Matrix
     Gc: sp.Matrix
 
+    def flexibility(self):
+        """``K^{-1}`` (m/N; a 1 x 1 stiffness inverted without simplification)."""
+        if self.K.shape == (1, 1):
+            return sp.Matrix([[1 / self.K[0, 0]]])
+        return self.K.inv()
+
 
 @dataclass
 class Stamp:

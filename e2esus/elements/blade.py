@@ -296,7 +296,7 @@ class Blade(Element):
             forces.append(f)
             total += f
         # the tip turns with the body the blade is clamped to: its rotation coupling (N), one Symbol per component
-        Gc = rotation_coupling(sp.Matrix.vstack(*([self.axis] * len(self.carries))), forces)
+        Gc = rotation_coupling(self._directions(), forces)
         coupling = sp.Matrix([0 if Gc[i, 0] == 0 else declare(f"{self.name}_G{'xyz'[i]}", Gc[i, 0]) for i in range(3)])
         return self.replace(load=declare(f"{self.name}_load", (self.axis.T * total)[0]), coupling=coupling)
 
@@ -339,6 +339,10 @@ class Blade(Element):
         return f"blade ({self.name})", "blade", None
 
     # -- stamp ----------------------------------------------------------------
+    def _directions(self):
+        """``V``: the axis once per carried port (the tip's one deflection moves them all alike)."""
+        return sp.Matrix.vstack(*([self.axis] * len(self.carries)))
+
     def stamp(self, s):
         e = self.axis
         block = self.compliance(s) * (e * e.T)
@@ -347,7 +351,7 @@ class Blade(Element):
         for i in range(n):
             for k in range(n):
                 C[3 * i:3 * i + 3, 3 * k:3 * k + 3] = block
-        V = sp.Matrix.vstack(*([e] * n))
+        V = self._directions()
         K = sp.Matrix([[1 / self.compliance(s)]]) if self.beam is not None else \
             sp.Matrix([[self.stiffness * (1 + sp.I * self._phi(s)) if not self.loss.is_zero else self.stiffness]])
         jc = JointCompliance(self.carries, C, V=V, K=K, Gc=self.coupling)

@@ -333,11 +333,11 @@ class RigidBody(Element):
         J = s**2 * sp.diag(*self.inertia) - self.restoring_matrix()
         for c in carried:
             RG = self.rotation * c.Gc
-            J = J - RG * _inverse(c.K) * RG.T
+            J = J - RG * c.flexibility() * RG.T
         return J
 
-    def _jinv(self, s, carried=()):
-        J = self._J(s, carried)
+    @staticmethod
+    def _jinv(J):
         # explicit cofactors: no simplification of possibly large entries
         c = [[J[(i + 1) % 3, (k + 1) % 3] * J[(i + 2) % 3, (k + 2) % 3]
               - J[(i + 1) % 3, (k + 2) % 3] * J[(i + 2) % 3, (k + 1) % 3] for k in range(3)] for i in range(3)]
@@ -375,18 +375,21 @@ class RigidBody(Element):
         levers = [skew(self.points[p]) * R for p in self.port_names]
         moving = [True] * len(levers)
         for c in carried:
-            N = self.rotation * c.Gc * _inverse(c.K)
+            N = self.rotation * c.Gc * c.flexibility()
             for k in range(len(c.ports)):
                 levers.append(-N * c.V[3 * k:3 * k + 3, :].T)
                 moving.append(False)
         return levers, moving
 
-    def low_rank(self, s, carried=()):
-        """The factored stamp ``Y = G M_q^{-1} G^T``, ``B = G M_q^{-1} B_q`` (see the module notes)."""
+    def low_rank(self, s, carried=(), J=None, levers=None):
+        """The factored stamp ``Y = G M_q^{-1} G^T``, ``B = G M_q^{-1} B_q`` (see the module notes).
+
+        ``J`` and ``levers`` (:meth:`_J`, :meth:`_levers`) are computed here unless the caller has them.
+        """
         R, eye = self.rotation, sp.eye(3)
-        J = self._J(s, carried)
+        J = self._J(s, carried) if J is None else J
         Mq = sp.diag(self.m * eye, J / s**2)
-        levers, moving = self._levers(carried)
+        levers, moving = self._levers(carried) if levers is None else levers
         G = sp.Matrix.vstack(*[sp.Matrix.hstack(R.T if mv else sp.zeros(3, 3), L.T)
                                for L, mv in zip(levers, moving)])
         cols = self._input_columns()
@@ -409,7 +412,8 @@ class RigidBody(Element):
     def stamp(self, s, carried=()):
         R = self.rotation
         M = self.m
-        Jinv = self._jinv(s, carried)
+        J = self._J(s, carried)
+        Jinv = self._jinv(J)
         levers, moving = self._levers(carried)
         cols = self._input_columns()
         eye, zero = sp.eye(3), sp.zeros(3, 3)
@@ -448,7 +452,8 @@ class RigidBody(Element):
             for d in range(3):
                 extras.append(ExtraOutput(f"{fname}.{_XYZ[d]}", pf[d, :], pu[d, :], "m"))
         served = tuple(p for c in carried for p in c.ports)
-        return Stamp(Y=Y, B=B, extra_outputs=extras, low_rank=self.low_rank(s, carried), served=served)
+        return Stamp(Y=Y, B=B, extra_outputs=extras, low_rank=self.low_rank(s, carried, J, (levers, moving)),
+                     served=served)
 
     def carry(self, s, stamp, carried):
         """The stamp with the compliant joints clamped to the body (blades): they turn with it.
@@ -457,13 +462,6 @@ class RigidBody(Element):
         see :meth:`_levers` and :meth:`_J`, and ``docs/blade.md``.
         """
         return self.stamp(s, carried) if carried else stamp
-
-
-def _inverse(K):
-    """Inverse of a small stiffness matrix (1 x 1 without simplification)."""
-    if K.shape == (1, 1):
-        return sp.Matrix([[1 / K[0, 0]]])
-    return K.inv()
 
 
 register(RigidBody)

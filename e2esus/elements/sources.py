@@ -18,7 +18,7 @@ import sympy as sp
 
 from .base import Element, Stamp, register
 from .mass import XYZ
-from .rigid_body import ANGLES, _inverse
+from .rigid_body import ANGLES
 from .table import Key
 
 __all__ = ["DisplacementSource"]
@@ -77,7 +77,7 @@ class DisplacementSource(Element):
         A served port moves by ``u = V K^{-1} G_c^T a`` relative to the
         point (the blade's deflection under its static load seen along the
         turned axis); its row, like an accelerance, holds ``-s^2 u`` (see
-        :meth:`RigidBody._levers <e2esus.elements.rigid_body.RigidBody._levers>`).
+        ``docs/blade.md``).
         The prescribed structure takes no torque back.
         """
         if not self.frame:
@@ -90,7 +90,7 @@ class DisplacementSource(Element):
         B[:n, :n] = s**2 * sp.eye(n)
         r0 = n
         for c in carried:
-            block = -s**2 * c.V * _inverse(c.K) * c.Gc.T
+            block = -s**2 * c.V * c.flexibility() * c.Gc.T
             B[r0:r0 + block.rows, n:n + 3] = block
             r0 += block.rows
         return Stamp(Y=Y, B=B, served=served)
