@@ -396,7 +396,7 @@ def _bordered(elements, stamps, n, build, incidence):
         if st.low_rank is not None:
             return st.low_rank.M.rows, st.low_rank.names
         jc = st.joint_compliance
-        if jc is not None and jc.V is not None:
+        if jc is not None and jc.V is not None and jc.C is not None:
             return jc.V.cols, tuple(f"load{k}" for k in range(jc.V.cols)) if jc.V.cols > 1 else ("load",)
         return None
 
@@ -493,6 +493,10 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
     for el in elements:
         st = el.stamp(s)
         rows = [row_of[(el.name, p, d)] for p in el.ports for d in el.dofs]
+        for e, p in st.served:       # rows of other elements' ports its stamp covers (a blade with mass)
+            if e not in by_name or p not in by_name[e].ports:
+                raise ModelError(source, f"elements.{el.name}", f"serves the port {e}.{p}, which does not exist")
+            rows.extend(row_of[(e, p, d)] for d in by_name[e].dofs)
         if st.Y.shape != (len(rows), len(rows)):
             raise ModelError(source, f"elements.{el.name}", f"stamp has shape {st.Y.shape}, expected {(len(rows),) * 2}")
         cols = [col_of[c] for c in el.inputs()]
@@ -516,7 +520,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             if e not in by_name or p not in by_name[e].ports:
                 raise ModelError(source, f"elements.{el.name}", f"serves the port {e}.{p}, which does not exist")
             srows.extend(row_of[(e, p, d)] for d in by_name[e].dofs)
-        if jc.C.shape != (len(srows), len(srows)):
+        if jc.C is not None and jc.C.shape != (len(srows), len(srows)):
             raise ModelError(source, f"elements.{el.name}",
                              f"joint compliance has shape {jc.C.shape}, expected {(len(srows),) * 2}")
         served[el.name] = srows
@@ -554,7 +558,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
         for el in elements:
             st, rows = stamps[el.name], port_rows[el.name]
             cols = [col_of[c] for c in el.inputs()]
-            if el.name in served and el.name in bordered:
+            stamped = el.name in served and st.joint_compliance.C is not None
+            if stamped and el.name in bordered:
                 # a factored compliant joint: its r loads lam = s^2 K^-1 V^T f as unknowns of their own
                 q0, jc = bordered[el.name], st.joint_compliance
                 srows, V = served[el.name], jc.V
@@ -567,7 +572,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                             if V[i, a] != 0:
                                 _add(T, (ui, q0 + a), si * V[i, a])
                                 _add(T, (q0 + a, ui), si * V[i, a])
-            elif el.name in served:
+            elif stamped:
                 # a compliant joint: like an accelerance s^2 C at the served ports
                 srows, C = served[el.name], st.joint_compliance.C
                 for i, ri in enumerate(srows):

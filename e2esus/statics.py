@@ -306,10 +306,12 @@ class AuxParameters:
         groups = _Groups(joints).members()
         node_of = {p: root for root, ports in groups.items() for p in ports}
         members = {el.name: el.statics_member() for el in self.elements if el.statics_member() is not None}
+        # elements that hang their weight on the body they are joined to (a blade with mass)
+        hung = {el.name: el.statics_weight() for el in self.elements if el.statics_weight() is not None}
         # the body (non-member element) and the member ends at every node
         body_of, member_ends = {}, {}
         for root, ports in groups.items():
-            bodies = [p for p in ports if p[0] not in members]
+            bodies = [p for p in ports if p[0] not in members and p[0] not in hung]
             if len(bodies) > 1:
                 names = ", ".join(f"{a}.{b}" for a, b in bodies)
                 raise ModelError(src, "model.connect",
@@ -357,6 +359,18 @@ class AuxParameters:
                 el = by_name[body[0]]
                 pos = self._position(el, body[1], f"{el.name}.{body[1]}")
                 loads.setdefault(el.name, {}).setdefault(body[1], []).append((pos, force))
+        own_loads = {}      # hung element -> {port: [(GRF position, force the body exerts on it)]}
+        for name, weights in hung.items():
+            for port, mass in weights.items():
+                body = body_of.get(node_of.get((name, port)))
+                if body is None:
+                    raise ModelError(src, f"elements.{name}.{port}", "must be joined to a body or a displacement "
+                                     "source, which holds its weight")
+                el = by_name[body[0]]
+                pos = self._position(el, body[1], f"{el.name}.{body[1]}")
+                weight = sp.Matrix([0, 0, sp.sympify(mass) * g])
+                loads.setdefault(el.name, {}).setdefault(body[1], []).append((pos, weight))
+                own_loads.setdefault(name, {}).setdefault(port, []).append((pos, -weight))
         rows = []   # (label, symbolic residual)
         for el in self.elements:
             if el.name in members:
@@ -401,6 +415,7 @@ class AuxParameters:
         for el in self.elements:
             if el.name not in members:
                 own = dict(loads.get(el.name, {}))
+                own.update(own_loads.get(el.name, {}))
                 own.update(served_loads(el))
                 by_name[el.name] = by_name[el.name].with_statics(own, declarer(el.name))
         # the bodies that compliant joints (blades) are clamped to: the element each served port is joined to
@@ -412,6 +427,11 @@ class AuxParameters:
                     carried.setdefault(body[0], []).append(port)
         for name, ports in carried.items():
             by_name[name] = by_name[name].with_carried(tuple(ports))
+        for el in self.elements:       # compliant joints learn the frame of the body they are clamped to
+            carriers = {body_of.get(node_of.get(port)) for port in el.served_ports()} - {None}
+            names = {b[0] for b in carriers if b[0] != el.name}
+            if len(names) == 1:
+                by_name[el.name] = by_name[el.name].clamped_to(by_name[names.pop()])
         self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
         if declared:

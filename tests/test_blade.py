@@ -73,10 +73,44 @@ def test_first_internal_mode_is_the_clamped_free_beams():
     with mpmath.workdps(30):
         root = mpmath.findroot(lambda w: mpmath.re(1 / _receptance(w)), float(w1) * 1.001)
     assert abs(root / w1 - 1) < 1e-9
-    # the same frequency from the element's own pole list (used by the mode finder)
-    poles = _blade().axis_poles({}, 1.0, 20 * float(w1))
-    assert poles[0] == pytest.approx(float(w1), rel=1e-12)
-    assert poles[1] == pytest.approx(float(_omega(_clamped_free_root(2))), rel=1e-12)
+
+
+def _guided_root(n, mass_ratio=0.0, pinned=False):
+    """Root n (1-based) of the 4x4 boundary determinant of a beam with its root guided (w' = 0, no shear
+    force: floating in translation) or clamped-pinned, its tip free of moment and carrying a rigid mass."""
+    def det(x):
+        x = mpmath.mpf(x)
+
+        def rows(xx):
+            ch, sh, c, s = mpmath.cosh(x * xx), mpmath.sinh(x * xx), mpmath.cos(x * xx), mpmath.sin(x * xx)
+            return ([ch, sh, c, s], [x * sh, x * ch, -x * s, x * c], [x**2 * ch, x**2 * sh, -x**2 * c, -x**2 * s],
+                    [x**3 * sh, x**3 * ch, x**3 * s, -x**3 * c])
+        w0, d0, _m0, v0 = rows(0)
+        w1, _d1, m1, v1 = rows(1)
+        if pinned:     # w(0) = w'(0) = 0, w''(1) = 0, w(1) = 0
+            M = mpmath.matrix([w0, d0, m1, w1])
+        else:          # w'(0) = 0, w'''(0) = 0, w''(1) = 0, E I w'''(1) = -M omega^2 w(1) (units E I = L = rho A = 1)
+            M = mpmath.matrix([d0, v0, m1, [v1[k] + mass_ratio * x**4 * w1[k] for k in range(4)]])
+        return mpmath.det(M) / mpmath.cosh(x) ** 2
+    with mpmath.workdps(30):
+        grid = [0.05 * k for k in range(1, 400)]
+        brackets = [(a, b) for a, b in zip(grid, grid[1:]) if det(a) * det(b) < 0]
+        return mpmath.findroot(det, brackets[n - 1], solver="anderson")
+
+
+@pytest.mark.parametrize("tip_mass", [None, 0.6])
+def test_poles_of_the_blade_with_mass(tip_mass):
+    """A blade with mass: its accelerance floats with its body (guided-free modes, tip mass included) and its
+    factored form has the clamped-pinned ones; the element's pole list against the boundary determinants."""
+    mb = BEAM["density"] * BEAM["length"] * BEAM["width"] * BEAM["thickness"]
+    blade = Blade("b", [("w", "top")], beam=BEAM, tip_mass=tip_mass)
+    mu = 0.0 if tip_mass is None else tip_mass / mb
+    expected = sorted([float(_omega(_guided_root(n, mu))) for n in (1, 2, 3)]
+                      + [float(_omega(_guided_root(n, pinned=True))) for n in (1, 2)])
+    w_hi = 0.999 * min(float(_omega(_guided_root(4, mu))), float(_omega(_guided_root(3, pinned=True))))
+    poles = blade.axis_poles({}, 1.0, w_hi)
+    assert len(poles) == len(expected)
+    assert np.allclose(poles, expected, rtol=1e-11, atol=0)
 
 
 @pytest.mark.parametrize("mass_ratio", [0.3, 2.0])

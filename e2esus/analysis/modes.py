@@ -867,13 +867,18 @@ class _Shapes:
     def energies(self, s, R, y):
         """Kinetic energies (common arbitrary scale) per element, and per-element details.
 
-        ``y``: output channel -> complex amplitude of the mode.
+        ``y``: output channel -> complex amplitude of the mode.  An element
+        that serves other elements' ports (a blade) gets their forces after
+        its own ports' (the rows of its stamp).
         """
         forces = _port_forces(self.model.assembly, R)
         energy, info = {}, {}
+        by_name = {el.name: el for el in self.model.elements}
         for el in self.model.elements:
-            F = np.concatenate([np.atleast_1d(forces.get((el.name, p), np.zeros(len(el.dofs))))
-                                for p in el.ports] or [np.zeros(0)]).astype(complex)
+            ports = [(el.name, p, len(el.dofs)) for p in el.ports]
+            ports += [(e, p, len(by_name[e].dofs)) for e, p in el.served_ports() if e in by_name]
+            F = np.concatenate([np.atleast_1d(forces.get((e, p), np.zeros(nd)))
+                                for e, p, nd in ports] or [np.zeros(0)]).astype(complex)
             energy[el.name], info[el.name] = self._energy[el.name](s, F, y)
         return energy, info
 

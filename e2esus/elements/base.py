@@ -314,9 +314,12 @@ class JointCompliance:
     ----------
     ports : tuple of (str, str)
         ``(element, port)`` of every served port.
-    C : sympy.Matrix
+    C : sympy.Matrix or None
         ``(len(ports) * n_dofs, len(ports) * n_dofs)`` compliance, m/N, in
-        the components of the served ports (port-major).
+        the components of the served ports (port-major).  ``None``: the
+        element's own stamp covers the served rows (:attr:`Stamp.served`; a
+        blade with mass), and ``V``, ``K``, ``Gc`` only tell its carrier how
+        the compliance turns with it.
     V, K : sympy.Matrix, optional
         A factorisation ``C = V K^{-1} V^T`` of low rank ``r``: ``V``
         (``len(ports) * n_dofs x r``, dimensionless) and the stiffness ``K``
@@ -632,6 +635,26 @@ class Element:
         :meth:`with_statics`, keyed ``"element.port"``.  Default: none.
         """
         return ()
+
+    def statics_weight(self):
+        """``{port: mass (kg)}`` of an element that hangs its weight on the bodies its ports are joined to
+        (a blade with mass) and has no balance of its own, or ``None`` (default).
+
+        The 3-D statics adds ``m g`` (GRF ``+z``) to the load of the body at
+        the joint and passes minus it as this element's own load at the port.
+        """
+        return None
+
+    def frame_rotation(self):
+        """3x3 rotation from the GRF to this element's frame (a rigid body's), or ``None`` (the GRF)."""
+        return None
+
+    def clamped_to(self, carrier):
+        """A copy that knows the element ``carrier`` its served ports are joined to (default ``self``).
+
+        Called by the 3-D statics for every element with :meth:`served_ports`.
+        """
+        return self
 
     def statics_compliance(self):
         """``(served ports, axis (GRF 3-vector), static compliance (m/N))`` of a compliant joint in the

@@ -75,65 +75,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import sympy as sp
 
 from ..loss import Loss
-from .base import Element, JointCompliance, Stamp, register, rotation_coupling
+from .base import Composite, Element, ExtraOutput, JointCompliance, LowRank, Stamp, register, rotation_coupling
+from .cantilever import beam_roots, cantilever_receptance, clamped_free_roots, two_port
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
 
 __all__ = ["Blade", "cantilever_receptance"]
 
 _BEAM = ("length", "width", "thickness", "youngs_modulus", "density")
-
-
-def cantilever_receptance(s, length, width, thickness, youngs_modulus, density, loss_angle=0):
-    """Tip receptance (m/N) of a clamped-free uniform Euler-Bernoulli beam under a tip force.
-
-    Parameters
-    ----------
-    s : sympy expression
-        Laplace variable, rad/s.
-    length, width, thickness : sympy expressions
-        Beam dimensions, m (bending across the thickness).
-    youngs_modulus : sympy expression
-        Pa.
-    density : sympy expression
-        kg/m^3.
-    loss_angle : sympy expression
-        Structural loss angle (rad): modulus ``E (1 + i phi)``.
-
-    Returns
-    -------
-    sympy expression
-        ``C(s)``, written with hyperbolic functions only
-        (``sin x = -i sinh(i x)``, ``cos x = cosh(i x)``).
-    """
-    L, w, t = (sp.sympify(v) for v in (length, width, thickness))
-    EI = sp.sympify(youngs_modulus) * (1 + sp.I * sp.sympify(loss_angle)) * w * t**3 / 12
-    rhoA = sp.sympify(density) * w * t
-    lam = sp.sqrt(sp.sqrt(-s**2 * rhoA / EI))
-    a, b = lam * L, sp.I * lam * L
-    num = -sp.I * sp.sinh(b) * sp.cosh(a) - sp.cosh(b) * sp.sinh(a)
-    return num / (EI * lam**3 * (1 + sp.cosh(b) * sp.cosh(a)))
-
-
-def clamped_free_roots(x_max):
-    """Roots ``x_n`` of ``1 + cos x cosh x = 0`` below ``x_max`` (one in every ``((n-1) pi, n pi)``)."""
-    from scipy.optimize import brentq
-
-    def f(x):
-        return 1.0 + math.cos(x) * math.cosh(x)
-
-    out, n = [], 1
-    while (n - 1) * math.pi < x_max:
-        a, b = (n - 1) * math.pi, n * math.pi
-        # 1 + cos x cosh x changes sign once in every interval; scale to keep it finite
-        x = brentq(lambda x: f(x) / math.cosh(x), a, b, xtol=1e-15, rtol=1e-15)
-        if x < x_max:
-            out.append(x)
-        n += 1
-    return out
 
 
 class Blade(Element):
@@ -172,6 +125,10 @@ class Blade(Element):
             "material's thermoelastic and surface loss)", sign=">0"),
         Key("youngs_modulus", "Pa", "Young's modulus of a distributed blade", sign=">0"),
         Key("density", "kg/m^3", "density of a distributed blade", sign=">0"),
+        Key("tip_mass", "kg", "rigid mass at the tip (its clamp): it moves with the tip along the axis and with "
+            "the body across it; the blade's own mass and this one are not the body's", sign=">0"),
+        Key("mass_at", "-", "port of the carrying body (\"body.point\", the tip's rest position) at which a "
+            "distributed blade's or a tip mass's inertia acts; required with either"),
         *LOSS_KEYS,
     )
 
@@ -202,10 +159,24 @@ class Blade(Element):
         axis = ctx.vector("axis", table["axis"], f"axis of {name!r}") if "axis" in table else None
         size = beam["thickness"] if beam else loss_thickness
         loss = ctx.loss(table, material, "plate" if size is not None else None, size)
-        return cls(name, ports, stiffness=ctx.value(table, "stiffness") if "stiffness" in table else None,
-                   loss_angle=loss, axis=axis, beam=beam)
+        tip_mass = ctx.value(table, "tip_mass") if "tip_mass" in table else None
+        massive = beam is not None or tip_mass is not None
+        mass_at = table.get("mass_at")
+        if massive and mass_at is None:
+            raise ctx.err("mass_at", "a distributed blade or a tip mass passes its inertia to the body it is clamped "
+                          "to: give mass_at = \"body.point\" (the tip's rest position)")
+        if mass_at is not None and not massive:
+            raise ctx.err("mass_at", f"only a blade with mass (a distributed blade or a tip_mass) acts at a port, "
+                          f"got {mass_at!r}")
+        if mass_at is not None and not (isinstance(mass_at, str) and mass_at.strip()):
+            raise ctx.err("mass_at", f"must be a port name \"body.point\", got {mass_at!r}")
+        blade = cls(name, ports, stiffness=ctx.value(table, "stiffness") if "stiffness" in table else None,
+                    loss_angle=loss, axis=axis, beam=beam, tip_mass=tip_mass)
+        if not massive:
+            return blade
+        return Composite([blade], joints=[(f"{name}.body", mass_at)], joint_keys=[ctx.key("mass_at")])
 
-    def __init__(self, name, carries, stiffness=None, loss_angle=0, axis=None, beam=None):
+    def __init__(self, name, carries, stiffness=None, loss_angle=0, axis=None, beam=None, tip_mass=None):
         super().__init__(name)
         self.carries = tuple((str(e), str(p)) for e, p in carries)
         if not self.carries:
@@ -217,6 +188,12 @@ class Blade(Element):
         #: the loss of the blade's stiffness (:class:`~e2esus.loss.Loss`)
         self.loss = Loss.of(loss_angle)
         self.axis = sp.Matrix([0, 0, 1]) if axis is None else sp.Matrix([sp.sympify(c) for c in axis])
+        #: rigid mass at the tip, kg (``None``: none)
+        self.tip_mass = None if tip_mass is None else sp.sympify(tip_mass)
+        #: a blade with mass has a port ``body``, joined to its body where its inertia acts
+        self.port_names = ("body",) if self.massive else ()
+        #: ``(carrier name, 3x3 rotation GRF -> carrier frame)`` once the statics knows it (``None`` before)
+        self.carrier = None
         #: static load (N) along the axis, a Symbol set by the statics (``None`` before)
         self.load = None
         #: ``G_c = e x F`` (N, GRF; :func:`~e2esus.elements.base.rotation_coupling`) of the static load ``F`` on
@@ -232,9 +209,16 @@ class Blade(Element):
         """The structural (or user-given) part of the loss angle, rad."""
         return self.loss.structural
 
+    @property
+    def massive(self):
+        """True for a blade with mass (distributed, or with a tip mass): it has the port ``body``."""
+        return self.beam is not None or self.tip_mass is not None
+
     def symbols(self):
         exprs = [*self.axis]
         exprs += [self.stiffness] if self.stiffness is not None else list(self.beam.values())
+        if self.tip_mass is not None:
+            exprs.append(self.tip_mass)
         if self.coupling is not None:
             exprs += list(self.coupling)
         out = set(self.loss.free_symbols())
@@ -257,11 +241,21 @@ class Blade(Element):
     def _phi(self, s):
         return self.loss.angle(s)
 
-    def mass(self):
+    def beam_mass(self):
+        """Mass of the beam itself, kg (0 for a massless blade)."""
         if self.beam is None:
             return sp.Integer(0)
         b = self.beam
         return b["density"] * b["length"] * b["width"] * b["thickness"]
+
+    def mass(self):
+        """The blade's own mass and its tip mass, kg (not counted in the body it is clamped to)."""
+        return self.beam_mass() + (self.tip_mass if self.tip_mass is not None else 0)
+
+    def tip_share(self):
+        """Static mass at the tip, kg: the tip mass and ``3/8`` of the beam (its self-weight deflects the tip
+        as ``3/8`` of its weight at the tip would, ``q L^4 / (8 E I)``)."""
+        return sp.Rational(3, 8) * self.beam_mass() + (self.tip_mass if self.tip_mass is not None else 0)
 
     def static_stiffness(self):
         """Static tip stiffness (N/m): ``k``, or ``3 E I / L^3`` for a distributed blade."""
@@ -271,14 +265,18 @@ class Blade(Element):
         return 3 * b["youngs_modulus"] * b["width"] * b["thickness"] ** 3 / 12 / b["length"] ** 3
 
     def compliance(self, s):
-        """Tip compliance ``C(s)`` along the axis, m/N."""
+        """Tip compliance ``C(s)`` along the axis with the root held, m/N (no tip mass)."""
         if self.beam is None:
             return 1 / (self.stiffness * (1 + sp.I * self._phi(s))) if not self.loss.is_zero else 1 / self.stiffness
         return cantilever_receptance(s, *(self.beam[k] for k in _BEAM), loss_angle=self._phi(s))
 
     # -- statics ------------------------------------------------------------
     def statics_rows(self, g, loads):
-        return []                # no balance of its own: it passes the wires' loads to its body
+        return []                # no balance of its own: it passes the wires' loads (and its weight) to its body
+
+    def statics_weight(self):
+        """``{"body": mass}``: a blade with mass hangs its weight on the body point it acts at."""
+        return {"body": self.mass()} if self.massive else None
 
     def statics_compliance(self):
         """Its static compliance ``1/k`` (or ``L^3/(3 E I)``) along the axis, for the load sharing."""
@@ -286,7 +284,10 @@ class Blade(Element):
 
     def with_statics(self, loads, declare):
         """A copy holding its static load (N along the axis) as the declared Symbol ``NAME_load``, and the
-        static force on its tip at every carried port (they turn with the body it is clamped to)."""
+        static force on its tip at every carried port (they turn with the body it is clamped to).
+
+        A blade with mass adds the weight of its tip share (:meth:`tip_share`); the statics passes its
+        whole weight as the force its body exerts at ``body`` (``loads["body"]``)."""
         total = sp.zeros(3, 1)
         forces = []
         for e, p in self.carries:
@@ -295,10 +296,21 @@ class Blade(Element):
                 f += force
             forces.append(f)
             total += f
+        V = self._directions()
+        Gc = rotation_coupling(V, forces)
+        if self.massive and loads.get("body"):
+            held = sum((force for _pos, force in loads["body"]), sp.zeros(3, 1))   # minus the blade's weight
+            weight = -held * self.tip_share() / self.mass()
+            total += weight
+            Gc += rotation_coupling(V[:3, :], [weight])
         # the tip turns with the body the blade is clamped to: its rotation coupling (N), one Symbol per component
-        Gc = rotation_coupling(self._directions(), forces)
         coupling = sp.Matrix([0 if Gc[i, 0] == 0 else declare(f"{self.name}_G{'xyz'[i]}", Gc[i, 0]) for i in range(3)])
-        return self.replace(load=declare(f"{self.name}_load", (self.axis.T * total)[0]), coupling=coupling)
+        return self.replace(load=declare(f"{self.name}_load", (self._unit().T * total)[0]), coupling=coupling)
+
+    def clamped_to(self, carrier):
+        """A copy that knows the element it is clamped to (its frame, for the deflection ``info`` reports)."""
+        R = carrier.frame_rotation() if carrier is not None else None
+        return self.replace(carrier=(carrier.name, sp.eye(3) if R is None else R))
 
     def info(self, num):
         k = num(self.static_stiffness())
@@ -308,11 +320,20 @@ class Blade(Element):
             load = num(self.load)
             out["load"] = load
             out["deflection"] = load / k
+            if self.carrier is not None:
+                name, R = self.carrier
+                vec = R * self._unit() * self.load / self.static_stiffness()
+                out["clamped_to"] = name
+                out["deflection_body_frame"] = [num(c) for c in vec]
+        if self.massive:
+            out["mass"] = num(self.mass())
+        if self.tip_mass is not None:
+            out["tip_mass"] = num(self.tip_mass)
         if self.beam is not None:
             b = {key: num(v) for key, v in self.beam.items()}
             EI = b["youngs_modulus"] * b["width"] * b["thickness"] ** 3 / 12
             rhoA = b["density"] * b["width"] * b["thickness"]
-            out["mass"] = rhoA * b["length"]
+            out["beam_mass"] = rhoA * b["length"]
             out["internal_modes_hz"] = [(x / b["length"]) ** 2 * math.sqrt(EI / rhoA) / (2 * math.pi)
                                         for x in clamped_free_roots(12.0)]
         return out
@@ -321,29 +342,116 @@ class Blade(Element):
     def pole_arguments(self, s, stamp):
         return []
 
-    def axis_poles(self, sub, w_lo, w_hi):
-        """Poles (rad/s) of the compliance on the imaginary axis: the clamped-free modes of a distributed blade."""
-        if self.beam is None:
-            return []
+    def _beam_scale(self, sub):
+        """``(numeric beam, omega per X^2 (rad/s), tip mass / beam mass)``."""
         b = {k: float(sp.sympify(v).xreplace(sub)) for k, v in self.beam.items()}
         scale = math.sqrt(b["youngs_modulus"] * b["thickness"] ** 2 / 12 / b["density"]) / b["length"] ** 2
-        roots = clamped_free_roots(math.sqrt(w_hi / scale) * 1.01 + 1)
+        mu = 0.0
+        if self.tip_mass is not None:
+            mu = float(sp.sympify(self.tip_mass).xreplace(sub)) / (b["density"] * b["length"] * b["width"]
+                                                                   * b["thickness"])
+        return b, scale, mu
+
+    def axis_poles(self, sub, w_lo, w_hi):
+        """Poles (rad/s) on the imaginary axis of the blade's stamp entries.
+
+        A massless blade's joint compliance ``C``: the clamped-free modes of a
+        distributed blade.  A blade with mass: its accelerance has the modes of
+        the beam floating in translation (``Sigma + 2 (M/m) X cosh X cos X = 0``)
+        and its factored form the clamped-pinned ones (``Delta = 0``).
+        """
+        if self.beam is None:
+            return []
+        _b, scale, mu = self._beam_scale(sub)
+        x_max = math.sqrt(w_hi / scale) * 1.01 + 1
+        if not self.massive:
+            roots = clamped_free_roots(x_max)
+        else:
+            roots = sorted(beam_roots(lambda x: (math.cosh(x) * math.sin(x) + math.sinh(x) * math.cos(x)
+                                                 + 2 * mu * x * math.cosh(x) * math.cos(x)), x_max)
+                           + beam_roots(lambda x: math.cosh(x) * math.sin(x) - math.sinh(x) * math.cos(x), x_max))
         return [x * x * scale for x in roots if w_lo < x * x * scale < w_hi]
 
     def mode_energy(self, sub, numeric_Y):
+        """A blade with mass: its kinetic energy from the motion of its port and its tip's deflection ``delta``.
+
+        ``F`` holds the forces on its port and on the ports it serves (the
+        rows of its stamp); the energy is ``|s|^2 (m |x_h|^2 + u^H M_0 u)`` with
+        ``u = (u_p, delta)`` along the axis and ``M_0`` the beam's static mass
+        matrix ``[[m + M, 3m/8 + M], [3m/8 + M, 33m/140 + M]]`` (``m`` the beam,
+        ``M`` the tip mass).  A massless blade has none.
+        """
+        if not self.massive:
+            def nothing(s, F, y):
+                return 0.0, {}
+            return nothing
+        mb = float(sp.sympify(self.beam_mass()).xreplace(sub))
+        mt = float(sp.sympify(self.tip_mass).xreplace(sub)) if self.tip_mass is not None else 0.0
+        n = np.array([complex(sp.sympify(c).xreplace(sub)) for c in self._unit()])
+        M0 = np.array([[mb + mt, 3 * mb / 8 + mt], [3 * mb / 8 + mt, 33 * mb / 140 + mt]])
+        x_of = {}
+        if self.beam is not None:
+            _b, scale, _mu = self._beam_scale(sub)
+            x_of["scale"] = scale
+
         def energy(s, F, y):
-            return 0.0, {}
+            Y = np.asarray(numeric_Y(s), dtype=complex)
+            if len(F) != Y.shape[0]:
+                return 0.0, {}
+            x = (Y @ F) / s**2
+            up, delta = n @ x[:3], -(n @ x[3:6])
+            xh = x[:3] - up * n
+            u = np.array([up, delta])
+            E = abs(s) ** 2 * ((mb + mt) * float(np.sum(np.abs(xh) ** 2)) + float(np.real(np.conj(u) @ M0 @ u)))
+            detail = {"delta": delta, "omega": abs(s)}
+            if "scale" in x_of:
+                detail["X"] = math.sqrt(abs(s) / x_of["scale"])
+            return E, detail
+
         return energy
 
     def mode_label(self, detail, shape):
-        return f"blade ({self.name})", "blade", None
+        """``"blade internal n (NAME)"``: a mode whose kinetic energy is mostly the beam's; ``"blade tip (NAME)"``
+        for a tip mass on a massless blade.
+
+        ``n`` is one more than the number of clamped-pinned roots (``Delta = 0``:
+        ``lambda L = 3.927, 7.069, ...``) below the mode's ``lambda L``: the
+        ``n``-th internal mode of a beam whose tip is held by anything between
+        nothing and a pin lies below the ``n``-th of them (a tip held harder
+        raises it towards the pinned beam's).
+        """
+        X = detail.get("X")
+        if X is None:
+            return f"blade tip ({self.name})", "blade", None
+        pinned = beam_roots(lambda x: math.cosh(x) * math.sin(x) - math.sinh(x) * math.cos(x), X)
+        n = 1 + len(pinned)
+        return f"blade internal {n} ({self.name})", "blade", n
 
     # -- stamp ----------------------------------------------------------------
+    def _unit(self):
+        """The axis as a unit vector (GRF)."""
+        e = self.axis
+        norm2 = sp.nsimplify(sum(c * c for c in e)) if all(c.is_number for c in e) else sum(c * c for c in e)
+        return e if norm2 == 1 else e / sp.sqrt(norm2)
+
     def _directions(self):
         """``V``: the axis once per carried port (the tip's one deflection moves them all alike)."""
-        return sp.Matrix.vstack(*([self.axis] * len(self.carries)))
+        e = self._unit() if self.massive else self.axis
+        return sp.Matrix.vstack(*([e] * len(self.carries)))
+
+    def _two_port(self, s):
+        """``(D', D'^{-1})`` of the blade in ``(u_p, delta)`` (N/m, m/N; :func:`~e2esus.elements.cantilever.two_port`)."""
+        if self.beam is not None:
+            tp = two_port(s, *(self.beam[k] for k in _BEAM), loss_angle=self._phi(s),
+                          tip_mass=self.tip_mass if self.tip_mass is not None else 0)
+            return tp["D"], tp["inv"]
+        k = self.stiffness * (1 + sp.I * self._phi(s)) if not self.loss.is_zero else self.stiffness
+        Ms2 = self.tip_mass * s**2
+        return (Ms2, Ms2, k + Ms2), ((k + Ms2) / (Ms2 * k), -1 / k, 1 / k)
 
     def stamp(self, s):
+        if self.massive:
+            return self._massive_stamp(s)
         e = self.axis
         block = self.compliance(s) * (e * e.T)
         n = len(self.carries)
@@ -356,6 +464,55 @@ class Blade(Element):
             sp.Matrix([[self.stiffness * (1 + sp.I * self._phi(s)) if not self.loss.is_zero else self.stiffness]])
         jc = JointCompliance(self.carries, C, V=V, K=K, Gc=self.coupling)
         return Stamp(Y=sp.zeros(0, 0), B=sp.zeros(0, 0), joint_compliance=jc)
+
+    def _massive_stamp(self, s):
+        r"""A blade with mass: its port ``body`` and the served ports' rows (``docs/blade.md``).
+
+        In ``(u_p, delta)`` (the body point's motion along the unit axis
+        ``n`` and the tip's deflection) the blade is the two-port ``D'``;
+        the port's force is the force on the blade beyond the tip loads the
+        served joints already pass to the body.  Rows: the port
+        ``a = (1 - n n^T) F / m_tot + s^2 D'^{-1}_{pp} n n^T F - ...``, the
+        served ports, like an accelerance, minus the tip's relative motion.
+        """
+        n = self._unit()
+        P = n * n.T
+        D, inv = self._two_port(s)
+        mtot = self.mass()
+        nc = len(self.carries)
+        rows = 3 * (1 + nc)
+        Y = sp.zeros(rows, rows)
+        Y[:3, :3] = (sp.eye(3) - P) / mtot + s**2 * inv[0] * P
+        for k in range(nc):
+            r = 3 + 3 * k
+            Y[:3, r:r + 3] = -s**2 * inv[1] * P
+            Y[r:r + 3, :3] = -s**2 * inv[1] * P
+            for j in range(nc):
+                c = 3 + 3 * j
+                Y[r:r + 3, c:c + 3] = s**2 * inv[2] * P
+        # factored: coordinates (a_x, a_y, a_z of the port, lam = s^2 delta); mass D'/s^2 along n
+        G = sp.zeros(rows, 4)
+        G[:3, :3] = sp.eye(3)
+        for k in range(nc):
+            G[3 + 3 * k:6 + 3 * k, 3] = -n
+        Mq = sp.zeros(4, 4)
+        Mq[:3, :3] = mtot * (sp.eye(3) - P) + D[0] / s**2 * P
+        Mq[:3, 3] = D[1] / s**2 * n
+        Mq[3, :3] = D[1] / s**2 * n.T
+        Mq[3, 3] = D[2] / s**2
+        # the output NAME.deflection (m): the tip's motion relative to its clamp, where that is the blade's
+        # own (no static load across the axis; otherwise the carrier adds C G_c^T omega to the served rows)
+        exact = self.coupling is None or sp.Matrix(self.coupling).is_zero_matrix
+        outputs, extras = {}, []
+        if exact:
+            outputs[f"{self.name}.deflection"] = sp.Matrix([[0, 0, 0, 1 / s**2]])
+            force_row = sp.Matrix.hstack(inv[1] * n.T, *([-inv[2] * n.T] * nc))
+            extras.append(ExtraOutput("deflection", force_row, sp.zeros(1, 0), "m"))
+        lr = LowRank(G=G, M=Mq, Bq=sp.zeros(4, 0), names=("ax", "ay", "az", "deflection"), outputs=outputs)
+        # the carrier turns the axis: the rotation coupling and the stiffness with the root held (D'_dd)
+        jc = JointCompliance(self.carries, None, V=self._directions(), K=sp.Matrix([[D[2]]]), Gc=self.coupling)
+        return Stamp(Y=Y, B=sp.zeros(rows, 0), extra_outputs=extras, low_rank=lr, joint_compliance=jc,
+                     served=self.carries)
 
 
 register(Blade)

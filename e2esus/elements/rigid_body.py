@@ -245,6 +245,9 @@ class RigidBody(Element):
         return self.position + self.rotation.T * self.points[port]
 
     # -- statics ------------------------------------------------------------
+    def frame_rotation(self):
+        return self.rotation
+
     def statics_rows(self, g, loads):
         rows = force_balance_rows(self.name, self.m, g, loads)
         torque = sum(((pos - self.position).cross(fw) for pts in loads.values() for pos, fw in pts), sp.zeros(3, 1))
