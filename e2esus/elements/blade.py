@@ -31,23 +31,38 @@ Distributed blade
 Given ``length, width, thickness, youngs_modulus, density`` instead of
 ``stiffness``, the blade is a uniform Euler-Bernoulli beam clamped at its
 root and free to rotate at the tip under the tip load.  Its tip receptance
-is (``lambda^4 = -s^2 rho A / (E I (1 + i phi))``, ``I = w t^3/12``,
-``A = w t``)
+with the root held is (``lambda^4 = -s^2 rho A / (E I (1 + i phi))``,
+``I = w t^3/12``, ``A = w t``)
 
 .. math::
 
     C(s) = \frac{\sin\lambda L\cosh\lambda L - \cos\lambda L\sinh\lambda L}
                 {E I (1+i\phi)\,\lambda^3\,(1 + \cos\lambda L\cosh\lambda L)} ,
 
-even in ``lambda -> i lambda`` (a function of ``lambda^4`` only, so the
-branch of the fourth root does not matter).  Its static limit is
-``L^3/(3 E I)`` (stiffness ``3 E I / L^3``) and its poles are the
-clamped-free modes ``1 + cos(lambda L) cosh(lambda L) = 0``
-(``lambda L = 1.8751, 4.6941, ...``).  The beam's own momentum acts on the
-tip load but is not passed to the body: the root reaction is taken equal
-to the tip load.  That is exact for the tip motion and neglects, in the
-body's equations, the blade's inertial force (its mass over the body's
-times ``(omega/omega_blade)^2``); ``docs/blade.md`` discusses it.
+static limit ``L^3/(3 E I)``, poles at the clamped-free modes
+(:mod:`~e2esus.elements.cantilever`).
+
+Blades with mass
+----------------
+A distributed blade, or any blade with a ``tip_mass``, has mass of its own
+(not counted in its body's) and so a port ``body``, joined to the carrying
+body's point ``mass_at`` (the tip's rest position).  In the body point's
+motion along the axis and the tip's deflection, ``(u_p, delta)``, the blade
+is the symmetric two-port ``D'`` (:func:`~e2esus.elements.cantilever.two_port`):
+the generalised forces are the force on the blade beyond the tip loads that
+the served joints already pass to the body (the port's force), and the tip
+load.  The port's row holds ``s^2 D'^{-1}_{pp}`` along the axis and
+``1/m`` across it (the blade moves with its body there), the served rows,
+like a joint compliance, ``s^2 D'^{-1}_{dd}``; the factored form keeps
+``(a_port, s^2 delta)`` as coordinates with the mass ``D'/s^2``.  A
+massless blade with a tip mass has ``D' = [[M s^2, M s^2], [M s^2, k + M s^2]]``.
+The mass is put at ``mass_at``: the body's rotation moves it as that point
+(the beam's own rotary inertia about its clamp is neglected), and the
+rotation coupling of the static loads (:func:`rotation_coupling`) is taken
+with the tip's stiffness at a held root, ``D'_dd``: both exact for the
+symmetric modes, second order in the blade's mass otherwise.  The statics
+hangs the blade's weight on its body and loads its tip with the tip mass
+and ``3/8`` of the beam.  ``docs/blade.md`` derives it all.
 
 Model file::
 
@@ -58,6 +73,8 @@ Model file::
     stiffness = "k_blade"                  # N/m, or the beam keys
     loss_angle = "phi_blade"               # optional; or material = "maraging_steel"
     thickness = 4.3e-3                     # optional with a material: its thermoelastic loss
+    tip_mass = 0.1                         # optional, kg; with it (or the beam keys):
+    mass_at = "top.blade_left_tip"         # the body point where the blade's mass acts
 
 With a ``material`` and no ``loss_angle`` the loss is the material's bulk
 loss with, given the thickness ``h``, the surface factor ``1 + 6 d_s/h`` and
