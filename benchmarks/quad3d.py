@@ -3,8 +3,10 @@
 Measures, in one run:
 
 * loading and assembling the model;
-* the cold build of the compiled evaluator of the six suspension-point
-  inputs (the ground drives are combinations of them) to all 24 outputs:
+* the cold build of the compiled evaluator of the suspension-point
+  inputs (the ground drives are combinations of them: the points'
+  translations and the rotations of the frames the top blades are clamped
+  to) to all 24 outputs:
   seconds, peak memory of this process and of the compiler, size of the
   generated C and of the library; a fresh cache directory, so nothing is
   reused;
@@ -89,8 +91,13 @@ def main(argv=None):
         t_np = (time.perf_counter() - t0) / len(fn)
         Hc = ev(fn, pv)
         scale = np.max(np.abs(Hn), axis=1, keepdims=True)
-        err = np.max(np.abs(Hc - Hn) / scale)
-        print(f"sweep 24 outputs x 6 inputs, {len(f)} points: compiled {times[1] * 1e6:.2f} us/point "
+        # inputs that move nothing (a structure frame's yaw turns no blade) have no scale of their own
+        moved = np.broadcast_to(scale > 0, Hn.shape)
+        err = float(np.max(np.abs(Hc - Hn)[moved] / np.broadcast_to(scale, Hn.shape)[moved]))
+        zero = int(np.sum(~np.any(np.abs(Hn) > 0, axis=(0, 1))))
+        print(f"{len(ins)} suspension-point inputs ({zero} of them move nothing: the structure's frame yaw "
+              f"turns no blade)")
+        print(f"sweep {Hn.shape[1]} outputs x {len(ins)} inputs, {len(f)} points: compiled {times[1] * 1e6:.2f} us/point "
               f"(2 threads: {times[2] * 1e6:.2f}), numpy {t_np * 1e6:.0f} us/point; ratio {t_np / times[1]:.0f}x "
               f"(2 threads {t_np / times[2]:.0f}x)")
         print(f"compiled vs numpy on {len(fn)} points: max |dH| / max_out |H| = {err:.2e}")

@@ -85,7 +85,7 @@ from .translate import Translator
 __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
            "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
            "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
-           "structure_evaluator", "selection_evaluator", "evaluator_from_parts"]
+           "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -586,6 +586,33 @@ def _compile(code, cc_path, cache_dir, flags=COMPILE_FLAGS, rebuild=False):
         return lib, False
     _build_libraries({lib: (code, tuple(flags))}, cc_path, cache_dir)
     return lib, True
+
+
+def compile_library(code, compiler="cc", cache_dir=None, flags=COMPILE_FLAGS, rebuild=False):
+    """Compile C ``code`` into a shared library in the cache (unless a verified one is there).
+
+    Parameters
+    ----------
+    code : str
+        C source.
+    compiler : str
+        C compiler (name on ``PATH`` or path).
+    cache_dir : path, optional
+        Default :func:`cache_directory`.
+    flags : sequence of str
+        Compiler flags (part of the library's key).
+    rebuild : bool
+        Compile even if the library is cached.
+
+    Returns
+    -------
+    (pathlib.Path, bool)
+        The library and whether this call compiled it.
+    """
+    cc_path = shutil.which(compiler)
+    if cc_path is None:
+        raise BackendError(f"no C compiler ({compiler!r}) found")
+    return _compile(code, cc_path, cache_dir or cache_directory(), tuple(flags), rebuild=rebuild)
 
 
 def _load_built(compile_step, codes, specs, cc_path, cache_dir, flags):

@@ -1,0 +1,196 @@
+/* The fixed elimination kernel of e2esus (compiled once per machine, cached like any library).
+ *
+ * It runs a program of complex operations on a value array: the nonzero entries of T, A, C_R and
+ * C_X of one frequency point, which a generated function (the model's "entries") writes, and the
+ * fill of a sparse Gaussian elimination in a static pivot order, which the program writes before it
+ * reads.  The program is plain index arrays computed once per model structure and selection in
+ * Python (e2esus/backends/kernel_program.py); nothing here depends on the model.
+ *
+ * Points are processed LANES at a time: every value is LANES consecutive real parts followed by
+ * LANES imaginary parts, so each operation is a loop over the lanes that the compiler vectorises.
+ * The arithmetic is that of e2esus.backends.casadi_complex: products in four real multiplications,
+ * reciprocals as conj(z)/|z|^2 with one division and a range flag (or Smith's algorithm).
+ * Compiled with -ffp-contract=off: no fused multiply-adds, the same bits on every x86-64 and
+ * aarch64 machine with IEEE doubles.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define LANES 8
+
+typedef long long cint; /* casadi_int */
+typedef int (*entries_fn)(const double **arg, double **res, cint *iw, double *w, int mem);
+
+enum {
+    OP_RECIP = 0,   /* V[t] = 1 / V[t]                           */
+    OP_MUL = 1,     /* V[t] = V[a] * V[b]                        */
+    OP_SUBMUL = 2,  /* V[t] = V[t] - V[a] * V[b]                 */
+    OP_NEGMUL = 3,  /* V[t] = -(V[a] * V[b])                     */
+    OP_ADDMUL = 4,  /* V[t] = V[t] + V[a] * V[b]                 */
+    OP_COPY = 5     /* V[t] = V[a]                               */
+};
+
+#define RE(k) (V + (size_t)(k) * (2 * LANES))
+#define IM(k) (V + (size_t)(k) * (2 * LANES) + LANES)
+
+static const double DEN_MIN = 0x1p-1020;
+static const double DEN_MAX = 0x1p+1020;
+
+/* LANES doubles as one GCC vector (lowered to SSE2 or AVX2 instructions); aligned(8): any double address */
+typedef double vd __attribute__((vector_size(8 * LANES), aligned(8)));
+#define VR(k) (*(vd *)RE(k))
+#define VI(k) (*(vd *)IM(k))
+
+static void recip_lanes(double *restrict tr, double *restrict ti, int safe, int *restrict bad)
+{
+    if (safe) {
+        for (int l = 0; l < LANES; ++l) {   /* Smith */
+            double c = tr[l], d = ti[l];
+            int big = fabs(c) >= fabs(d);
+            double p = big ? c : d, q = big ? d : c;
+            double r = q / p;
+            double inv2 = 2.0 / (p + q * r);
+            double inv = 0.5 * inv2, t = (0.5 * r) * inv2;
+            tr[l] = big ? inv : t;
+            ti[l] = -(big ? t : inv);
+        }
+    } else {
+        for (int l = 0; l < LANES; ++l) {
+            double c = tr[l], d = ti[l];
+            double den = c * c + d * d;
+            double t2 = 2.0 / den;
+            bad[l] |= (den < DEN_MIN) | (den > DEN_MAX);
+            tr[l] = (0.5 * c) * t2;
+            ti[l] = (-0.5 * d) * t2;
+        }
+    }
+}
+
+/* target_clones: an AVX2 and a baseline version, chosen when the library is loaded; both give the
+ * same bits (no fused multiply-adds, IEEE operations only) */
+__attribute__((target_clones("avx2", "default")))
+static void run_program(double *restrict V, int n_ops, const int32_t *restrict ops, int safe,
+                        int *restrict bad)
+{
+    for (int o = 0; o < n_ops; ++o) {
+        const int32_t *op = ops + 4 * o;
+        int32_t t = op[1], a = op[2], b = op[3];
+        switch (op[0]) {
+        case OP_RECIP:
+            recip_lanes(RE(t), IM(t), safe, bad);
+            break;
+        case OP_MUL: {
+            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
+            VR(t) = ar * br - ai * bi;
+            VI(t) = ar * bi + ai * br;
+            break;
+        }
+        case OP_SUBMUL: {
+            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
+            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
+            VR(t) = VR(t) - xr;
+            VI(t) = VI(t) - xi;
+            break;
+        }
+        case OP_NEGMUL: {
+            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
+            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
+            VR(t) = -xr;
+            VI(t) = -xi;
+            break;
+        }
+        case OP_ADDMUL: {
+            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
+            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
+            VR(t) = VR(t) + xr;
+            VI(t) = VI(t) + xi;
+            break;
+        }
+        case OP_COPY:
+            VR(t) = VR(a);
+            VI(t) = VI(a);
+            break;
+        default:
+            break;
+        }
+    }
+}
+
+/* Evaluate H at n_points frequencies.
+ *
+ * f[n_points]                frequencies (Hz)
+ * c                          the parameter-only values (the entries function's second argument)
+ * fn, sz_arg, sz_res, sz_iw, sz_w   the generated entries function and its work sizes
+ * n_entries, entry_slot      its first output: 2 n_entries doubles (Re, Im of every entry), entry e
+ *                            goes to slot entry_slot[e] (-1: not used by this program)
+ * has_flag                   the function has a second output: a range flag (nonzero: recompute safe)
+ * n_slots, n_ops, ops        the value array's size and the program (4 int32 per operation)
+ * safe                       reciprocals by Smith's algorithm (the entries function is the safe one)
+ * n_out, out_slot            H[k] = V[out_slot[k]] (-1: a structural zero)
+ * work                       n_slots * 2 * LANES doubles
+ * H                          n_points * n_out * 2 doubles (Re, Im interleaved)
+ * bad                        n_points ints, set nonzero where a point must be recomputed safe
+ *
+ * Returns 0, or the nonzero status of the entries function.
+ */
+int e2esus_kernel_run(int n_points, const double *f, const double *c,
+                      entries_fn fn, int sz_arg, int sz_res, int sz_iw, int sz_w,
+                      int n_entries, const int32_t *entry_slot, int has_flag,
+                      int n_slots, int n_ops, const int32_t *ops, int safe,
+                      int n_out, const int32_t *out_slot,
+                      double *work, double *fwork, cint *iwork, double *ebuf,
+                      double *H, int *bad)
+{
+    const double *arg[16];
+    double *res[16];
+    double flag = 0.0;
+    double fz;
+    double *V = work;
+    int lbad[LANES];
+    (void)n_slots;
+    if (sz_arg > 16 || sz_res > 16)
+        return -1;
+    for (int p0 = 0; p0 < n_points; p0 += LANES) {
+        int nl = n_points - p0 < LANES ? n_points - p0 : LANES;
+        for (int l = 0; l < LANES; ++l) {
+            /* spare lanes repeat the block's first point: finite values, discarded */
+            fz = f[p0 + (l < nl ? l : 0)];
+            for (int a = 0; a < sz_arg; ++a)
+                arg[a] = 0;
+            for (int r = 0; r < sz_res; ++r)
+                res[r] = 0;
+            arg[0] = &fz;
+            arg[1] = c;
+            res[0] = ebuf;
+            if (has_flag)
+                res[1] = &flag;
+            flag = 0.0;
+            int st = fn(arg, res, iwork, fwork, 0);
+            if (st)
+                return st;
+            lbad[l] = has_flag ? (flag != 0.0) : 0;
+            for (int e = 0; e < n_entries; ++e) {
+                int32_t k = entry_slot[e];
+                if (k < 0)
+                    continue;
+                RE(k)[l] = ebuf[2 * e];
+                IM(k)[l] = ebuf[2 * e + 1];
+            }
+        }
+        run_program(V, n_ops, ops, safe, lbad);
+        for (int l = 0; l < nl; ++l) {
+            double *h = H + (size_t)(p0 + l) * n_out * 2;
+            for (int k = 0; k < n_out; ++k) {
+                int32_t s = out_slot[k];
+                h[2 * k] = s < 0 ? 0.0 : RE(s)[l];
+                h[2 * k + 1] = s < 0 ? 0.0 : IM(s)[l];
+            }
+            bad[p0 + l] = lbad[l];
+        }
+    }
+    return 0;
+}
+
+/* The kernel's interface version (the Python side checks it). */
+int e2esus_kernel_version(void) { return 1; }

@@ -1,0 +1,271 @@
+r"""The compiled backend as a fixed sparse kernel over generated entries.
+
+Two compiled parts, each cached like every e2esus library:
+
+* **the entries** of one model structure: a CasADi function ``(f, c) -> E``
+  of one frequency ``f`` (Hz) and the parameter-only values ``c = prep(p)``,
+  returning the real and imaginary parts of every structurally nonzero entry
+  of ``T``, ``A``, ``C_R`` and ``C_X`` (:class:`~e2esus.backends.kernel_program.Pattern`),
+  in a fast variant (one-division reciprocals and a range flag) and a safe
+  one (Smith's algorithm).  Its code grows linearly with the model, it
+  compiles in seconds, and it serves every output and input selection;
+* **the kernel** (``kernel.c``), the same for every model: it calls the
+  entries function for a lane of eight points and runs a program of complex
+  operations on them (:mod:`~e2esus.backends.kernel_program`): the sparse
+  elimination in a static pivot order and ``H = C_X + C_R X``.
+
+A new selection is a new program (index arrays, built in Python in
+milliseconds); nothing is compiled for it.  Points whose fast reciprocals
+left the safe range (``|z|^2`` outside ``[2^-1020, 2^1020]``) are computed
+again with the safe entries and Smith's pivots.  The arithmetic is that of
+:mod:`~e2esus.backends.casadi_complex`; the kernel is compiled with
+``-ffp-contract=off``, so its values do not depend on the machine's fused
+multiply-add.
+
+Use :func:`kernel_structure` for the model's structure (cached on its
+assembly) and :meth:`KernelStructure.evaluator` for a selection.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import threading
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..errors import BackendError
+from .kernel_program import Pattern, build_program
+from .translate import Translator
+
+__all__ = ["KernelStructure", "KernelEvaluator", "kernel_structure", "KERNEL_FLAGS", "kernel_library"]
+
+#: Flags of the kernel's build: no fused multiply-adds (the same bits on every machine).
+KERNEL_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
+#: Flags of an entries library (straight-line code, linear in the model: -O2 keeps its build short).
+ENTRIES_FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
+#: Points per call of the kernel (bounds the output buffer of one thread).
+CHUNK = 4096
+#: Points per lane of the kernel (kernel.c: LANES)
+LANES = 8
+
+_KERNEL_SOURCE = Path(__file__).with_name("kernel.c")
+_KERNEL_VERSION = 1
+_LIBS = {}
+_LOCK = threading.Lock()
+
+
+def _compile(code, flags, compiler, cache_dir):
+    from .compiled import cache_directory, compile_library
+
+    return compile_library(code, compiler=compiler, cache_dir=cache_dir or cache_directory(), flags=flags)
+
+
+def kernel_library(compiler="cc", cache_dir=None):
+    """The loaded kernel (``ctypes.CDLL``), compiled on first use and cached per compiler and flags."""
+    code = _KERNEL_SOURCE.read_text()
+    key = (code, compiler, str(cache_dir))
+    with _LOCK:
+        lib = _LIBS.get(key)
+        if lib is None:
+            path, _fresh = _compile(code, KERNEL_FLAGS, compiler, cache_dir)
+            lib = ctypes.CDLL(str(path))
+            if lib.e2esus_kernel_version() != _KERNEL_VERSION:
+                raise BackendError(f"kernel library {path} has version {lib.e2esus_kernel_version()}, "
+                                   f"expected {_KERNEL_VERSION}")
+            fn = lib.e2esus_kernel_run
+            ip, dp = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+            fn.restype = ctypes.c_int
+            fn.argtypes = [ctypes.c_int, dp, dp, ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                           ctypes.c_int, ctypes.c_int, ip, ctypes.c_int, ctypes.c_int, ctypes.c_int, ip,
+                           ctypes.c_int, ctypes.c_int, ip, dp, dp, ctypes.POINTER(ctypes.c_longlong), dp, dp,
+                           ctypes.POINTER(ctypes.c_int)]
+            _LIBS[key] = lib
+    return lib
+
+
+def _entries_list(M, rows=None, cols=None):
+    rows = range(M.rows) if rows is None else rows
+    cols = range(M.cols) if cols is None else cols
+    return [((i, j), M[i, j]) for i in rows for j in cols if M[i, j] != 0]
+
+
+class KernelStructure:
+    """The compiled entries of one model structure and the kernel that eliminates them.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        The numeric form to evaluate (``assembly.for_numerics()``).
+    source : str
+        Model file name for error messages.
+    compiler : str
+        C compiler.
+    cache_dir : path, optional
+        Library cache (default :func:`~e2esus.backends.compiled.cache_directory`).
+    """
+
+    def __init__(self, assembly, source="<model>", compiler="cc", cache_dir=None):
+        assembly.check_symbols(source)
+        self.assembly = assembly
+        self.source = source
+        T = _entries_list(assembly.T)
+        A = _entries_list(assembly.A)
+        CR = _entries_list(assembly.C_R)
+        CX = _entries_list(assembly.C_X)
+        #: the structure (the order of the entries function's outputs)
+        self.pattern = Pattern(n=assembly.T.rows, n_in=assembly.A.cols, n_out=assembly.C_R.rows,
+                               T=tuple(k for k, _ in T), A=tuple(k for k, _ in A), CR=tuple(k for k, _ in CR),
+                               CX=tuple(k for k, _ in CX))
+        exprs = [e for _, e in T + A + CR + CX]
+        self._fast = self._translate(exprs, fast=True, name="e2esus_entries_fast")
+        self._safe = self._translate(exprs, fast=False, name="e2esus_entries_safe")
+        cg = ca.CodeGenerator("e2esus_entries.c", {"with_header": False, "verbose": False})
+        for prep, fn in (self._fast, self._safe):
+            cg.add(fn)
+        #: the generated C of the entries (its size grows linearly with the model)
+        self.code = cg.dump()
+        path, fresh = _compile(self.code, ENTRIES_FLAGS, compiler, cache_dir)
+        #: whether building this structure compiled its entries library (False: found in the cache)
+        self.compiled = fresh
+        self._lib = ctypes.CDLL(str(path))
+        self._kernel = kernel_library(compiler, cache_dir)
+        self._ptrs = {name: ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
+                      for name in ("e2esus_entries_fast", "e2esus_entries_safe")}
+        self._prep_cache = {}
+
+    def _translate(self, exprs, fast, name):
+        a = self.assembly
+        f = ca.SX.sym("f")
+        p = ca.SX.sym("p", len(a.parameters))
+        flags = [] if fast else None
+        tr = Translator(a.s, a.parameters, f, p, self.source, hoist=True, flags=flags,
+                        tables=getattr(a, "functions", None))
+        flat = []
+        for e in exprs:
+            v = tr(e)
+            flat += [v.re, v.im]
+        c = ca.vertcat(*tr.hoisted_symbols) if tr.hoisted_symbols else ca.SX(0, 1)
+        prep_out = ca.vertcat(*tr.hoisted_values) if tr.hoisted_values else ca.SX(0, 1)
+        prep = ca.Function(f"{name}_prep", [p], [ca.cse(ca.densify(prep_out))], ["p"], ["c"])
+        outs = [ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)]
+        names = ["E"]
+        if fast:
+            bad = ca.SX(0.0)
+            for fl in flags:
+                bad = bad + fl
+            outs.append(ca.densify(bad))
+            names.append("bad")
+        fn = ca.Function(name, [f, c], ca.cse(outs), ["f", "c"], names)
+        return prep, fn
+
+    def prep(self, param_values):
+        """``(c_fast, c_safe)``: the parameter-only values of the entries at ``param_values``."""
+        pv = np.ascontiguousarray(param_values, dtype=float)
+        key = pv.tobytes()
+        hit = self._prep_cache.get(key)
+        if hit is None:
+            hit = tuple(np.ascontiguousarray(np.asarray(prep(pv)).ravel(), dtype=float)
+                        for prep, _fn in (self._fast, self._safe))
+            if len(self._prep_cache) > 16:
+                self._prep_cache.clear()
+            self._prep_cache[key] = hit
+        return hit
+
+    def evaluator(self, outputs=None, inputs=None, transposed=None, symmetric=None):
+        """A :class:`KernelEvaluator` of the outputs and inputs (indices into the assembly's; default all).
+
+        ``symmetric`` (default: whether ``T`` is symmetric entry by entry) computes each pair of Schur
+        updates once (:func:`~e2esus.backends.kernel_program.build_program`).
+        """
+        if symmetric is None:
+            symmetric = self.assembly.is_symmetric()
+        return KernelEvaluator(self, build_program(self.pattern, outputs, inputs, transposed, symmetric=symmetric))
+
+    def key(self):
+        """A content key of the structure's entries (the hash of their generated C)."""
+        return hashlib.sha256(self.code.encode()).hexdigest()[:24]
+
+
+class KernelEvaluator:
+    """``H(f)`` of one selection: the kernel's program over a :class:`KernelStructure`'s entries.
+
+    Call it as ``ev(f, param_values, threads=1)`` (``f`` in Hz) for an array
+    ``(len(f), n_out, n_in)`` of complex values.
+    """
+
+    def __init__(self, structure, program):
+        self.structure = structure
+        self.program = program
+        self.shape = (len(program.outputs), len(program.inputs))
+        self._buffers = threading.local()
+
+    def _work(self, which):
+        st = self.structure
+        fn = (st._fast if which == "fast" else st._safe)[1]
+        tl = self._buffers
+        bufs = getattr(tl, which, None)
+        if bufs is None:
+            bufs = (np.zeros(self.program.n_slots * 2 * LANES), np.zeros(max(int(fn.sz_w()), 1)),
+                    np.zeros(max(int(fn.sz_iw()), 1), dtype=np.int64), np.zeros(2 * max(st.pattern.n_entries, 1)))
+            setattr(tl, which, bufs)
+        return fn, bufs
+
+    def _run(self, f, c, which, H, bad):
+        st, prog = self.structure, self.program
+        fn, (work, fwork, iwork, ebuf) = self._work(which)
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        dbl = ctypes.POINTER(ctypes.c_double)
+        status = st._kernel.e2esus_kernel_run(
+            len(f), f.ctypes.data_as(dbl), c.ctypes.data_as(dbl), st._ptrs[f"e2esus_entries_{which}"],
+            int(fn.sz_arg()), int(fn.sz_res()), int(fn.sz_iw()), int(fn.sz_w()),
+            st.pattern.n_entries, prog.entry_slot.ctypes.data_as(i32), 1 if which == "fast" else 0,
+            prog.n_slots, prog.n_ops, prog.ops.ctypes.data_as(i32), 0 if which == "fast" else 1,
+            len(prog.out_slot), prog.out_slot.ctypes.data_as(i32),
+            work.ctypes.data_as(dbl), fwork.ctypes.data_as(dbl), iwork.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+            ebuf.ctypes.data_as(dbl), H.ctypes.data_as(dbl), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        if status:
+            raise BackendError(f"{st.source}: the entries function failed (status {status})")
+
+    def _chunk(self, f, cf, cs):
+        n_out = len(self.program.out_slot)
+        H = np.empty((len(f), n_out, 2))
+        bad = np.zeros(len(f), dtype=np.intc)
+        self._run(f, cf, "fast", H, bad)
+        redo = np.flatnonzero(bad)
+        if redo.size:
+            f2 = np.ascontiguousarray(f[redo])
+            H2 = np.empty((len(f2), n_out, 2))
+            self._run(f2, cs, "safe", H2, np.zeros(len(f2), dtype=np.intc))
+            H[redo] = H2
+        return H
+
+    def __call__(self, f, param_values, threads=1):
+        f = np.ascontiguousarray(np.atleast_1d(np.asarray(f, dtype=float)).ravel())
+        cf, cs = self.structure.prep(param_values)
+        n_out = len(self.program.out_slot)
+        out = np.empty((len(f), n_out, 2))
+        chunks = [(a, min(a + CHUNK, len(f))) for a in range(0, len(f), CHUNK)] or []
+        threads = max(1, int(threads))
+        if threads == 1 or len(chunks) < 2:
+            for a, b in chunks:
+                out[a:b] = self._chunk(f[a:b], cf, cs)
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            def job(ab):
+                a, b = ab
+                out[a:b] = self._chunk(np.ascontiguousarray(f[a:b]), cf, cs)
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(job, chunks))
+        # (Re, Im) pairs are complex128's own layout: a view, not a copy
+        return out.view(np.complex128).reshape(len(f), *self.shape)
+
+
+def kernel_structure(assembly, source="<model>", compiler="cc", cache_dir=None):
+    """The :class:`KernelStructure` of ``assembly``'s numeric form, kept on the assembly."""
+    num = assembly.for_numerics()
+    return assembly.cached(("kernel-structure", compiler, str(cache_dir)),
+                           lambda: KernelStructure(num, source=source, compiler=compiler, cache_dir=cache_dir))

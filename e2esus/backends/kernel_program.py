@@ -1,0 +1,335 @@
+r"""The program the fixed elimination kernel runs (``kernel.c``): plain index arrays, one per selection.
+
+A model structure is the sparsity pattern of ``T``, ``A``, ``C_R`` and
+``C_X`` (the entries its generated function computes, in a fixed order).
+For a selection of outputs and inputs the program is
+
+* the slot of every entry in the kernel's value array (``-1`` for the entries
+  the selection does not read: the other inputs' columns, the other outputs'
+  rows);
+* the operations of a sparse Gaussian elimination in a static pivot order
+  (:func:`~e2esus.ordering.pivot_order`), exactly those of
+  :func:`~e2esus.backends.csolve.lu_solve`: reciprocal of the pivot, right-hand
+  side times it, Schur updates ``T_ij -= (T_ik / p_k) T_kj`` (a fill entry is
+  assigned by its first update, ``-(l u)``, so the value array never needs
+  clearing), back substitution, then ``H = C_X + C_R X``;
+* the slot of every entry of ``H``.
+
+The direction is the one with fewer right-hand sides: ``T X = A`` (one per
+selected input) or ``T^T Y = C_R^T`` (one per selected output), so a
+selection costs what its size needs.  The operations are
+``(opcode, target, a, b)`` (``kernel.c``: ``RECIP, MUL, SUBMUL, NEGMUL,
+ADDMUL, COPY``); the in-place ones (``y_k = b_k / p_k`` over ``b_k``,
+``l_ik`` over ``T_ik``, ``u_kj / p_k`` over ``u_kj``) come after the last
+read of what they overwrite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..ordering import pivot_order
+
+__all__ = ["Pattern", "Program", "build_program", "RECIP", "MUL", "SUBMUL", "NEGMUL", "ADDMUL", "COPY"]
+
+RECIP, MUL, SUBMUL, NEGMUL, ADDMUL, COPY = range(6)
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """The structurally nonzero entries of a model's matrices, in the order its entries function returns them.
+
+    Attributes
+    ----------
+    n : int
+        Size of ``T``.
+    n_in, n_out : int
+        Columns of ``A`` (inputs) and rows of ``C_R`` (outputs).
+    T, A, CR, CX : tuple of (int, int)
+        Positions of the entries; the entries function returns ``T``'s, then ``A``'s, ``C_R``'s and ``C_X``'s.
+    """
+
+    n: int
+    n_in: int
+    n_out: int
+    T: tuple
+    A: tuple
+    CR: tuple
+    CX: tuple
+
+    @property
+    def n_entries(self):
+        return len(self.T) + len(self.A) + len(self.CR) + len(self.CX)
+
+
+@dataclass
+class Program:
+    """A kernel program: ``entry_slot`` (int32, per entry), ``ops`` (int32, 4 per operation),
+    ``out_slot`` (int32, per entry of ``H``, row-major (output, input); ``-1`` a structural zero),
+    ``n_slots``, the selection ``outputs``/``inputs`` (indices) and whether it was solved transposed."""
+
+    entry_slot: np.ndarray
+    ops: np.ndarray
+    out_slot: np.ndarray
+    n_slots: int
+    outputs: tuple
+    inputs: tuple
+    transposed: bool
+
+    @property
+    def n_ops(self):
+        return len(self.ops) // 4
+
+    def cost(self):
+        """Complex multiply-adds of one point (the products of the program)."""
+        return int(np.count_nonzero(self.ops[0::4] != RECIP) - np.count_nonzero(self.ops[0::4] == COPY))
+
+
+def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric=False):
+    """The kernel program of a selection.
+
+    Parameters
+    ----------
+    pattern : Pattern
+        The model's structure.
+    outputs, inputs : sequence of int, optional
+        Rows of ``C_R`` and columns of ``A`` to compute (default all).
+    transposed : bool, optional
+        Solve ``T^T Y = C_R^T``; default: whichever direction has fewer right-hand sides
+        (the outputs when there are fewer of them than inputs).
+    symmetric : bool
+        ``T`` equals its transpose entry by entry (:meth:`~e2esus.assembly.Assembly.is_symmetric`):
+        ``T_ij`` and ``T_ji`` share one slot, each pair of Schur updates is computed once, and the
+        multipliers ``l_ik = T_ik / p_k`` serve the back substitution as ``u_ki / p_k`` (``L D L^T``
+        in the same diagonal pivot order).
+
+    Returns
+    -------
+    Program
+    """
+    outs = tuple(range(pattern.n_out)) if outputs is None else tuple(int(i) for i in outputs)
+    ins = tuple(range(pattern.n_in)) if inputs is None else tuple(int(i) for i in inputs)
+    if transposed is None:
+        transposed = len(outs) < len(ins)
+    n = pattern.n
+    out_pos = {o: a for a, o in enumerate(outs)}
+    in_pos = {i: b for b, i in enumerate(ins)}
+    n_entries = pattern.n_entries
+    entry_slot = np.full(n_entries, -1, dtype=np.int32)
+    slots = [0]
+
+    def new_slot():
+        slots[0] += 1
+        return slots[0] - 1
+
+    base_A = len(pattern.T)
+    base_CR = base_A + len(pattern.A)
+    base_CX = base_CR + len(pattern.CR)
+    T = {}
+    for e, (i, j) in enumerate(pattern.T):
+        key = (j, i) if transposed else (i, j)
+        if symmetric and (key[1], key[0]) in T:
+            s = T[(key[1], key[0])]          # the same value: written twice by the entries function
+        else:
+            s = new_slot()
+        entry_slot[e] = s
+        T[key] = s
+    A = {}
+    for e, (r, b) in enumerate(pattern.A):
+        if b in in_pos:
+            s = new_slot()
+            entry_slot[base_A + e] = s
+            A[(r, in_pos[b])] = s
+    CR = {}
+    for e, (i, r) in enumerate(pattern.CR):
+        if i in out_pos:
+            s = new_slot()
+            entry_slot[base_CR + e] = s
+            CR[(out_pos[i], r)] = s
+    H = {}
+    for e, (i, b) in enumerate(pattern.CX):
+        if i in out_pos and b in in_pos:
+            s = new_slot()
+            entry_slot[base_CX + e] = s
+            H[(out_pos[i], in_pos[b])] = s
+    ops = []
+    if transposed:
+        B = {(r, a): s for (a, r), s in CR.items()}
+        ncols = len(outs)
+    else:
+        B = dict(A)
+        ncols = len(ins)
+    X = (_eliminate_symmetric if symmetric else _eliminate)(T, n, B, ncols, ops, new_slot)
+
+    def accumulate(key, a, b):
+        if key in H:
+            ops.append((ADDMUL, H[key], a, b))
+        else:
+            t = new_slot()
+            ops.append((MUL, t, a, b))
+            H[key] = t
+
+    if transposed:
+        by_row = {}
+        for (r, b), s in A.items():
+            by_row.setdefault(r, []).append((b, s))
+        for (r, a), y in X.items():
+            for b, s in by_row.get(r, ()):
+                accumulate((a, b), y, s)
+    else:
+        by_col = {}
+        for (a, r), s in CR.items():
+            by_col.setdefault(r, []).append((a, s))
+        for (r, b), x in X.items():
+            for a, s in by_col.get(r, ()):
+                accumulate((a, b), s, x)
+    out_slot = np.full(len(outs) * len(ins), -1, dtype=np.int32)
+    for (a, b), s in H.items():
+        out_slot[a * len(ins) + b] = s
+    flat = np.array(ops, dtype=np.int32).reshape(-1) if ops else np.zeros(0, dtype=np.int32)
+    return Program(entry_slot=entry_slot, ops=flat, out_slot=out_slot, n_slots=slots[0], outputs=outs,
+                   inputs=ins, transposed=bool(transposed))
+
+
+def _eliminate(T, n, B, ncols, ops, new_slot):
+    """Append the elimination of ``T X = B`` (slots) to ``ops``; returns ``{(row, col): slot}`` of ``X``."""
+    rows = {i: {} for i in range(n)}
+    for (i, j), s in T.items():
+        rows[i][j] = s
+    rhs = {i: {} for i in range(n)}
+    for (i, c), s in B.items():
+        rhs[i][c] = s
+    # which rows hold column k below the diagonal: kept up to date as fill appears
+    col = {}
+    for (i, j) in T:
+        col.setdefault(j, set()).add(i)
+    order = pivot_order(set(T), n)
+    done = set()
+    ys, ws = {}, {}
+    for k in order:
+        p = rows[k].get(k)
+        if p is None:
+            from ..errors import BackendError
+            raise BackendError(f"structurally zero pivot at row {k}")
+        ops.append((RECIP, p, p, p))
+        done.add(k)
+        upper = {j: s for j, s in rows[k].items() if j not in done}
+        yk = ys[k] = dict(rhs[k])
+        for c, s in yk.items():
+            ops.append((MUL, s, s, p))
+        for i in sorted(col.get(k, ())):
+            if i in done or k not in rows[i]:
+                continue
+            tik = rows[i].pop(k)
+            ri = rows[i]
+            for c, yc in yk.items():            # the right-hand side first: it reads T_ik itself
+                if c in rhs[i]:
+                    ops.append((SUBMUL, rhs[i][c], tik, yc))
+                else:
+                    t = new_slot()
+                    ops.append((NEGMUL, t, tik, yc))
+                    rhs[i][c] = t
+            if upper:
+                ops.append((MUL, tik, tik, p))  # l_ik over T_ik
+                for j, ukj in upper.items():
+                    if j in ri:
+                        ops.append((SUBMUL, ri[j], tik, ukj))
+                    else:
+                        t = new_slot()
+                        ops.append((NEGMUL, t, tik, ukj))
+                        ri[j] = t
+                        col.setdefault(j, set()).add(i)
+        for j, ukj in upper.items():             # back substitution uses u_kj / p_k
+            ops.append((MUL, ukj, ukj, p))
+        ws[k] = upper
+        rows[k] = {}
+    X = {}
+    for k in reversed(order):
+        for c in range(ncols):
+            acc = ys[k].get(c)
+            for j, wkj in ws[k].items():
+                xj = X.get((j, c))
+                if xj is None:
+                    continue
+                if acc is None:
+                    acc = new_slot()
+                    ops.append((NEGMUL, acc, wkj, xj))
+                else:
+                    ops.append((SUBMUL, acc, wkj, xj))
+            if acc is not None:
+                X[(k, c)] = acc
+    return X
+
+
+def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
+    """:func:`_eliminate` for a symmetric ``T`` whose mirrored entries share their slots."""
+    rows = {i: {} for i in range(n)}
+    for (i, j), s in T.items():
+        rows[i][j] = s
+    rhs = {i: {} for i in range(n)}
+    for (i, c), s in B.items():
+        rhs[i][c] = s
+    order = pivot_order(set(T), n)
+    pos = {k: a for a, k in enumerate(order)}
+    done = set()
+    ys, ws = {}, {}
+    for k in order:
+        p = rows[k].get(k)
+        if p is None:
+            from ..errors import BackendError
+            raise BackendError(f"structurally zero pivot at row {k}")
+        ops.append((RECIP, p, p, p))
+        done.add(k)
+        upper = {j: s for j, s in rows[k].items() if j not in done}
+        yk = ys[k] = dict(rhs[k])
+        for c, s in yk.items():
+            ops.append((MUL, s, s, p))
+        mult = {}
+        below = sorted(upper, key=pos.get)         # the rows holding column k are the columns of row k
+        for i in below:
+            tik = rows[i][k]
+            for c, yc in yk.items():
+                if c in rhs[i]:
+                    ops.append((SUBMUL, rhs[i][c], tik, yc))
+                else:
+                    t = new_slot()
+                    ops.append((NEGMUL, t, tik, yc))
+                    rhs[i][c] = t
+            lik = mult[i] = new_slot()
+            ops.append((MUL, lik, tik, p))
+        for i in below:
+            ri = rows[i]
+            lik = mult[i]
+            for j in below:
+                if pos[j] < pos[i]:
+                    continue                        # stored with row j's update (T_ij = T_ji)
+                ukj = upper[j]
+                if j in ri:
+                    ops.append((SUBMUL, ri[j], lik, ukj))
+                else:
+                    t = new_slot()
+                    ops.append((NEGMUL, t, lik, ukj))
+                    ri[j] = t
+                    rows[j][i] = t
+        ws[k] = mult                                # u_kj / p_k = l_jk
+        for i in below:
+            rows[i].pop(k, None)
+        rows[k] = {}
+    X = {}
+    for k in reversed(order):
+        for c in range(ncols):
+            acc = ys[k].get(c)
+            for j, wkj in ws[k].items():
+                xj = X.get((j, c))
+                if xj is None:
+                    continue
+                if acc is None:
+                    acc = new_slot()
+                    ops.append((NEGMUL, acc, wkj, xj))
+                else:
+                    ops.append((SUBMUL, acc, wkj, xj))
+            if acc is not None:
+                X[(k, c)] = acc
+    return X
