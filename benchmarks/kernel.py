@@ -9,7 +9,7 @@ measured on the same frequencies:
   the selection's program;
 * the libraries' size (MB; the new design's includes the kernel) and the largest child process so
   far (MB: the compiler's peak memory, a running maximum over the run);
-* per point (us), one thread and two, and the largest difference from the numpy reference,
+* per point (us), one thread and two (the best of three sweeps after a first), and the largest difference from the numpy reference,
   normwise per frequency (``||H - H_np|| / ||H_np||``).
 
 Usage::
@@ -66,11 +66,15 @@ def _err(H, R):
     return float(np.max(num / np.where(den > 0, den, 1.0)))
 
 
-def _time(ev, f, pv, threads):
-    ev(f[:64], pv, threads=threads)
-    t0 = time.perf_counter()
+def _time(ev, f, pv, threads, repeat=3):
+    """Best of ``repeat`` sweeps after a first one (which pays the page faults of the output array)."""
     ev(f, pv, threads=threads)
-    return (time.perf_counter() - t0) / len(f) * 1e6
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ev(f, pv, threads=threads)
+        best = min(best, time.perf_counter() - t0)
+    return best / len(f) * 1e6
 
 
 def main(argv=None):

@@ -95,8 +95,8 @@ def main(argv=None):
         moved = np.broadcast_to(scale > 0, Hn.shape)
         err = float(np.max(np.abs(Hc - Hn)[moved] / np.broadcast_to(scale, Hn.shape)[moved]))
         zero = int(np.sum(~np.any(np.abs(Hn) > 0, axis=(0, 1))))
-        print(f"{len(ins)} suspension-point inputs ({zero} of them move nothing: the structure's frame yaw "
-              f"turns no blade)")
+        print(f"{len(ins)} suspension-point inputs ({zero} of them move nothing: frame rotations about axes "
+              f"that turn no blade's static load)")
         print(f"sweep {Hn.shape[1]} outputs x {len(ins)} inputs, {len(f)} points: compiled {times[1] * 1e6:.2f} us/point "
               f"(2 threads: {times[2] * 1e6:.2f}), numpy {t_np * 1e6:.0f} us/point; ratio {t_np / times[1]:.0f}x "
               f"(2 threads {t_np / times[2]:.0f}x)")
