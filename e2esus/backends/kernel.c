@@ -19,8 +19,6 @@
 
 #define LANES 8
 
-typedef long long cint; /* casadi_int */
-typedef int (*entries_fn)(const double **arg, double **res, cint *iw, double *w, int mem);
 
 enum {
     OP_RECIP = 0,   /* V[t] = 1 / V[t]                           */
@@ -121,61 +119,56 @@ static void run_program(double *restrict V, int n_ops, const int32_t *restrict o
  *
  * f[n_points]                frequencies (Hz)
  * c                          the parameter-only values (the entries function's second argument)
- * fn, sz_arg, sz_res, sz_iw, sz_w   the generated entries function and its work sizes
- * n_entries, entry_slot      its first output: 2 n_entries doubles (Re, Im of every entry), entry e
- *                            goes to slot entry_slot[e] (-1: not used by this program)
- * has_flag                   the function has a second output: a range flag (nonzero: recompute safe)
+ * fn                         the generated entries function of LANES points in lockstep:
+ *                            fn(arg, res) with arg[0] = LANES frequencies, arg[1] = c, res[0] = LANES
+ *                            blocks of 2 n_entries doubles (Re, Im of every entry), res[1] = LANES range
+ *                            flags (when has_flag; nonzero: recompute the point safe)
+ * n_entries, entry_slot      entry e goes to slot entry_slot[e] (-1: not used by this program)
  * n_slots, n_ops, ops        the value array's size and the program (4 int32 per operation)
  * safe                       reciprocals by Smith's algorithm (the entries function is the safe one)
  * n_out, out_slot            H[k] = V[out_slot[k]] (-1: a structural zero)
- * work                       n_slots * 2 * LANES doubles
+ * work                       n_slots * 2 * LANES doubles; ebuf: LANES * 2 * n_entries doubles
  * H                          n_points * n_out * 2 doubles (Re, Im interleaved)
  * bad                        n_points ints, set nonzero where a point must be recomputed safe
  *
  * Returns 0, or the nonzero status of the entries function.
  */
-int e2esus_kernel_run(int n_points, const double *f, const double *c,
-                      entries_fn fn, int sz_arg, int sz_res, int sz_iw, int sz_w,
+typedef int (*lockstep_fn)(const double **arg, double **res);
+
+int e2esus_kernel_run(int n_points, const double *f, const double *c, lockstep_fn fn,
                       int n_entries, const int32_t *entry_slot, int has_flag,
                       int n_slots, int n_ops, const int32_t *ops, int safe,
                       int n_out, const int32_t *out_slot,
-                      double *work, double *fwork, cint *iwork, double *ebuf,
-                      double *H, int *bad)
+                      double *work, double *ebuf, double *H, int *bad)
 {
-    const double *arg[16];
-    double *res[16];
-    double flag = 0.0;
-    double fz;
+    const double *arg[2];
+    double *res[2];
+    double flags[LANES];
+    double fz[LANES];
     double *V = work;
     int lbad[LANES];
     (void)n_slots;
-    if (sz_arg > 16 || sz_res > 16)
-        return -1;
     for (int p0 = 0; p0 < n_points; p0 += LANES) {
         int nl = n_points - p0 < LANES ? n_points - p0 : LANES;
+        /* spare lanes repeat the block's first point: finite values, discarded */
+        for (int l = 0; l < LANES; ++l)
+            fz[l] = f[p0 + (l < nl ? l : 0)];
+        arg[0] = fz;
+        arg[1] = c;
+        res[0] = ebuf;
+        res[1] = has_flag ? flags : 0;
+        int st = fn(arg, res);
+        if (st)
+            return st;
         for (int l = 0; l < LANES; ++l) {
-            /* spare lanes repeat the block's first point: finite values, discarded */
-            fz = f[p0 + (l < nl ? l : 0)];
-            for (int a = 0; a < sz_arg; ++a)
-                arg[a] = 0;
-            for (int r = 0; r < sz_res; ++r)
-                res[r] = 0;
-            arg[0] = &fz;
-            arg[1] = c;
-            res[0] = ebuf;
-            if (has_flag)
-                res[1] = &flag;
-            flag = 0.0;
-            int st = fn(arg, res, iwork, fwork, 0);
-            if (st)
-                return st;
-            lbad[l] = has_flag ? (flag != 0.0) : 0;
-            for (int e = 0; e < n_entries; ++e) {
-                int32_t k = entry_slot[e];
-                if (k < 0)
+            lbad[l] = has_flag ? (flags[l] != 0.0) : 0;
+            const double *e = ebuf + (size_t)l * 2 * n_entries;
+            for (int k = 0; k < n_entries; ++k) {
+                int32_t s = entry_slot[k];
+                if (s < 0)
                     continue;
-                RE(k)[l] = ebuf[2 * e];
-                IM(k)[l] = ebuf[2 * e + 1];
+                RE(s)[l] = e[2 * k];
+                IM(s)[l] = e[2 * k + 1];
             }
         }
         run_program(V, n_ops, ops, safe, lbad);
@@ -193,4 +186,4 @@ int e2esus_kernel_run(int n_points, const double *f, const double *c,
 }
 
 /* The kernel's interface version (the Python side checks it). */
-int e2esus_kernel_version(void) { return 1; }
+int e2esus_kernel_version(void) { return 2; }

@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import BackendError
+from . import lanes
 from .kernel_program import Pattern, build_program
 from .translate import Translator
 
@@ -52,7 +53,7 @@ CHUNK = 4096
 LANES = 8
 
 _KERNEL_SOURCE = Path(__file__).with_name("kernel.c")
-_KERNEL_VERSION = 1
+_KERNEL_VERSION = 2
 _LIBS = {}
 _LOCK = threading.Lock()
 
@@ -78,9 +79,8 @@ def kernel_library(compiler="cc", cache_dir=None):
             fn = lib.e2esus_kernel_run
             ip, dp = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
             fn.restype = ctypes.c_int
-            fn.argtypes = [ctypes.c_int, dp, dp, ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int,
-                           ctypes.c_int, ctypes.c_int, ip, ctypes.c_int, ctypes.c_int, ctypes.c_int, ip,
-                           ctypes.c_int, ctypes.c_int, ip, dp, dp, ctypes.POINTER(ctypes.c_longlong), dp, dp,
+            fn.argtypes = [ctypes.c_int, dp, dp, ctypes.c_void_p, ctypes.c_int, ip, ctypes.c_int,
+                           ctypes.c_int, ctypes.c_int, ip, ctypes.c_int, ctypes.c_int, ip, dp, dp, dp,
                            ctypes.POINTER(ctypes.c_int)]
             _LIBS[key] = lib
     return lib
@@ -125,15 +125,23 @@ class KernelStructure:
         cg = ca.CodeGenerator("e2esus_entries.c", {"with_header": False, "verbose": False})
         for prep, fn in (self._fast, self._safe):
             cg.add(fn)
+        code = cg.dump()
+        for which, (prep, fn) in (("fast", self._fast), ("safe", self._safe)):
+            # LANES points in lockstep (bit-identical to CasADi's scalar code of one point)
+            defs = lanes.lockstep_function(fn, f"e2_ls_{which}")
+            if defs is None:
+                raise BackendError(f"{source}: the entries function cannot be written in lockstep")
+            code += f"{defs}\nint e2esus_entries_{which}_x{lanes.POINTS}(const double** arg, double** res) " \
+                    f"{{ return e2_ls_{which}(arg, res); }}\n"
         #: the generated C of the entries (its size grows linearly with the model)
-        self.code = cg.dump()
+        self.code = code
         path, fresh = _compile(self.code, ENTRIES_FLAGS, compiler, cache_dir)
         #: whether building this structure compiled its entries library (False: found in the cache)
         self.compiled = fresh
         self._lib = ctypes.CDLL(str(path))
         self._kernel = kernel_library(compiler, cache_dir)
-        self._ptrs = {name: ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
-                      for name in ("e2esus_entries_fast", "e2esus_entries_safe")}
+        self._ptrs = {which: ctypes.cast(getattr(self._lib, f"e2esus_entries_{which}_x{lanes.POINTS}"),
+                                         ctypes.c_void_p).value for which in ("fast", "safe")}
         self._prep_cache = {}
 
     def _translate(self, exprs, fast, name):
@@ -202,30 +210,27 @@ class KernelEvaluator:
         self.shape = (len(program.outputs), len(program.inputs))
         self._buffers = threading.local()
 
-    def _work(self, which):
-        st = self.structure
-        fn = (st._fast if which == "fast" else st._safe)[1]
+    def _work(self):
         tl = self._buffers
-        bufs = getattr(tl, which, None)
+        bufs = getattr(tl, "bufs", None)
         if bufs is None:
-            bufs = (np.zeros(self.program.n_slots * 2 * LANES), np.zeros(max(int(fn.sz_w()), 1)),
-                    np.zeros(max(int(fn.sz_iw()), 1), dtype=np.int64), np.zeros(2 * max(st.pattern.n_entries, 1)))
-            setattr(tl, which, bufs)
-        return fn, bufs
+            n_e = max(self.structure.pattern.n_entries, 1)
+            bufs = (np.zeros(self.program.n_slots * 2 * LANES), np.zeros(LANES * 2 * n_e))
+            tl.bufs = bufs
+        return bufs
 
     def _run(self, f, c, which, H, bad):
         st, prog = self.structure, self.program
-        fn, (work, fwork, iwork, ebuf) = self._work(which)
+        work, ebuf = self._work()
         i32 = ctypes.POINTER(ctypes.c_int32)
         dbl = ctypes.POINTER(ctypes.c_double)
         status = st._kernel.e2esus_kernel_run(
-            len(f), f.ctypes.data_as(dbl), c.ctypes.data_as(dbl), st._ptrs[f"e2esus_entries_{which}"],
-            int(fn.sz_arg()), int(fn.sz_res()), int(fn.sz_iw()), int(fn.sz_w()),
+            len(f), f.ctypes.data_as(dbl), c.ctypes.data_as(dbl), st._ptrs[which],
             st.pattern.n_entries, prog.entry_slot.ctypes.data_as(i32), 1 if which == "fast" else 0,
             prog.n_slots, prog.n_ops, prog.ops.ctypes.data_as(i32), 0 if which == "fast" else 1,
             len(prog.out_slot), prog.out_slot.ctypes.data_as(i32),
-            work.ctypes.data_as(dbl), fwork.ctypes.data_as(dbl), iwork.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
-            ebuf.ctypes.data_as(dbl), H.ctypes.data_as(dbl), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+            work.ctypes.data_as(dbl), ebuf.ctypes.data_as(dbl), H.ctypes.data_as(dbl),
+            bad.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         if status:
             raise BackendError(f"{st.source}: the entries function failed (status {status})")
 
