@@ -85,7 +85,8 @@ from .translate import Translator
 __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointFunctions",
            "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
            "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
-           "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library"]
+           "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library",
+           "select_channels"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -103,6 +104,12 @@ _BLOCK_NAME = "e2esus_block"
 # ----------------------------------------------------------------------------
 # symbolic construction
 # ----------------------------------------------------------------------------
+def select_channels(names, wanted, what, source):
+    """Indices of ``wanted`` (names or indices) in ``names``; ``None``: all.  Unknown names raise
+    :class:`~e2esus.errors.ChannelError` naming ``what``."""
+    return _select(names, wanted, what, source)
+
+
 def _select(names, wanted, what, source):
     if wanted is None:
         return list(range(len(names)))
@@ -2041,9 +2048,11 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     inputs=inputs, outputs=outputs)``, but every selection of one assembly
     is served by the same two libraries, built at the first evaluation: a
     second selection compiles nothing.  For a large model whose whole map
-    costs more than ``WHOLE_MAP_LIMIT`` per point it is
-    :func:`build_evaluator` of the selection itself (its own library,
-    cached like every other).
+    costs more than ``WHOLE_MAP_LIMIT`` per point it is a selection of the
+    fixed kernel (:func:`~e2esus.backends.kernel.kernel_selection`: the
+    structure's entries compiled once, each selection a program of index
+    arrays, nothing compiled for it); with ``backend="casadi"``, explicit
+    ``flags`` or no compiler, :func:`build_evaluator` of the selection itself.
 
     Parameters
     ----------
@@ -2063,6 +2072,12 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     SelectionEvaluator
     """
     if whole_map_cost(assembly) > WHOLE_MAP_LIMIT:
+        compiler = options.get("compiler", "cc")
+        if backend == "compiled" and not options.get("flags") and shutil.which(compiler) is not None:
+            # a large model: its structure's entries compile once, every selection is a kernel program
+            from .kernel import kernel_selection
+            return kernel_selection(assembly, source=source, outputs=outputs, inputs=inputs, compiler=compiler,
+                                    cache_dir=options.get("cache_dir"))
         keep = {k: v for k, v in options.items() if k in ("cache_dir", "block", "compiler", "flags", "fast_pivots",
                                                           "lockstep")}
         return build_evaluator(assembly, backend, source=source, inputs=inputs, outputs=outputs, **keep)

@@ -41,7 +41,8 @@ from . import lanes
 from .kernel_program import Pattern, build_program
 from .translate import Translator
 
-__all__ = ["KernelStructure", "KernelEvaluator", "kernel_structure", "KERNEL_FLAGS", "kernel_library"]
+__all__ = ["KernelStructure", "KernelEvaluator", "KernelSelection", "kernel_structure", "kernel_selection",
+           "KERNEL_FLAGS", "kernel_library"]
 
 #: Flags of the kernel's build: no fused multiply-adds (the same bits on every machine).
 KERNEL_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
@@ -270,7 +271,43 @@ class KernelEvaluator:
 
 
 def kernel_structure(assembly, source="<model>", compiler="cc", cache_dir=None):
-    """The :class:`KernelStructure` of ``assembly``'s numeric form, kept on the assembly."""
+    """The :class:`KernelStructure` of ``assembly``'s numeric form (:meth:`~e2esus.assembly.Assembly.for_numerics`),
+    kept on that form: built (and its entries compiled) once per model structure."""
     num = assembly.for_numerics()
-    return assembly.cached(("kernel-structure", compiler, str(cache_dir)),
-                           lambda: KernelStructure(num, source=source, compiler=compiler, cache_dir=cache_dir))
+    return num.cached(("kernel-structure", compiler, str(cache_dir)),
+                      lambda: KernelStructure(num, source=source, compiler=compiler, cache_dir=cache_dir))
+
+
+class KernelSelection:
+    """A selection of outputs and inputs by name, evaluated on the kernel: ``sel(f, p, threads=1)``.
+
+    The call signature of the compiled backend's selection evaluators (``chunk`` is accepted and
+    ignored: the kernel bounds its own buffers).  ``direction`` is ``"forward"`` or ``"transposed"``.
+    """
+
+    def __init__(self, evaluator, outputs, inputs):
+        self.evaluator = evaluator
+        self.outputs = list(outputs)
+        self.inputs = list(inputs)
+        self.direction = "transposed" if evaluator.program.transposed else "forward"
+        self.shape = evaluator.shape
+
+    def __call__(self, f, param_values, *, threads=1, chunk=None):
+        return self.evaluator(f, param_values, threads=threads)
+
+
+def kernel_selection(assembly, *, source="<model>", outputs=None, inputs=None, compiler="cc", cache_dir=None):
+    """The :class:`KernelSelection` of ``outputs`` and ``inputs`` (names or indices; default all) of ``assembly``.
+
+    The structure's entries are compiled at the first selection and kept on the assembly; every
+    later selection is a program of its own and compiles nothing.
+    """
+    from .compiled import select_channels
+
+    num = assembly.for_numerics()
+    oi = select_channels(list(num.outputs), outputs, "outputs", source)
+    ii = select_channels(list(num.inputs), inputs, "inputs", source)
+    ks = kernel_structure(num, source=source, compiler=compiler, cache_dir=cache_dir)
+    ev = num.cached(("kernel-selection", compiler, str(cache_dir), tuple(oi), tuple(ii)),
+                    lambda: ks.evaluator(oi, ii))
+    return KernelSelection(ev, [num.outputs[i] for i in oi], [num.inputs[i] for i in ii])
