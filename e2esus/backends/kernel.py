@@ -87,6 +87,29 @@ def kernel_library(compiler="cc", cache_dir=None):
     return lib
 
 
+def _scalar_lanes(name, fn, n, static=False):
+    """C of ``NAME_xN(arg, res)`` (``static``: ``static NAME_xN_scalar``): CasADi's scalar function ``NAME``
+    called for each of ``n`` points."""
+    n_out = fn.n_out()
+    outs = "".join(f"    r[{o}] = res[{o}] ? res[{o}] + (long)l * {fn.nnz_out(o)} : 0;\n" for o in range(n_out))
+    head = f"static int {name}_x{n}_scalar" if static else f"int {name}_x{n}"
+    return f"""
+{head}(const double** arg, double** res) {{
+  static __thread casadi_int iw[{max(int(fn.sz_iw()), 1)}];
+  static __thread casadi_real w[{max(int(fn.sz_w()), 1)}];
+  const casadi_real* a[{max(int(fn.sz_arg()), 2)}] = {{0}};
+  casadi_real* r[{max(int(fn.sz_res()), 1)}] = {{0}};
+  for (int l = 0; l < {n}; ++l) {{
+    a[0] = arg[0] + l;
+    a[1] = arg[1];
+{outs}    int st = {name}(a, r, iw, w, 0);
+    if (st) return st;
+  }}
+  return 0;
+}}
+"""
+
+
 def _entries_list(M, rows=None, cols=None):
     rows = range(M.rows) if rows is None else rows
     cols = range(M.cols) if cols is None else cols
@@ -106,9 +129,12 @@ class KernelStructure:
         C compiler.
     cache_dir : path, optional
         Library cache (default :func:`~e2esus.backends.compiled.cache_directory`).
+    lockstep : bool
+        Evaluate the entries of the eight lanes in lockstep on AVX2 (:mod:`~e2esus.backends.lanes`;
+        the same bits): 15 % less time in the entries of the 3-D quad for five times the build.
     """
 
-    def __init__(self, assembly, source="<model>", compiler="cc", cache_dir=None):
+    def __init__(self, assembly, source="<model>", compiler="cc", cache_dir=None, lockstep=False):
         assembly.check_symbols(source)
         self.assembly = assembly
         self.source = source
@@ -127,13 +153,19 @@ class KernelStructure:
         for prep, fn in (self._fast, self._safe):
             cg.add(fn)
         code = cg.dump()
-        for which, (prep, fn) in (("fast", self._fast), ("safe", self._safe)):
-            # LANES points in lockstep (bit-identical to CasADi's scalar code of one point)
-            defs = lanes.lockstep_function(fn, f"e2_ls_{which}")
-            if defs is None:
-                raise BackendError(f"{source}: the entries function cannot be written in lockstep")
-            code += f"{defs}\nint e2esus_entries_{which}_x{lanes.POINTS}(const double** arg, double** res) " \
-                    f"{{ return e2_ls_{which}(arg, res); }}\n"
+        defs = lanes.lockstep_function(self._fast[1], "e2_ls_fast", base=False) if lockstep else None
+        if defs is None:
+            # CasADi's scalar code, point by point: the entries are a small part of a point's time, and the
+            # lockstep copy of their code would double the build (benchmarks/RESULTS.md)
+            code += _scalar_lanes("e2esus_entries_fast", self._fast[1], lanes.POINTS)
+        else:
+            # LANES points in lockstep on AVX2 (bit-identical to the scalar code, which runs without it)
+            code += _scalar_lanes("e2esus_entries_fast", self._fast[1], lanes.POINTS, static=True)
+            code += f"{defs}\nint e2esus_entries_fast_x{lanes.POINTS}(const double** arg, double** res) {{\n" \
+                    f"  int st = e2_ls_fast(arg, res);\n" \
+                    f"  return st == -1 ? e2esus_entries_fast_x{lanes.POINTS}_scalar(arg, res) : st;\n}}\n"
+        # the safe ones (only the points the fast reciprocals flag): CasADi's scalar code, point by point
+        code += _scalar_lanes("e2esus_entries_safe", self._safe[1], lanes.POINTS)
         #: the generated C of the entries (its size grows linearly with the model)
         self.code = code
         path, fresh = _compile(self.code, ENTRIES_FLAGS, compiler, cache_dir)
