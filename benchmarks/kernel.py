@@ -3,8 +3,9 @@
 For each case (a model and a selection) both designs are built from an empty cache directory and
 measured on the same frequencies:
 
-* cold build (s): old = generate + compile + load of the selection's libraries
-  (``compiled.selection_evaluator``, what ``Model.frequency_response`` uses); new = the structure's
+* cold build (s): old = generate + compile + load of the unrolled design's libraries
+  (``compiled.selection_evaluator`` of a small model, ``compiled.build_evaluator`` of the selection of a
+  large one, which ``Model.frequency_response`` used before the kernel); new = the structure's
   entries library + the kernel (compiled once per machine; its own build is timed separately) +
   the selection's program;
 * the libraries' size (MB; the new design's includes the kernel) and the largest child process so
@@ -108,7 +109,10 @@ def main(argv=None):
         with tempfile.TemporaryDirectory() as cache:
             rss0 = _maxrss_children()
             t0 = time.perf_counter()
-            old = C.selection_evaluator(num, "compiled", source=name, inputs=ins, outputs=outs, cache_dir=cache)
+            if C.whole_map_cost(num) > C.WHOLE_MAP_LIMIT:     # today a large model routes to the kernel
+                old = C.build_evaluator(num, "compiled", source=name, inputs=ins, outputs=outs, cache_dir=cache)
+            else:
+                old = C.selection_evaluator(num, "compiled", source=name, inputs=ins, outputs=outs, cache_dir=cache)
             old(fn[:8], pv)
             t_old = time.perf_counter() - t0
             size_old = sum(os.path.getsize(os.path.join(cache, p)) for p in os.listdir(cache) if p.endswith(".so"))

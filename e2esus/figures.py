@@ -84,7 +84,7 @@ class _Context:
 
 
 def _pyplot():
-    from .plot import _pyplot as p
+    from .plot import pyplot as p
 
     return p()
 
@@ -151,7 +151,7 @@ def _fig4(ctx):
         a.ticklabel_format(axis="x", useOffset=False, style="plain")
     m = ctx.model("simple_pendulum")
     sub = {m.symbols[k]: v for k, v in m.parameter_values.items()}
-    ff = float(m._by_name["wire1"].violin_frequency(1).xreplace(sub))
+    ff = float(m.element("wire1").violin_frequency(1).xreplace(sub))
     for a in p.axes:
         a.axvline(ff, color="0.5", ls=":", lw=0.8)
     p.axes[0].text(ff, p.axes[0].get_ylim()[1], " a/(2l)", color="0.4", fontsize=8, va="top")

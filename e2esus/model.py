@@ -305,6 +305,44 @@ class Model:
             return self._drive_units[name]
         return self._mech_drive_unit(name, self.mechanical_assembly)
 
+    def drive_weight(self, w, params=None):
+        """A drive weight (a number or an expression of the parameters) as a float.
+
+        Parameters
+        ----------
+        w : number, str or sympy expression
+            The weight of one input in a drive (dimensionless, or m/rad for a structure rotation).
+        params : dict, optional
+            Parameter overrides ``{name: value}`` (SI units).
+        """
+        return self._drive_weight(w, params)
+
+    def parameter_values_for(self, params=None):
+        """``{name: value}`` of every independent parameter (SI units), with the overrides ``params`` checked."""
+        return self._merged(params)
+
+    def symbol_values(self, params=None):
+        """``{Symbol: value}`` of every parameter, derived quantity, statics tension and loop parameter."""
+        return self._all_values(self._merged(params))
+
+    def element(self, name):
+        """The element called ``name`` (:class:`~e2esus.errors.ChannelError` if there is none)."""
+        if name not in self._by_name:
+            raise ChannelError(self.source, "elements", f"unknown element {name!r} (known: {', '.join(self._by_name)})")
+        return self._by_name[name]
+
+    def evaluator(self, backend, outputs=None, inputs=None):
+        """The numeric evaluator of a selection (indices into :attr:`outputs`, :attr:`inputs`), built once.
+
+        ``backend="numpy"`` returns the whole map's reference evaluator (``ev(f, p)``); the compiled
+        backends an evaluator of the selection (``ev(f, p, threads=1)``).  This is the one route
+        :meth:`frequency_response` takes.
+        """
+        if backend == "numpy":
+            return self._evaluator(backend)
+        return self._evaluator(backend, list(outputs if outputs is not None else range(len(self.outputs))),
+                               list(inputs if inputs is not None else range(len(self.inputs))))
+
     def _drive_weight(self, w, params=None):
         """A drive weight as a float, expressions evaluated with the parameter values."""
         if isinstance(w, (int, float)):

@@ -37,10 +37,16 @@ __all__ = [
     "mark_modes",
     "noise_budget_plot",
     "rounding_zeros",
+    "pyplot",
     "save_figure",
     "signed_plot",
     "structure_plot",
 ]
+
+
+def pyplot():
+    """``matplotlib.pyplot``, on the ``Agg`` backend when there is no display (and none is chosen)."""
+    return _pyplot()
 
 
 def _pyplot():

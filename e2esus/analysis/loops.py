@@ -86,7 +86,7 @@ def filter_response(model, loop, f, params=None):
     from ..assembly import S
 
     lp = _loop(model, loop)
-    vals = model._all_values(model._merged(params))
+    vals = model.symbol_values(params)
     e = lp.filter.expr
     syms = sorted(e.free_symbols - {S}, key=str)
     fn = model.assembly.cached(("loops:filter", loop), lambda: sp.lambdify([S, *syms], e, modules="numpy"))

@@ -207,6 +207,12 @@ class ModeTable(list):
 
 
 # ---------------------------------------------------------------------------
+def hyperbolic_arguments(model):
+    """The ``(element, kind, z(s))`` of the hyperbolic functions whose poles are poles of ``T``'s entries
+    (:func:`_hyperbolic_arguments`, kept on the assembly)."""
+    return _hyperbolic_arguments(model)
+
+
 def _hyperbolic_arguments(model):
     """Arguments ``z(s)`` of the hyperbolic functions that make T's entries blow up.
 
@@ -348,7 +354,7 @@ class _Problem:
         # changes at the bodies' own poles without a jump of T's entries)
         counted = self.asm.conditioned if self.asm.conditioned is not None else self.asm
         self.ev_count = counted.cached("evaluator:numpy", lambda: NumpyEvaluator(counted))
-        self.ev_det = model._evaluator("numpy")
+        self.ev_det = model.evaluator("numpy")
         self.pvec = np.asarray(pvec, dtype=float)
         self.args = _hyperbolic_arguments(model)
         syms = [S, *self.asm.parameters]

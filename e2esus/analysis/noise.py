@@ -295,7 +295,7 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
         raise ModelError(model.source, "noise", "the model has no dissipative element (no loss angle or damping): "
                          "its thermal noise is zero")
     vals = dict(params or {})
-    sub = model._all_values(model._merged(params))
+    sub = model.symbol_values(params)
     temps = {}
     for el in model.elements:
         if el.name in switches:

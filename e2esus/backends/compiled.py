@@ -86,7 +86,7 @@ __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointF
            "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
            "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
            "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library",
-           "select_channels"]
+           "select_channels", "entries_of", "c_ident"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -125,6 +125,12 @@ def _select(names, wanted, what, source):
             from ..errors import ChannelError
             raise ChannelError(source, what, f"unknown channel {w!r} (known: {', '.join(names)})")
     return out
+
+
+def entries_of(M, tr, rows=None, cols=None):
+    """Structurally nonzero entries of the sympy matrix ``M`` (optionally of some ``rows``/``cols``),
+    translated by ``tr`` (:class:`~e2esus.backends.translate.Translator`): ``{(i, j): CSX}``."""
+    return _entries(M, tr, rows, cols)
 
 
 def _entries(M, tr, rows=None, cols=None):
@@ -668,6 +674,11 @@ def _load_or_fallback(compile_step, codes, specs, cc_path, cache_dir, flags):
                                  "which is slower")
     return res, tmp, (f"the cache directory {cache_dir} cannot be written ({first}): the compiled libraries "
                       f"are kept in the temporary directory {tmp} for this process only")
+
+
+def c_ident(name):
+    """``name`` made a C identifier (other characters become ``_``; ``m_`` before a leading digit)."""
+    return _c_ident(name)
 
 
 def _c_ident(name):

@@ -47,6 +47,8 @@ def sech(z):
 
 
 _MODULES = [{"coth": coth, "csch": csch, "sech": sech}, "numpy"]
+#: ``sympy.lambdify`` modules of numpy with the reciprocal hyperbolic functions
+LAMBDIFY_MODULES = _MODULES
 
 
 def shared_lambdify(args, exprs, functions=None):

@@ -58,7 +58,9 @@ import casadi as ca
 from ..errors import BackendError
 from . import casadi_complex as cc
 from . import lanes
-from .compiled import (COMPILE_FLAGS, DEFAULT_BLOCK, PointFunctions, _entries, _select, evaluator_from_parts)
+from .compiled import COMPILE_FLAGS, DEFAULT_BLOCK, PointFunctions, evaluator_from_parts
+from .compiled import entries_of as _entries
+from .compiled import select_channels as _select
 from .csolve import lu_solve, pivot_order
 from .translate import Translator
 

@@ -21,7 +21,9 @@ import casadi as ca
 
 from ..errors import ParameterError
 from ..response import atomic_write
-from .compiled import _c_ident, _select, build_point_function
+from .compiled import build_point_function
+from .compiled import c_ident as _c_ident
+from .compiled import select_channels as _select
 
 __all__ = ["write_standalone_c"]
 

@@ -47,7 +47,7 @@ def cmd_info(args):
         "reactions": list(model.assembly.unknowns),
         "derived": model.derived(),
         "elements": model.element_data(),
-        "drives": {d: {ch: model._drive_weight(w) for ch, w in combo.items()} for d, combo in model.drives.items()},
+        "drives": {d: {ch: model.drive_weight(w) for ch, w in combo.items()} for d, combo in model.drives.items()},
         "control": None if model.control is None else model.control.describe(),
         "loss_switches": model.noise_view.loss_switches,
     }

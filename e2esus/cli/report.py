@@ -105,12 +105,12 @@ def cmd_report(args):
     units = dict(zip(model.assembly.inputs, model.assembly.input_units))
     for src, o in pairs:
         combo = model.drives[src] if src in model.drives else {src: 1.0}
-        h = sum(model._drive_weight(w) * H[:, outputs.index(o), inputs.index(ch)] for ch, w in combo.items())
+        h = sum(model.drive_weight(w) * H[:, outputs.index(o), inputs.index(ch)] for ch, w in combo.items())
         unit = {model.drive_unit(src)} if src in model.drives else {units[src]}
         resp = FrequencyResponse(f=f, H=np.asarray(h).reshape(-1, 1, 1), outputs=[o], inputs=[src],
                                  output_units=[model.assembly.output_units[model.assembly.outputs.index(o)]],
                                  input_units=[unit.pop() if len(unit) == 1 else "mixed"],
-                                 parameters=model._merged(None), model=model.name)
+                                 parameters=model.parameter_values_for(None), model=model.name)
         bp = bode_plot(resp, title=f"{model.name}: {o} / {src}")
         for a in bp.axes:
             mark_modes(a, table, fmin=args.fmin, fmax=args.fmax)
@@ -140,7 +140,7 @@ def cmd_report(args):
 
 def _shape_overview(modes):
     """One image of many modes' shapes: a row per mode, a column per body and degree of freedom."""
-    from ..plot import _pyplot
+    from ..plot import pyplot as _pyplot
 
     plt = _pyplot()
     cols = []

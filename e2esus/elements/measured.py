@@ -148,7 +148,7 @@ def tabulate_compliance(model, element, f, path=None, params=None):
     ndarray
         Complex compliances ``(len(f), n_ports, n_ports)``.
     """
-    from ..backends.numpy_backend import _MODULES
+    from ..backends.numpy_backend import LAMBDIFY_MODULES as _MODULES
 
     el = next((e for e in model.elements if e.name == element), None)
     if el is None:
@@ -156,7 +156,7 @@ def tabulate_compliance(model, element, f, path=None, params=None):
     if len(el.dofs) != 1:
         raise ModelError(model.source, "element", f"{element!r} has {len(el.dofs)} components per port; tables are 1-D")
     s = sp.Symbol("s")
-    vals = model._merged(params)
+    vals = model.parameter_values_for(params)
     sub = {model.symbols[k]: v for k, v in vals.items()}
     Y = el.stamp(s).Y.xreplace(sub)
     fun = sp.lambdify(s, Y / s**2, modules=[{**el.numeric_functions(), **_MODULES[0]}, "numpy"])

@@ -251,7 +251,7 @@ class ResponseQuantity(Quantity):
         if self.drive is None:
             h = H[:, 0]
         else:
-            w = np.array([model._drive_weight(model.drives[self.drive][c], params) for c in self.inputs])
+            w = np.array([model.drive_weight(model.drives[self.drive][c], params) for c in self.inputs])
             h = H @ w
         if np.any(np.isnan(h)):
             k = int(np.flatnonzero(np.isnan(h))[0])
