@@ -86,7 +86,7 @@ __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointF
            "cache_directory", "COMPILE_FLAGS", "DIRECTIONS", "solve_direction", "build_structure_parts",
            "StructureLayout", "StructureParts", "StructureEvaluator", "SelectionEvaluator",
            "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library",
-           "select_channels", "entries_of", "c_ident"]
+           "select_channels", "entries_of", "c_ident", "code_generation_modules"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -1415,13 +1415,70 @@ def build_structure_parts(assembly, direction, *, source="<model>", fast=False, 
 _SOURCE_DIGEST = []
 
 
+def code_generation_modules():
+    """The package's source files the code generation depends on: this module's import closure.
+
+    Every ``import`` and ``from ... import`` of the package (at module level or inside functions,
+    relative or absolute) is followed from ``compiled.py``; package ``__init__`` files count when a
+    name is imported from the package itself.  The structure libraries' key hashes these files, so
+    a change to any of them (``ordering.py``, which decides the pivot order, included) builds anew.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Sorted.
+    """
+    import ast
+
+    root = Path(__file__).resolve().parents[1]          # the e2esus package directory
+
+    def module_file(dotted):
+        parts = dotted.split(".")
+        if parts[0] != root.name:
+            return None
+        base = root.joinpath(*parts[1:])
+        if base.with_suffix(".py").is_file():
+            return base.with_suffix(".py")
+        if (base / "__init__.py").is_file():
+            return base / "__init__.py"
+        return None
+
+    def package_of(path):
+        # e2esus/backends/compiled.py and e2esus/backends/__init__.py are both in e2esus.backends
+        return ".".join(path.relative_to(root.parent).with_suffix("").parts[:-1])
+
+    seen, todo = set(), [Path(__file__).resolve()]
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        pkg = package_of(path)
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = pkg.split(".")[:len(pkg.split(".")) - (node.level - 1)]
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            for name in targets:
+                f = module_file(name)
+                if f is not None and f not in seen:
+                    todo.append(f.resolve())
+    return sorted(seen)
+
+
 def _source_digest():
-    """Digest of the code that generates a structure library (this module and the ones it uses)."""
+    """Digest of the code that generates a structure library (:func:`code_generation_modules`)."""
     if not _SOURCE_DIGEST:
-        from . import csolve, translate
         h = hashlib.sha256()
-        for path in (__file__, translate.__file__, cc.__file__, csolve.__file__, lanes.__file__):
-            h.update(Path(path).read_bytes())
+        for path in code_generation_modules():
+            h.update(str(path.name).encode())
+            h.update(path.read_bytes())
         _SOURCE_DIGEST.append(h.hexdigest())
     return _SOURCE_DIGEST[0]
 
