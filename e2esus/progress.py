@@ -73,6 +73,11 @@ class Reporter:
         with self.console.status(text):
             yield
 
+    def note(self, text):
+        """Print one dim line to stderr (when enabled): what a step did and how long it took."""
+        if self.enabled:
+            self.console.print(text, style="dim", highlight=False)
+
     @contextlib.contextmanager
     def bar(self, description, total, unit=None):
         """Context manager yielding ``advance(n=1)`` for a progress bar of ``total`` steps.
@@ -127,8 +132,12 @@ def sweep_with_progress(model, f, reporter=None, outputs=None, inputs=None, back
     reporter = reporter or Reporter(enabled=False)
     f = np.atleast_1d(np.asarray(f, dtype=float))
     kw = dict(outputs=outputs, inputs=inputs, backend=backend, params=params, threads=threads)
-    with reporter.status(f"building the {backend} evaluator of {model.name}"):
+    t_build = time.perf_counter()
+    with reporter.status(f"building the {backend} evaluator of {model.name} (compiled once, then cached)"):
         first = model.sweep(f[:1], **kw)
+    t_build = time.perf_counter() - t_build
+    if t_build > 1.0:
+        reporter.note(f"built the {backend} evaluator of {model.name} in {t_build:.1f} s")
     if f.size == 1:
         return first
     t0 = time.perf_counter()

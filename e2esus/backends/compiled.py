@@ -76,6 +76,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import BackendError, ParameterError
 from . import casadi_complex as cc
 from . import lanes
@@ -441,19 +442,8 @@ def _sha256(path):
 
 
 def _write_atomic(path, text):
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write ``text`` to ``path`` through a temporary file and a rename (:func:`e2esus.atomic.atomic_write`)."""
+    atomic_write(path, lambda fh: fh.write(text))
 
 
 def _verified(lib, wait=_CHECKSUM_WAIT):
@@ -1600,10 +1590,7 @@ def _read_index(path):
 
 def _write_index(path, data):
     """Write the index ``path`` atomically."""
-    path = Path(path)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=".index-", suffix=".json", delete=False) as fh:
-        json.dump(data, fh)
-    os.replace(fh.name, path)
+    atomic_write(path, lambda fh: json.dump(data, fh))
 
 
 # -- evaluation ------------------------------------------------------------------------
