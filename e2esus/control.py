@@ -296,10 +296,10 @@ def zpk(zeros=(), poles=(), gain=1.0, norm_hz=None, name="loop", source="<model>
     ps, pgiven = roots(poles, "pole")
     num, den = sp.Integer(1), sp.Integer(1)
     mag = sp.Integer(1)
-    wn = None if norm_hz is None else _TWO_PI * sp.Float(float(norm_hz))
     if norm_hz is not None and (isinstance(norm_hz, bool) or not isinstance(norm_hz, (int, float))
                                 or not math.isfinite(norm_hz) or norm_hz <= 0):
         raise ModelError(source, f"loops.{name}.norm_hz", f"must be a frequency > 0 (Hz), got {norm_hz!r}")
+    wn = None if norm_hz is None else _TWO_PI * sp.Float(float(norm_hz))
     for r in zs:
         fac, m = _root_factor(r, S)
         num *= fac

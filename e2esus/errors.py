@@ -8,7 +8,7 @@ so that the command line can print it as a single line.
 from __future__ import annotations
 
 __all__ = ["E2esusError", "ModelError", "ChannelError", "ParameterError", "BackendError", "FrequencyError",
-           "NumericalError", "shorten"]
+           "NumericalError", "PluginError", "StudyError", "shorten"]
 
 #: longest message part (file, key or message) printed; longer values are cut in the middle
 MAX_PART = 240
@@ -71,6 +71,10 @@ class FrequencyError(E2esusError, ValueError):
 
 class NumericalError(E2esusError, ArithmeticError):
     """A computation with finite inputs produced NaN or infinity (overflow, or a point exactly on a pole)."""
+
+
+class PluginError(E2esusError, ImportError):
+    """A plugin (a module that registers element types) could not be found, or raised while it was imported."""
 
 
 class StudyError(E2esusError, RuntimeError):

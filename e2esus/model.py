@@ -687,6 +687,10 @@ class Model:
         if name in self._drive_units:
             return self._drive_units[name]
         units = dict(zip(mech.inputs, mech.input_units))
+        for ch in self.drives[name]:
+            if ch not in units and not ch.startswith("structure."):
+                raise ModelError(self.source, f"drives.{name}.{ch}",
+                                 f"unknown input channel (known: {', '.join(mech.inputs)})")
         u = {units[ch] for ch in self.drives[name] if not ch.startswith("structure.")}
         return u.pop() if len(u) == 1 else "mixed"
 
@@ -796,7 +800,7 @@ class Model:
         if backend == "numpy":
             from .backends.numpy_backend import NumpyEvaluator
             return asm.cached("evaluator:numpy", lambda: NumpyEvaluator(asm))
-        from .backends.compiled import selection_evaluator
+        from .backends.route import selection_evaluator
         return asm.cached(("evaluator", backend, tuple(oi), tuple(ii)),
                           lambda: selection_evaluator(asm, backend=backend, source=self.source,
                                                       inputs=list(ii), outputs=list(oi)))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 import tomllib
 from importlib.resources import files
 
@@ -30,10 +31,56 @@ _MODEL_KEYS = {"name", "description", "connect", "outputs", "gravity", "ground_r
                "extends"}
 
 
+#: Largest model file read (bytes): a model file is text of at most a few hundred kilobytes
+MAX_MODEL_BYTES = 4 * 1024 * 1024
+#: Deepest nesting of arrays and tables accepted in a model file
+MAX_TOML_DEPTH = 32
+
+
+def _depth_ok(raw):
+    """Whether the brackets and braces of the TOML text nest at most :data:`MAX_TOML_DEPTH` deep
+    (outside strings and comments), so that the parser's recursion is bounded."""
+    depth, i, n = 0, 0, len(raw)
+    quote = None
+    while i < n:
+        c = raw[i]
+        if quote:
+            if raw.startswith(quote, i):
+                i += len(quote)
+                quote = None
+                continue
+            if c == "\\" and quote in ('"', '"""'):
+                i += 2
+                continue
+        elif c == "#":
+            j = raw.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif c in "\"'":
+            quote = raw[i:i + 3] if raw.startswith(c * 3, i) else c
+            i += len(quote)
+            continue
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_TOML_DEPTH:
+                return False
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+        i += 1
+    return True
+
+
 def _read(path):
     try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode):
+            raise ModelError(path, "file", "is not a regular file (a device, a FIFO or a socket): not a model file")
+        if stat.S_ISREG(st.st_mode) and st.st_size > MAX_MODEL_BYTES:
+            raise ModelError(path, "file", f"is {st.st_size} bytes; a model file is at most {MAX_MODEL_BYTES} bytes")
         with open(path, "rb") as fh:
-            raw = fh.read()
+            raw = fh.read(MAX_MODEL_BYTES + 1)
+        if len(raw) > MAX_MODEL_BYTES:
+            raise ModelError(path, "file", f"is longer than {MAX_MODEL_BYTES} bytes: not a model file")
     except FileNotFoundError:
         hint = ""
         if os.sep not in path:
@@ -44,7 +91,10 @@ def _read(path):
     except OSError as exc:
         raise ModelError(path, "file", f"cannot read: {exc.strerror}") from None
     try:
-        return tomllib.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
+        if not _depth_ok(text):
+            raise ModelError(path, "toml", f"arrays or tables nested more than {MAX_TOML_DEPTH} deep")
+        return tomllib.loads(text)
     except UnicodeDecodeError:
         raise ModelError(path, "file", "not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
@@ -470,6 +520,9 @@ def _extended(path, data, depth=0):
                     merged[mk] = mv
             out["model"] = merged
         elif key in ("elements", "loops") and isinstance(val, list):
+            for k, e in enumerate(val):
+                if isinstance(e, dict) and "name" in e and not isinstance(e["name"], str):
+                    raise ModelError(path, f"{key}[{k}].name", f"must be a name (a string), got {e['name']!r}")
             names = {e.get("name") for e in val if isinstance(e, dict)}
             kept = [e for e in out.get(key, []) if not (isinstance(e, dict) and e.get("name") in names)]
             out[key] = kept + val

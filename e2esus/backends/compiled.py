@@ -2103,11 +2103,10 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     inputs=inputs, outputs=outputs)``, but every selection of one assembly
     is served by the same two libraries, built at the first evaluation: a
     second selection compiles nothing.  For a large model whose whole map
-    costs more than ``WHOLE_MAP_LIMIT`` per point it is a selection of the
-    fixed kernel (:func:`~e2esus.backends.kernel.kernel_selection`: the
-    structure's entries compiled once, each selection a program of index
-    arrays, nothing compiled for it); with ``backend="casadi"``, explicit
-    ``flags`` or no compiler, :func:`build_evaluator` of the selection itself.
+    costs more than ``WHOLE_MAP_LIMIT`` per point it is
+    :func:`build_evaluator` of the selection itself (its own library,
+    cached like every other); :func:`e2esus.backends.route.selection_evaluator`,
+    the models' route, gives such a model the fixed kernel instead.
 
     Parameters
     ----------
@@ -2127,12 +2126,6 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     SelectionEvaluator
     """
     if whole_map_cost(assembly) > WHOLE_MAP_LIMIT:
-        compiler = options.get("compiler", "cc")
-        if backend == "compiled" and not options.get("flags") and shutil.which(compiler) is not None:
-            # a large model: its structure's entries compile once, every selection is a kernel program
-            from .kernel import kernel_selection
-            return kernel_selection(assembly, source=source, outputs=outputs, inputs=inputs, compiler=compiler,
-                                    cache_dir=options.get("cache_dir"))
         keep = {k: v for k, v in options.items() if k in ("cache_dir", "block", "compiler", "flags", "fast_pivots",
                                                           "lockstep")}
         return build_evaluator(assembly, backend, source=source, inputs=inputs, outputs=outputs, **keep)

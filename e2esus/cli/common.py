@@ -89,7 +89,7 @@ def load_plugins(items):
     for spec in items or []:
         try:
             import_plugin(spec)
-        except (ImportError, SyntaxError, OSError) as exc:
+        except (ImportError, SyntaxError, OSError) as exc:        # PluginError is an ImportError
             raise ModelError(spec, "--plugin", f"cannot import: {exc}") from None
 
 

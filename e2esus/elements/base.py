@@ -163,23 +163,37 @@ def import_plugin(spec):
 
     Raises
     ------
-    ImportError
-        If the file or module cannot be found.
+    e2esus.errors.PluginError
+        If the file or module cannot be found, or raises while it is imported ("plugin FILE raised ...";
+        also an ``ImportError``).
     """
+    from ..errors import PluginError
+
     spec = os.fspath(spec)
     if spec.endswith(".py") or os.sep in spec:
         path = os.path.abspath(spec)
         if not os.path.isfile(path):
-            raise ImportError(f"no such plugin file: {spec}")
+            raise PluginError(f"no such plugin file: {spec}")
         name = "e2esus_plugin_" + os.path.splitext(os.path.basename(path))[0]
         if name in sys.modules and getattr(sys.modules[name], "__file__", None) == path:
             return sys.modules[name]
         mspec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(mspec)
         sys.modules[name] = module
-        mspec.loader.exec_module(module)
+        try:
+            mspec.loader.exec_module(module)
+        except Exception as exc:     # the plugin's own code: whatever it raises is reported as its failure
+            sys.modules.pop(name, None)
+            raise PluginError(f"plugin {spec} raised {type(exc).__name__}: {exc}") from exc
         return module
-    return importlib.import_module(spec)
+    try:
+        return importlib.import_module(spec)
+    except ModuleNotFoundError as exc:
+        if exc.name == spec or spec.startswith(f"{exc.name}."):
+            raise PluginError(f"no plugin module {spec!r}") from exc
+        raise PluginError(f"plugin {spec} raised {type(exc).__name__}: {exc}") from exc
+    except Exception as exc:
+        raise PluginError(f"plugin {spec} raised {type(exc).__name__}: {exc}") from exc
 
 
 def hyperbolic_arguments(Y):

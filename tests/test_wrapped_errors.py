@@ -1,0 +1,62 @@
+"""Bad model files and plugins that used to escape as foreign exceptions: each is one line naming the
+file, key and value, exit status 2 on the command line, an e2esus.errors exception in the API."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from e2esus.cli import main
+from e2esus.elements import import_plugin
+from e2esus.errors import ModelError, PluginError
+from e2esus.modelfile import MAX_TOML_DEPTH, load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+DAMPED = (ROOT / "models" / "double_pendulum_damped.toml").read_text()
+
+
+def _cases():
+    return {
+        "drive channel with loops": (DAMPED + '\n[drives]\nbad = { "nope.x" = 1 }\n', "drives.bad.nope.x"),
+        "loop name a list": (re.sub(r'name = "damp"', 'name = ["a", "b"]', DAMPED, count=1), "loops[0].name"),
+        "norm_hz text": (re.sub(r"norm_hz = [0-9.]+", 'norm_hz = "abc"', DAMPED, count=1), "norm_hz"),
+        "deep nesting": ("x = " + "[" * 3000 + "]" * 3000 + "\n" + DAMPED, "toml"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_cases()))
+def test_bad_model_files_are_one_line_errors(case, tmp_path, capsys):
+    text, key = _cases()[case]
+    assert ("norm_hz" not in key) or ("norm_hz" in DAMPED)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ModelError) as err:
+        load_model(str(path)).assembly
+    assert key in str(err.value) and "bad.toml" in str(err.value)
+    assert main(["info", str(path)]) == 2
+    msg = capsys.readouterr().err.strip()
+    assert "\n" not in msg and key in msg and "Traceback" not in msg
+
+
+def test_nesting_at_the_limit_is_read():
+    from e2esus.modelfile import _depth_ok as depth_ok   # noqa: PLC2701 (the reader's own check)
+
+    at = "x = " + "[" * MAX_TOML_DEPTH + "1" + "]" * MAX_TOML_DEPTH
+    assert depth_ok(at) and not depth_ok("x = [" + at[4:] + "]")
+    # brackets in strings and comments do not count
+    assert depth_ok('s = "' + "[" * 100 + '"  # ' + "{" * 100)
+
+
+def test_devices_are_refused_without_reading(capsys):
+    assert main(["info", "/dev/zero"]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+
+
+def test_a_plugin_that_raises_is_reported_as_its_failure(tmp_path, capsys):
+    plugin = tmp_path / "plug.py"
+    plugin.write_text('raise RuntimeError("boom in plugin")\n')
+    with pytest.raises(PluginError, match="plugin .*plug.py raised RuntimeError: boom in plugin"):
+        import_plugin(str(plugin))
+    assert main(["info", "--plugin", str(plugin), "double_pendulum"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "raised RuntimeError: boom in plugin" in err
