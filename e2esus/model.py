@@ -989,16 +989,20 @@ class Model:
         f, added, _ = refine_around_resonances(self, f, params=params)
         return f, added
 
-    def modes(self, fmin=0.1, fmax=1000.0, params=None, damping=None, shapes=True):
+    def modes(self, fmin=0.1, fmax=1000.0, params=None, damping=None, shapes=True, max_modes=None):
         """Resonances between ``fmin`` and ``fmax`` (Hz): zeros of ``det T(s)``.
 
         See :func:`e2esus.analysis.modes.find_modes`; returns a
         :class:`~e2esus.analysis.modes.ModeTable` (frequency in Hz, Q, label
-        of the dominant degree of freedom, mode shape on the outputs).
+        of the dominant degree of freedom, mode shape on the outputs).  A band
+        with more than ``max_modes`` (default
+        :data:`~e2esus.analysis.modes.MAX_MODES`) poles of the wires' entries is
+        refused before any search.
         """
-        from .analysis.modes import find_modes
+        from .analysis.modes import MAX_MODES, find_modes
 
-        return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes)
+        return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes,
+                          max_modes=MAX_MODES if max_modes is None else max_modes)
 
     def mode_sensitivities(self, modes, names, params=None):
         """Derivatives of the resonance frequencies and Q factors with respect to model parameters.

@@ -60,3 +60,24 @@ def test_a_plugin_that_raises_is_reported_as_its_failure(tmp_path, capsys):
     assert main(["info", "--plugin", str(plugin), "double_pendulum"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "raised RuntimeError: boom in plugin" in err
+
+
+def test_a_band_with_millions_of_violin_modes_is_refused_before_the_search(capsys):
+    """A unit slip (a 1000 km wire) used to run the mode finder for hours and allocate terabytes."""
+    import time
+
+    model = load_model("double_pendulum", params={"l1": 1e6})
+    t0 = time.perf_counter()
+    with pytest.raises(ModelError, match=r"about [0-9,]+ modes .*wire1: [0-9,]+.*--fmax.*--max-modes"):
+        model.modes(0.1, 1000.0)
+    assert time.perf_counter() - t0 < 30
+    # the count is the wire's string frequencies f_n = n c / (2 l): about 2 l f_max / c, millions here
+    msg = str(pytest.raises(ModelError, model.modes, 0.1, 1000.0).value)
+    count = int(re.search(r"wire1: ([0-9,]+)", msg).group(1).replace(",", ""))
+    assert count > 10**6
+    assert main(["modes", "double_pendulum", "--set", "l1=1e6", "--quiet"]) == 2
+    assert "--max-modes" in capsys.readouterr().err
+    # the shipped model is far below the limit, and a tight limit refuses it by name
+    assert len(load_model("double_pendulum").modes(0.1, 100.0)) > 0
+    with pytest.raises(ModelError, match="max_modes = 1:"):
+        load_model("aligo_quad").modes(0.1, 1000.0, max_modes=1)

@@ -476,6 +476,23 @@ class _Problem:
             return float(self._mp_eigs(w)[k])
         return np.linalg.eigvalsh(self.K_scaled([w])[0])[k]
 
+    def pole_counts(self, w_lo, w_hi):
+        """``{element: number of poles of its entries in (w_lo, w_hi)}`` from the hyperbolic functions'
+        arguments at the two band edges (``|Im z|`` grows with ``omega``): a wire's violin modes, two
+        evaluations whatever their number."""
+        counts = {}
+        if not self.args:
+            return counts
+        Z = self.z(1j * np.array([w_lo, w_hi]))
+        for k, (name, kind, _) in enumerate(self.args):
+            y = np.abs(Z[k].imag) / math.pi - (0.5 if kind == "cosh" else 0.0)
+            if not np.all(np.isfinite(y)):
+                counts[name] = counts.get(name, 0) + 10**12       # beyond any limit: refuse
+                continue
+            n = max(0, math.floor(max(y)) - math.floor(min(y)))
+            counts[name] = counts.get(name, 0) + n
+        return counts
+
     def poles_on_axis(self, w_lo, w_hi, n_grid=400):
         """Pole frequencies (rad/s) of T's entries on the imaginary axis in ``(w_lo, w_hi)``."""
         from scipy.optimize import brentq
@@ -1186,7 +1203,24 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     return roots, origin
 
 
-def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes=True):
+#: Default largest number of modes the mode finder looks for in one band (``max_modes``)
+MAX_MODES = 5000
+
+
+def _check_mode_count(model, prob, fmin, fmax, max_modes):
+    """Refuse a band whose modes cannot be counted in reasonable time (the elements' poles, estimated)."""
+    counts = prob.pole_counts(2 * math.pi * fmin, 2 * math.pi * fmax)
+    total = sum(counts.values())
+    if total <= max_modes:
+        return
+    worst = sorted(counts.items(), key=lambda t: -t[1])[:3]
+    which = ", ".join(f"{name}: {n:,}" for name, n in worst)
+    raise ModelError(model.source, "modes",
+                     f"about {total:,} modes (poles of the wires' entries) in {fmin:g}-{fmax:g} Hz ({which}), "
+                     f"more than max_modes = {max_modes}: narrow the band (--fmax) or raise --max-modes")
+
+
+def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes=True, max_modes=MAX_MODES):
     """Resonances of ``model`` between ``fmin`` and ``fmax``.
 
     Parameters
@@ -1207,6 +1241,10 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         does not depend on it for correctness, only for speed).
     shapes : bool
         Compute mode shapes and labels.
+    max_modes : int
+        Refuse a band in which the elements' entries have more poles than this (a wire's violin
+        modes: estimated from the band's edges before any search), with a
+        :class:`~e2esus.errors.ModelError` naming the wires and the count.
 
     Returns
     -------
@@ -1224,7 +1262,10 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         return ModeTable([], fmin, fmax, model.name)
     pvec = model.parameter_vector(params)
     w_lo, w_hi = 2 * math.pi * fmin, 2 * math.pi * fmax
+    if isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1:
+        raise ModelError(model.source, "modes.max_modes", f"must be a whole number >= 1, got {max_modes!r}")
     prob = _Problem(model, pvec)
+    _check_mode_count(model, prob, fmin, fmax, int(max_modes))
     asm = model.assembly
     origin = {}
     if model.control is not None and model.control.loops:

@@ -41,7 +41,7 @@ def cmd_modes(args):
     model = load_model_arg(args)
     names = _sensitivity_names(model, getattr(args, "sensitivity", None))
     with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
-        table = model.modes(args.fmin, args.fmax, damping=args.damping)
+        table = model.modes(args.fmin, args.fmax, damping=args.damping, max_modes=args.max_modes)
     sens = None
     if names:
         from ..analysis.mode_sensitivity import mode_sensitivities
@@ -125,6 +125,9 @@ def register(subparsers):
     md.add_argument("--sensitivity", metavar="P1,P2", default=None,
                     help="also print df/dp and dQ/dp of every mode for these parameters (comma-separated; "
                          "exact derivatives, the JSON gets a 'sensitivity' section)")
+    md.add_argument("--max-modes", type=int, default=None, metavar="N",
+                    help="refuse a band with more modes than this (estimated from the wires' violin modes "
+                         "before the search; default 5000)")
     md.add_argument("--json", action="store_true", help="print JSON")
     md.add_argument("--quiet", action="store_true", help="no progress display")
     md.set_defaults(func=cmd_modes)
