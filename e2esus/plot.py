@@ -49,6 +49,10 @@ def pyplot():
     return _pyplot()
 
 
+#: Magnitudes below this (or above its inverse) are not drawn on a logarithmic axis
+PLOT_FLOOR = 1e-250
+
+
 def _pyplot():
     import matplotlib
 
@@ -450,7 +454,10 @@ def bode_plot(resp, pairs=None, ax=None, title=None, label_fmt="{output} / {inpu
             h = resp[out, inp]
             mag = np.abs(h)
             label = label_fmt.format(output=out, input=inp)
-            (lm,) = axm.plot(resp.f, np.where(mag > 0, mag, np.nan), label=label)
+            # zero, infinite (exactly on an undamped resonance) or overflowing points are not drawn on the log
+            # axis: beyond 1e+-250 its autoscaled margins would leave the range of a double
+            drawable = np.isfinite(mag) & (mag > PLOT_FLOOR) & (mag < 1 / PLOT_FLOOR)
+            (lm,) = axm.plot(resp.f, np.where(drawable, mag, np.nan), label=label)
             ph = bode_phase(h, wrap_phase)
             fb, pb = _break_wraps(resp.f, ph) if wrap_phase is True else (resp.f, ph)
             (lp,) = axp.plot(fb, pb, color=lm.get_color(), label=label)

@@ -81,3 +81,43 @@ def test_a_band_with_millions_of_violin_modes_is_refused_before_the_search(capsy
     assert len(load_model("double_pendulum").modes(0.1, 100.0)) > 0
     with pytest.raises(ModelError, match="max_modes = 1:"):
         load_model("aligo_quad").modes(0.1, 1000.0, max_modes=1)
+
+
+@pytest.mark.parametrize("value, why", [
+    ("10**10**10", "power tower"), ("9**(9**9)", "power tower"), ("2**100000", "power beyond"),
+    ("1" + "0" * 500, "digits"),
+])
+def test_expressions_that_would_not_finish_are_refused_by_key(value, why, tmp_path):
+    text = (ROOT / "models" / "double_pendulum.toml").read_text().replace('length = "l1"', f'length = "{value}"', 1)
+    path = tmp_path / "slow.toml"
+    path.write_text(text)
+    with pytest.raises(ModelError, match=why) as err:
+        load_model(str(path))
+    assert "elements.wire1.length" in str(err.value)
+
+
+def test_large_but_finite_expressions_still_read(tmp_path):
+    text = (ROOT / "models" / "double_pendulum.toml").read_text().replace('length = "l1"', 'length = "(10**10)**-10 * 1e100 * l1"', 1)
+    path = tmp_path / "ok.toml"
+    path.write_text(text)
+    model = load_model(str(path))
+    assert model.modes(0.1, 2.0)[0].frequency > 0
+
+
+def test_a_sweep_of_absurd_values_still_draws(tmp_path, capsys):
+    """Responses from 1e-316 to 1e277 (a wire density of 1e300) used to overflow matplotlib's log ticks."""
+    text = (ROOT / "models" / "cella_chain.toml").read_text()
+    text = re.sub(r"^wire_density = .*$", "wire_density = 1e300", text, count=1, flags=re.M)
+    path = tmp_path / "dense.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    with pytest.warns(UserWarning):      # the mode finder refuses the band: no resonance points added
+        rc = main(["sweep", str(path), "--out", str(out), "--points", "60", "--quiet"])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    # measured: the compiled backend's response is finite (Smith's reciprocals where needed) and is drawn;
+    # a backend whose response overflows to NaN says so in one line instead
+    if rc == 0:
+        assert any(p.suffix == ".png" for p in out.iterdir())
+    else:
+        assert rc == 2 and "not finite" in err and len(err.strip().splitlines()) == 1

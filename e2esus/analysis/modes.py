@@ -1214,9 +1214,12 @@ def _check_mode_count(model, prob, fmin, fmax, max_modes):
     if total <= max_modes:
         return
     worst = sorted(counts.items(), key=lambda t: -t[1])[:3]
-    which = ", ".join(f"{name}: {n:,}" for name, n in worst)
+
+    def fmt(n):
+        return f"{n:,}" if n < 10**9 else f"{float(n):.2e}"
+    which = ", ".join(f"{name}: {fmt(n)}" for name, n in worst)
     raise ModelError(model.source, "modes",
-                     f"about {total:,} modes (poles of the wires' entries) in {fmin:g}-{fmax:g} Hz ({which}), "
+                     f"about {fmt(total)} modes (poles of the wires' entries) in {fmin:g}-{fmax:g} Hz ({which}), "
                      f"more than max_modes = {max_modes}: narrow the band (--fmax) or raise --max-modes")
 
 

@@ -67,6 +67,54 @@ def is_identifier(text) -> bool:
     return isinstance(text, str) and bool(IDENTIFIER.match(text))
 
 
+#: Largest number of digits of a literal in an expression, and largest power of ten a constant power may reach
+MAX_DIGITS = 400
+MAX_POWER_DECADES = 4000
+
+
+def _constant(node):
+    """The value of an expression of numeric literals only (``+ - * / **`` and unary signs), or ``None``.
+
+    Powers are not evaluated here (see :func:`_too_large`); their magnitude is bounded first.
+    """
+    import ast
+
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return float(node.value) if abs(node.value) < 1e300 else math.inf
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.UAdd, ast.USub)):
+        v = _constant(node.operand)
+        return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+    return None
+
+
+def _too_large(text):
+    """Why the expression ``text`` would take unbounded time or memory to evaluate, or ``""``.
+
+    A literal of more than :data:`MAX_DIGITS` digits, a power tower of constants (``10**10**10``), or a
+    constant power beyond ``10**MAX_POWER_DECADES``: sympy would evaluate them exactly before anything
+    else could look at them.
+    """
+    import ast
+
+    try:
+        tree = ast.parse(text, mode="eval")
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return ""                # sympify reports what it cannot read
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, int) and not isinstance(node.value, bool):
+            if node.value.bit_length() > MAX_DIGITS * 3.33:
+                return f"has a literal of more than {MAX_DIGITS} digits"
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            if isinstance(node.right, ast.BinOp) and isinstance(node.right.op, ast.Pow) \
+                    and _constant(node.right.left) is not None and _constant(node.right.right) is not None:
+                return "is a power tower of constants (write the number it stands for)"
+            base, ex = _constant(node.left), _constant(node.right)
+            if base is not None and ex is not None and abs(base) > 1 \
+                    and abs(ex) * math.log10(abs(base)) > MAX_POWER_DECADES:
+                return f"is a power beyond 10**{MAX_POWER_DECADES}"
+    return ""
+
+
 @dataclass(frozen=True)
 class Key:
     """One key of an element's model-file table.
@@ -193,6 +241,9 @@ class TableContext:
             text = value.strip()
             if not text or not _EXPR_OK.match(text) or "__" in text:
                 raise ModelError(self.source, key, f"{what}: cannot read {value!r} as an expression of parameters")
+            problem = _too_large(text)
+            if problem:
+                raise ModelError(self.source, key, f"{what}: {value!r} {problem}")
             try:
                 e = sp.sympify(text, locals={**_FUNCS, **self.symbols})
             except (sp.SympifyError, SyntaxError, TypeError, ValueError, AttributeError):
