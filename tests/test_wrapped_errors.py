@@ -4,6 +4,7 @@ file, key and value, exit status 2 on the command line, an e2esus.errors excepti
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from e2esus.cli import main
@@ -121,3 +122,14 @@ def test_a_sweep_of_absurd_values_still_draws(tmp_path, capsys):
         assert any(p.suffix == ".png" for p in out.iterdir())
     else:
         assert rc == 2 and "not finite" in err and len(err.strip().splitlines()) == 1
+
+
+def test_noise_of_a_model_without_loss_says_so(tmp_path, capsys):
+    """Zero loss at the given values: an error that says so, not a plot of zeros."""
+    model = load_model("double_pendulum")
+    assert np.all(model.thermal_noise([1.0, 10.0], "mass2.x", backend="numpy").total > 0)
+    with pytest.raises(ModelError, match="no loss at these parameter values"):
+        model.thermal_noise([1.0, 10.0], "mass2.x", backend="numpy", params={"gamma_over_rho": 0.0})
+    rc = main(["noise", "double_pendulum", "--output", "mass2.x", "--out", str(tmp_path), "--set",
+               "gamma_over_rho=0", "--backend", "numpy", "--quiet"])
+    assert rc == 2 and "no loss" in capsys.readouterr().err

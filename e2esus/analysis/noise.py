@@ -330,5 +330,12 @@ def thermal_noise(model, f, output, temperature=None, params=None, backend="comp
     else:
         raise ModelError(model.source, "noise", "elements at different temperatures: the total is the sum of the "
                          "breakdown (breakdown=True)")
+    if not np.any(total > 0):
+        known = set(model.parameter_names)
+        losses = sorted({str(s) for el in model.elements for s in el.damping_symbols()
+                         if str(s) in known and "__" not in str(s)})
+        hint = f" (set {', '.join(losses[:4])})" if losses else ""
+        raise ModelError(model.source, "noise", "the model has no loss at these parameter values, so its thermal "
+                         f"noise is zero: give its elements a loss angle or a damping rate{hint}")
     notes = [] if model.control is None else ["the mechanics with the loops open (Model.plant)"]
     return ThermalNoise(f, total, contributions, weights, temps, uniform, "m/sqrt(Hz)", model.name, notes)
