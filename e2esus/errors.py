@@ -8,7 +8,7 @@ so that the command line can print it as a single line.
 from __future__ import annotations
 
 __all__ = ["E2esusError", "ModelError", "ChannelError", "ParameterError", "BackendError", "FrequencyError",
-           "NumericalError", "PluginError", "StudyError", "shorten"]
+           "NumericalError", "PluginError", "PlausibilityWarning", "StudyError", "shorten"]
 
 #: longest message part (file, key or message) printed; longer values are cut in the middle
 MAX_PART = 240
@@ -75,6 +75,10 @@ class NumericalError(E2esusError, ArithmeticError):
 
 class PluginError(E2esusError, ImportError):
     """A plugin (a module that registers element types) could not be found, or raised while it was imported."""
+
+
+class PlausibilityWarning(UserWarning):
+    """A value far outside what its unit makes physical for a suspension (a unit slip, most likely)."""
 
 
 class StudyError(E2esusError, RuntimeError):

@@ -325,6 +325,26 @@ class Model:
         """``{Symbol: value}`` of every parameter, derived quantity, statics tension and loop parameter."""
         return self._all_values(self._merged(params))
 
+    def implausible_values(self, params=None):
+        """``[(key, message)]`` of the positive quantities (lengths, masses, densities, moduli, stiffnesses,
+        inertias) outside :data:`~e2esus.elements.table.PLAUSIBLE` at these parameter values."""
+        from .elements.table import implausible
+
+        items = getattr(self, "plausible", ())
+        if not items:
+            return []
+        sub = self.symbol_values(params)
+        out = []
+        for key, what, expr, unit in items:
+            try:
+                v = float(sp.sympify(expr).xreplace(sub))
+            except (TypeError, ValueError):
+                continue
+            msg = implausible(v, unit) if math.isfinite(v) else ""
+            if msg:
+                out.append((key, f"{what}: {msg}"))
+        return out
+
     def element(self, name):
         """The element called ``name`` (:class:`~e2esus.errors.ChannelError` if there is none)."""
         if name not in self._by_name:

@@ -15,6 +15,7 @@ import math
 import os
 import stat
 import tomllib
+import warnings
 from importlib.resources import files
 
 import sympy as sp
@@ -22,7 +23,7 @@ import sympy as sp
 from .elements import element_types
 from .elements.base import Composite
 from .elements.table import TableContext, is_identifier, reserved_reason
-from .errors import ModelError, ParameterError
+from .errors import ModelError, ParameterError, PlausibilityWarning
 
 __all__ = ["load_model", "build_from_dict", "shipped_models", "resolve_model_path"]
 
@@ -412,6 +413,7 @@ def build_from_dict(data, source="<model>", params=None):
               constraints=ctx.constraints, drives=drives, derived=derived, ground_reference=ground,
               control=control)
     m.mode_families = {str(k): [str(d) for d in v] for k, v in (families or {}).items()}
+    m.plausible = list(ctx.plausible)
     report = model.get("report", [])
     if not (isinstance(report, list) and all(isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p)
                                              for p in report)):
@@ -429,6 +431,29 @@ def build_from_dict(data, source="<model>", params=None):
     if params:
         m = m.with_params(**params)
     return m
+
+
+def check_plausible(model, strict=False, params=None):
+    """Warn (``strict``: raise) for every positive quantity outside :data:`~e2esus.elements.table.PLAUSIBLE`.
+
+    Parameters
+    ----------
+    model : Model
+        A loaded model.
+    strict : bool
+        Raise a :class:`~e2esus.errors.ModelError` naming the first such key instead of warning.
+    params : dict, optional
+        Parameter overrides (SI units).
+
+    Warns
+    -----
+    PlausibilityWarning
+        One per quantity: the file, the key, the value and the range.
+    """
+    for key, msg in model.implausible_values(params):
+        if strict:
+            raise ModelError(model.source, key, msg + " (strict)")
+        warnings.warn(f"{model.source}: {key}: {msg}", PlausibilityWarning, stacklevel=3)
 
 
 def _models_dir():
@@ -533,7 +558,7 @@ def _extended(path, data, depth=0):
     return out
 
 
-def load_model(path, params=None):
+def load_model(path, params=None, strict=False):
     """Load a model file, or a model shipped with the package by name.
 
     Parameters
@@ -544,6 +569,10 @@ def load_model(path, params=None):
         file of that name exists.
     params : dict, optional
         Parameter overrides ``{name: value}`` in SI units.
+    strict : bool
+        A length, mass, density, modulus, stiffness or inertia outside its plausible range
+        (:data:`~e2esus.elements.table.PLAUSIBLE`, e.g. a wire of a kilometre) is an error instead of a
+        :class:`~e2esus.errors.PlausibilityWarning`.
 
     Returns
     -------
@@ -563,5 +592,6 @@ def load_model(path, params=None):
     path = resolve_model_path(path)
     data = _extended(path, _read(path))
     m = build_from_dict(data, source=path, params=params)
+    check_plausible(m, strict=strict)
     _ = m.assembly  # validate the topology now (unconnected ports, channels)
     return m

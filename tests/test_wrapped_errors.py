@@ -112,16 +112,18 @@ def test_a_sweep_of_absurd_values_still_draws(tmp_path, capsys):
     path = tmp_path / "dense.toml"
     path.write_text(text)
     out = tmp_path / "out"
-    with pytest.warns(UserWarning):      # the mode finder refuses the band: no resonance points added
-        rc = main(["sweep", str(path), "--out", str(out), "--points", "60", "--quiet"])
+    rc = main(["sweep", str(path), "--out", str(out), "--points", "60", "--quiet"])
     err = capsys.readouterr().err
     assert "Traceback" not in err
+    # the density is implausible, and the mode finder refuses the band: one warning line each
+    assert "wire_density" in err or "density" in err
+    assert all(line.startswith("e2esus: ") for line in err.strip().splitlines())
     # measured: the compiled backend's response is finite (Smith's reciprocals where needed) and is drawn;
     # a backend whose response overflows to NaN says so in one line instead
     if rc == 0:
         assert any(p.suffix == ".png" for p in out.iterdir())
     else:
-        assert rc == 2 and "not finite" in err and len(err.strip().splitlines()) == 1
+        assert rc == 2 and "not finite" in err
 
 
 def test_noise_of_a_model_without_loss_says_so(tmp_path, capsys):
@@ -133,3 +135,24 @@ def test_noise_of_a_model_without_loss_says_so(tmp_path, capsys):
     rc = main(["noise", "double_pendulum", "--output", "mass2.x", "--out", str(tmp_path), "--set",
                "gamma_over_rho=0", "--backend", "numpy", "--quiet"])
     assert rc == 2 and "no loss" in capsys.readouterr().err
+
+
+def test_implausible_values_warn_once_and_strict_refuses(capsys):
+    from e2esus.errors import PlausibilityWarning
+    from e2esus.modelfile import shipped_models
+
+    with pytest.warns(PlausibilityWarning, match=r"elements\.mass1\.mass: .*1e\+300 kg is outside the plausible range"):
+        load_model("double_pendulum", params={"m1": 1e300})
+    with pytest.raises(ModelError, match="elements.wire1.length"):
+        load_model("double_pendulum", params={"l1": 1000.0}, strict=True)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        for name in shipped_models():       # every shipped model is plausible as shipped
+            load_model(name)
+    assert main(["info", "double_pendulum", "--set", "l1=5e-324", "--strict"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "elements.wire1.length" in err and "e-324 m" in err
+    assert main(["info", "double_pendulum", "--set", "l1=1000"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("e2esus: warning:") and "1000 m" in err[0]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
 from threadpoolctl import threadpool_limits
 
@@ -80,9 +81,15 @@ def main(argv=None):
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        # a warning of the command is one line, like its errors
+        print(shorten(f"e2esus: warning: {message}", MAX_LINE), file=sys.stderr)
+
     try:
         # e2esus's linear algebra is many small problems: BLAS threads only contend
-        with threadpool_limits(limits=1, user_api="blas"):
+        with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
+            warnings.showwarning = one_line
             return int(args.func(args) or 0)
     except E2esusError as exc:
         print(_PREFIX + shorten(exc, MAX_LINE - len(_PREFIX)), file=sys.stderr)

@@ -116,7 +116,7 @@ def load_model_arg(args):
         names an unknown parameter.
     """
     load_plugins(getattr(args, "plugin", None))
-    return load_model(args.model, params=parse_sets(getattr(args, "set", None)))
+    return load_model(args.model, params=parse_sets(getattr(args, "set", None)), strict=bool(getattr(args, "strict", False)))
 
 
 def add_model_args(parser: argparse.ArgumentParser):
@@ -133,6 +133,9 @@ def add_model_args(parser: argparse.ArgumentParser):
         The parser of one subcommand; modified in place.
     """
     parser.add_argument("model", help="model file (TOML), or the name of a shipped model (see e2esus models)")
+    parser.add_argument("--strict", action="store_true",
+                        help="a length, mass, density, modulus, stiffness or inertia outside its plausible range "
+                             "is an error (exit 2) instead of a warning")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",
                         help="override a parameter (SI units); repeatable")
     parser.add_argument("--plugin", action="append", metavar="FILE_OR_MODULE",

@@ -67,6 +67,28 @@ def is_identifier(text) -> bool:
     return isinstance(text, str) and bool(IDENTIFIER.match(text))
 
 
+#: Ranges (SI) outside which a positive quantity of a suspension is implausible: one warning names the key,
+#: the value and the range (an error with ``strict``).  Wide on purpose: a wire of a kilometre, a mass of
+#: a million tonnes or a density of a neutron star are unit slips, not designs; nearly massless parts
+#: (densities down to 1e-12 kg/m^3) are a modelling device and pass.
+PLAUSIBLE = {
+    "m": (1e-9, 100.0),
+    "kg": (1e-15, 1e6),          # light: nearly massless parts are a modelling device (a wire x 1e-6)
+    "kg/m^3": (1e-12, 1e5),
+    "Pa": (1e3, 1e13),
+    "N/m": (1e-9, 1e12),
+    "kg m^2": (1e-15, 1e6),
+}
+
+
+def implausible(value, unit):
+    """The message for ``value`` (SI) of a positive quantity in ``unit`` outside :data:`PLAUSIBLE`, or ``""``."""
+    lo, hi = PLAUSIBLE[unit]
+    if lo <= value <= hi:
+        return ""
+    return f"{value:.4g} {unit} is outside the plausible range {lo:g}-{hi:g} {unit}"
+
+
 #: Largest number of digits of a literal in an expression, and largest power of ten a constant power may reach
 MAX_DIGITS = 400
 MAX_POWER_DECADES = 4000
@@ -186,6 +208,9 @@ class TableContext:
         self.materials = dict(materials or {})
         self.model_file = source if model_file is None else model_file
         self.constraints = []
+        #: ``(key, what, expression, unit)`` of positive quantities whose value is checked against
+        #: :data:`PLAUSIBLE` once the parameters are known (shared like the constraints)
+        self.plausible = []
         self._table_key = ""
         self._keys = {}
         self._name = ""
@@ -344,7 +369,10 @@ class TableContext:
             raw = spec.default if default is _NO_DEFAULT else default
             if raw is None:
                 return None
-        return self.expr(k, raw, self.what(k), rel=spec.sign)
+        e = self.expr(k, raw, self.what(k), rel=spec.sign)
+        if spec.sign == ">0" and spec.unit in PLAUSIBLE:
+            self.plausible.append((self.key(k), self.what(k), e, spec.unit))
+        return e
 
     def vector(self, key, value, what):
         """A list of three numbers or expressions ``[x, y, z]`` (m); no sign constraint."""
