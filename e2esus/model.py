@@ -1021,8 +1021,12 @@ class Model:
         """
         from .analysis.modes import MAX_MODES, find_modes
 
-        return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes,
-                          max_modes=MAX_MODES if max_modes is None else max_modes)
+        try:
+            return find_modes(self, fmin, fmax, params=params, damping=damping, shapes=shapes,
+                              max_modes=MAX_MODES if max_modes is None else max_modes)
+        except np.linalg.LinAlgError as exc:
+            raise NumericalError(f"{self.source}: modes: the linear algebra did not converge ({exc}): the "
+                                 "parameter values are likely out of range (see the plausibility warnings)") from None
 
     def mode_sensitivities(self, modes, names, params=None):
         """Derivatives of the resonance frequencies and Q factors with respect to model parameters.

@@ -502,8 +502,11 @@ def resolve_model_path(path):
         return path
     name = path[:-5] if path.endswith(".toml") else path
     shipped = _models_dir() / f"{name}.toml"
-    if shipped.is_file():
-        return str(shipped)
+    try:
+        if shipped.is_file():
+            return str(shipped)
+    except OSError:          # a name too long for the file system is no shipped model
+        pass
     return path
 
 
@@ -526,8 +529,12 @@ def _extended(path, data, depth=0):
     if depth > 8:
         raise ModelError(path, "model.extends", "extends more than 8 levels deep (a cycle?)")
     near = os.path.join(os.path.dirname(os.path.abspath(path)), base_name)
-    base_path = near if os.path.isfile(near) else resolve_model_path(base_name)
-    if not os.path.isfile(base_path):
+    try:
+        base_path = near if os.path.isfile(near) else resolve_model_path(base_name)
+        found = os.path.isfile(base_path)
+    except (OSError, ValueError):
+        found = False
+    if not found:
         raise ModelError(path, "model.extends", f"no model file or shipped model {base_name!r}")
     if os.path.abspath(base_path) == os.path.abspath(path):
         raise ModelError(path, "model.extends", "a model cannot extend itself")

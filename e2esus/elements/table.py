@@ -91,6 +91,8 @@ def implausible(value, unit):
 
 #: Largest number of digits of a literal in an expression, and largest power of ten a constant power may reach
 MAX_DIGITS = 400
+#: Longest expression (characters) read from a model file; longer ones belong in ``[derived]`` parts
+MAX_EXPR_CHARS = 2000
 MAX_POWER_DECADES = 4000
 
 
@@ -266,12 +268,14 @@ class TableContext:
             text = value.strip()
             if not text or not _EXPR_OK.match(text) or "__" in text:
                 raise ModelError(self.source, key, f"{what}: cannot read {value!r} as an expression of parameters")
-            problem = _too_large(text)
+            problem = _too_large(text) if len(text) <= MAX_EXPR_CHARS else \
+                f"is longer than {MAX_EXPR_CHARS} characters: define parts of it in [derived]"
             if problem:
                 raise ModelError(self.source, key, f"{what}: {value!r} {problem}")
             try:
                 e = sp.sympify(text, locals={**_FUNCS, **self.symbols})
-            except (sp.SympifyError, SyntaxError, TypeError, ValueError, AttributeError):
+            except (sp.SympifyError, SyntaxError, TypeError, ValueError, AttributeError, RecursionError,
+                    MemoryError):
                 raise ModelError(self.source, key,
                                  f"{what}: cannot read {value!r} as an expression of parameters") from None
             if not isinstance(e, sp.Expr):
