@@ -156,3 +156,25 @@ def test_implausible_values_warn_once_and_strict_refuses(capsys):
     assert main(["info", "double_pendulum", "--set", "l1=1000"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("e2esus: warning:") and "1000 m" in err[0]
+
+
+def test_fuzz_findings_are_one_line_errors(tmp_path, capsys):
+    """What benchmarks/fuzz_cli.py found: a 6000-character expression, an 'extends' name too long for the
+    file system, and a wire radius of 1e-300 under the mode finder."""
+    base = (ROOT / "models" / "simple_pendulum.toml").read_text()
+    long = tmp_path / "long.toml"
+    long.write_text(re.sub(r'^(\s*length = ).*$', r'\g<1>"' + "+".join(["1"] * 3000) + '"', base, count=1,
+                           flags=re.M))
+    ext = tmp_path / "ext.toml"
+    ext.write_text(DAMPED.replace('extends = "double_pendulum"', 'extends = "' + "x" * 400 + '"'))
+    for path, key in ((long, "length"), (ext, "model.extends")):
+        assert main(["info", str(path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and key in err and "Traceback" not in err
+    tiny = (ROOT / "models" / "triple_pendulum.toml").read_text()
+    tiny = re.sub(r"^radius = .*$", "radius = 1e-300", tiny, flags=re.M)
+    path = tmp_path / "tiny.toml"
+    path.write_text(tiny)
+    rc = main(["modes", str(path), "--fmax", "100", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc in (0, 2) and all(line.startswith("e2esus: ") for line in err)
