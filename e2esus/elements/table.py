@@ -268,8 +268,10 @@ class TableContext:
             text = value.strip()
             if not text or not _EXPR_OK.match(text) or "__" in text:
                 raise ModelError(self.source, key, f"{what}: cannot read {value!r} as an expression of parameters")
-            problem = _too_large(text) if len(text) <= MAX_EXPR_CHARS else \
-                f"is longer than {MAX_EXPR_CHARS} characters: define parts of it in [derived]"
+            if len(text) <= MAX_EXPR_CHARS or IDENTIFIER.match(text):   # a long name is an unknown parameter
+                problem = _too_large(text)
+            else:
+                problem = f"is longer than {MAX_EXPR_CHARS} characters: define parts of it in [derived]"
             if problem:
                 raise ModelError(self.source, key, f"{what}: {value!r} {problem}")
             try:
