@@ -1203,8 +1203,9 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     return roots, origin
 
 
-#: Default largest number of modes the mode finder looks for in one band (``max_modes``)
-MAX_MODES = 5000
+#: Default largest number of modes the mode finder looks for in one band (``max_modes``): the shipped models
+#: have at most 46 poles in 0.1-1000 Hz, and a search costs some 35 ms a mode (500 modes: about 20 s)
+MAX_MODES = 500
 
 
 def _check_mode_count(model, prob, fmin, fmax, max_modes):

@@ -127,7 +127,7 @@ def register(subparsers):
                          "exact derivatives, the JSON gets a 'sensitivity' section)")
     md.add_argument("--max-modes", type=int, default=None, metavar="N",
                     help="refuse a band with more modes than this (estimated from the wires' violin modes "
-                         "before the search; default 5000)")
+                         "before the search; default 500)")
     md.add_argument("--json", action="store_true", help="print JSON")
     md.add_argument("--quiet", action="store_true", help="no progress display")
     md.set_defaults(func=cmd_modes)
