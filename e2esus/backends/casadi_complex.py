@@ -244,6 +244,14 @@ def recip_fast(b: CSX):
     return CSX((0.5 * c) * t2, (-0.5 * d) * t2), bad
 
 
+def range_flag(flags):
+    """The sum of the range flags of :func:`recip_fast` (``SX``, densified): nonzero where any was raised."""
+    bad = ca.SX(0.0)
+    for fl in flags:
+        bad = bad + fl
+    return ca.densify(bad)
+
+
 def absval(a: CSX):
     """``|a|`` as a real ``SX`` (``hypot``, no overflow)."""
     if a.is_real:

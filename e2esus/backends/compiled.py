@@ -351,10 +351,7 @@ def build_point_function(assembly, *, source="<model>", inputs=None, outputs=Non
                 flat += [r_, i_]
         extra, extra_names = [], []
         if fast:
-            bad = ca.SX(0.0)
-            for fl in flags or []:
-                bad = bad + fl
-            extra, extra_names = [ca.densify(bad)], ["bad"]
+            extra, extra_names = [cc.range_flag(flags or [])], ["bad"]
         if split:
             # row-major (output, input) vectors
             outs = ca.cse([ca.densify(ca.vertcat(*re)) if re else ca.SX(0, 1),

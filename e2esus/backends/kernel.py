@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import BackendError
+from . import casadi_complex as cc
 from . import lanes
 from .kernel_program import Pattern, build_program
 from .translate import Translator
@@ -194,10 +195,7 @@ class KernelStructure:
         outs = [ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)]
         names = ["E"]
         if fast:
-            bad = ca.SX(0.0)
-            for fl in flags:
-                bad = bad + fl
-            outs.append(ca.densify(bad))
+            outs.append(cc.range_flag(flags))
             names.append("bad")
         fn = ca.Function(name, [f, c], ca.cse(outs), ["f", "c"], names)
         return prep, fn

@@ -195,12 +195,7 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
 
 def _eliminate(T, n, B, ncols, ops, new_slot):
     """Append the elimination of ``T X = B`` (slots) to ``ops``; returns ``{(row, col): slot}`` of ``X``."""
-    rows = {i: {} for i in range(n)}
-    for (i, j), s in T.items():
-        rows[i][j] = s
-    rhs = {i: {} for i in range(n)}
-    for (i, c), s in B.items():
-        rhs[i][c] = s
+    rows, rhs = _rows(T, B, n)
     # which rows hold column k below the diagonal: kept up to date as fill appears
     col = {}
     for (i, j) in T:
@@ -245,32 +240,12 @@ def _eliminate(T, n, B, ncols, ops, new_slot):
             ops.append((MUL, ukj, ukj, p))
         ws[k] = upper
         rows[k] = {}
-    X = {}
-    for k in reversed(order):
-        for c in range(ncols):
-            acc = ys[k].get(c)
-            for j, wkj in ws[k].items():
-                xj = X.get((j, c))
-                if xj is None:
-                    continue
-                if acc is None:
-                    acc = new_slot()
-                    ops.append((NEGMUL, acc, wkj, xj))
-                else:
-                    ops.append((SUBMUL, acc, wkj, xj))
-            if acc is not None:
-                X[(k, c)] = acc
-    return X
+    return _back_substitute(order, ys, ws, ncols, ops, new_slot)
 
 
 def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
     """:func:`_eliminate` for a symmetric ``T`` whose mirrored entries share their slots."""
-    rows = {i: {} for i in range(n)}
-    for (i, j), s in T.items():
-        rows[i][j] = s
-    rhs = {i: {} for i in range(n)}
-    for (i, c), s in B.items():
-        rhs[i][c] = s
+    rows, rhs = _rows(T, B, n)
     order = pivot_order(set(T), n)
     pos = {k: a for a, k in enumerate(order)}
     done = set()
@@ -317,6 +292,22 @@ def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
         for i in below:
             rows[i].pop(k, None)
         rows[k] = {}
+    return _back_substitute(order, ys, ws, ncols, ops, new_slot)
+
+
+def _rows(T, B, n):
+    """``T``'s and ``B``'s slots by row: ``({i: {j: slot}}, {i: {c: slot}})``."""
+    rows = {i: {} for i in range(n)}
+    for (i, j), s in T.items():
+        rows[i][j] = s
+    rhs = {i: {} for i in range(n)}
+    for (i, c), s in B.items():
+        rhs[i][c] = s
+    return rows, rhs
+
+
+def _back_substitute(order, ys, ws, ncols, ops, new_slot):
+    """Append ``x_k = y_k - sum_j w_kj x_j`` in reversed pivot order; returns ``{(row, col): slot}`` of ``X``."""
     X = {}
     for k in reversed(order):
         for c in range(ncols):

@@ -257,10 +257,7 @@ def build_sensitivity_parts(assembly, directions, *, source="<model>", inputs=No
     outs = [ca.densify(ca.vertcat(*flat))]
     names = ["out"]
     if fast:
-        bad = ca.SX(0.0)
-        for fl in flags:
-            bad = bad + fl
-        outs.append(ca.densify(bad))
+        outs.append(cc.range_flag(flags))
         names.append("bad")
     point = ca.Function(name, [f, ca.vertcat(c, w)], ca.cse(outs), ["f", "c"], names)
     return PointFunctions(prep, point, (pout, k * (1 + n_dir)))
