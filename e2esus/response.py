@@ -85,14 +85,15 @@ class FrequencyResponse:
         def w(fh):
             wr = csv.writer(fh)
             wr.writerow(["f_hz", "output", "input", "unit", "magnitude", "phase_deg", "real", "imag", "added"])
+            fs = [repr(x) for x in np.asarray(self.f, dtype=float).tolist()]
+            flags = added.astype(int).tolist()
             for oi, o in enumerate(self.outputs):
                 for ii, i in enumerate(self.inputs):
-                    h = self.H[:, oi, ii]
+                    h = np.asarray(self.H[:, oi, ii], dtype=complex)
                     u = self.unit(o, i)
-                    for fk, hk, ak in zip(self.f, h, added):
-                        wr.writerow([repr(float(fk)), o, i, u, repr(float(abs(hk))),
-                                     repr(float(np.degrees(np.angle(hk)))), repr(float(hk.real)), repr(float(hk.imag)),
-                                     int(ak)])
+                    cols = [np.abs(h), np.degrees(np.angle(h)), h.real, h.imag]
+                    mag, ph, re, im = ([repr(x) for x in c.tolist()] for c in cols)
+                    wr.writerows([fk, o, i, u, a, b, c, d, ak] for fk, a, b, c, d, ak in zip(fs, mag, ph, re, im, flags))
         atomic_write(path, w, newline="")
 
     def to_npz(self, path):

@@ -6,6 +6,8 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import e2esus
 
@@ -43,3 +45,27 @@ def test_first_violin_quartet(los):
     H = los.frequency_response(np.array([f[0] * (1 - 1e-9), f[0] * (1 + 1e-9), f[0] * (1 - 1e-5)]),
                                outputs=["mirror.z"], inputs=["susp1.y"], backend="numpy")[:, 0, 0].real
     assert H[0] * H[1] < 0 and min(abs(H[:2])) > 30 * abs(H[2])
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.integers(1, 9), st.lists(st.floats(-1.0, 1.0), min_size=81, max_size=81),
+       st.lists(st.integers(-8, 8), min_size=81, max_size=81), st.lists(st.booleans(), min_size=81, max_size=81))
+def test_mp_inertia_count_equals_eigenvalue_count(n, vals, exps, zero):
+    """The 30-digit pivoted L D L^T count of negative eigenvalues equals the count of mpmath's eigsy
+    on symmetric matrices with entries over 16 decades and structural zeros (well separated from
+    singular: the smallest |eigenvalue| above 1e-20 of the largest)."""
+    import mpmath
+
+    from e2esus.analysis.modes import _mp_negative_count
+
+    with mpmath.workdps(30):
+        K = mpmath.matrix(n, n)
+        for i in range(n):
+            for j in range(i, n):
+                k = 9 * i + j
+                v = 0 if zero[k] else mpmath.mpf(vals[k]) * mpmath.mpf(10) ** exps[k]
+                K[i, j] = K[j, i] = v
+        ev = mpmath.eigsy(K, eigvals_only=True)
+        big = max(abs(e) for e in ev)
+        assume(big > 0 and min(abs(e) for e in ev) > mpmath.mpf(10) ** -20 * big)
+        assert _mp_negative_count(K) == sum(1 for e in ev if e < 0)

@@ -418,9 +418,9 @@ class _Problem:
         p = np.asarray(poles)
         return np.min(np.abs(w[:, None] / p[None, :] - 1), axis=1) < self.NEAR_POLE
 
-    def _mp_eigs(self, w):
-        """Eigenvalues of ``K(w)`` in 30-digit arithmetic (next to a pole the entries reach
-        1e8 and more, and double precision no longer resolves the signs of the small ones)."""
+    def _mp_K(self, w):
+        """``K(w) = -Re(T + T^T)(i w) / (2 w^2)`` in 30-digit arithmetic (next to a pole the entries reach
+        1e8 and more, and double precision no longer resolves the signs of the small eigenvalues)."""
         import mpmath
 
         if getattr(self, "_mp_T", None) is None:
@@ -428,7 +428,11 @@ class _Problem:
 
             asm = self.asm.conditioned if self.asm.conditioned is not None else self.asm
             mods = [{"coth": mpmath.coth, "csch": mpmath.csch, "sech": mpmath.sech}, "mpmath"]
-            self._mp_T = sp.lambdify([S, *asm.parameters], asm.T, modules=mods, dummify=True)
+            # plain symbols in place of the parameters (whose names need not be identifiers):
+            # ``dummify=True`` walks the whole matrix once per argument, seconds on a 30 x 30 T
+            plain = [sp.Symbol(f"_p{k}") for k in range(len(asm.parameters))]
+            T = asm.T.xreplace(dict(zip(asm.parameters, plain)))
+            self._mp_T = sp.lambdify([S, *plain], T, modules=mods, cse=True)
         with mpmath.workdps(30):
             pm = [mpmath.mpf(float(v)) for v in self.pvec]
             ww = mpmath.mpf(float(w))
@@ -438,7 +442,22 @@ class _Problem:
             for i in range(n):
                 for j in range(n):
                     K[i, j] = -(mpmath.re(T[i, j]) + mpmath.re(T[j, i])) / (2 * ww**2)
-            return sorted(mpmath.eigsy(K, eigvals_only=True))
+            return K
+
+    def _mp_eigs(self, w):
+        """Sorted eigenvalues of ``K(w)`` in 30-digit arithmetic (:meth:`_mp_K`)."""
+        import mpmath
+
+        with mpmath.workdps(30):
+            return sorted(mpmath.eigsy(self._mp_K(w), eigvals_only=True))
+
+    def _mp_negative(self, w):
+        """Number of negative eigenvalues of ``K(w)`` in 30-digit arithmetic: its pivoted ``L D L^T``
+        (Sylvester), a sixth of the work of the eigenvalues."""
+        import mpmath
+
+        with mpmath.workdps(30):
+            return _mp_negative_count(self._mp_K(w))
 
     def neg(self, w):
         """Number of negative eigenvalues of ``K(w)`` at every ``w``."""
@@ -451,7 +470,7 @@ class _Problem:
             K = self.K(w[near])
             for j, i in enumerate(near):
                 out[i] = _negative_count(K[j]) if self.n > self.MP_MAX else \
-                    sum(1 for e in self._mp_eigs(w[i]) if e < 0)
+                    self._mp_negative(w[i])
         return out
 
     #: above this many unknowns the counts next to a pole come from a pivoted L D L^T instead of
@@ -534,6 +553,54 @@ def _negative_count(K):
 
     _, D, _ = ldl(K, lower=True, hermitian=True)
     return int(np.sum(np.linalg.eigvalsh(D) < 0))
+
+
+def _mp_negative_count(K):
+    """Number of negative eigenvalues of the real symmetric mpmath matrix ``K`` (in the caller's precision).
+
+    Symmetric elimination with Bunch-Parlett pivoting: the largest diagonal entry when it is at least
+    ``alpha = (1 + sqrt 17)/8`` times the largest off-diagonal one, else the 2 x 2 block of that
+    off-diagonal entry (whose determinant is then negative: one negative and one positive eigenvalue).
+    By Sylvester's law of inertia the count of ``D``'s negative eigenvalues is ``K``'s.
+    """
+    import mpmath
+
+    n = K.rows
+    A = [[K[i, j] for j in range(n)] for i in range(n)]
+    live = list(range(n))
+    alpha = (1 + mpmath.sqrt(17)) / 8
+    neg = 0
+    while live:
+        d, i = max((abs(A[k][k]), k) for k in live)
+        off = max(((abs(A[a][b]), a, b) for a in live for b in live if a < b), default=(mpmath.mpf(0), -1, -1))
+        if d >= alpha * off[0]:
+            if d == 0:
+                live.remove(i)       # an exact zero pivot: a zero eigenvalue, not negative
+                continue
+            p = A[i][i]
+            neg += p < 0
+            live.remove(i)
+            for a in live:
+                f = A[a][i] / p
+                if f:
+                    row, ri = A[a], A[i]
+                    for b in live:
+                        row[b] -= f * ri[b]
+            continue
+        _, i, j = off
+        a11, a12, a22 = A[i][i], A[i][j], A[j][j]
+        det = a11 * a22 - a12 * a12
+        neg += 1 if det < 0 else 2 * int(a11 + a22 < 0)
+        live.remove(i)
+        live.remove(j)
+        for a in live:
+            x, y = A[a][i], A[a][j]
+            fi = (x * a22 - y * a12) / det        # [x y] inv([[a11, a12], [a12, a22]])
+            fj = (y * a11 - x * a12) / det
+            row, ri, rj = A[a], A[i], A[j]
+            for b in live:
+                row[b] -= fi * ri[b] + fj * rj[b]
+    return neg
 
 
 def _pole_modes(prob, p, jump, gap):
