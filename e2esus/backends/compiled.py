@@ -823,18 +823,15 @@ class CasadiEvaluator:
             cc_path = _usable_compiler(recipe["compiler"], stacklevel=3)
             res = None
             if cc_path is not None:
-                def compile_one(codes, cc_path, cache_dir, flags, rebuild=False):
-                    return [_compile(codes[0], cc_path, cache_dir, flags, rebuild=rebuild)]
-
-                res, _, message = _load_or_fallback(compile_one, [recipe["code"]],
-                                                    [(recipe["names"], recipe["signatures"])], cc_path,
+                res, _, message = _load_or_fallback(_compile_all, recipe["codes"], recipe["specs"], cc_path,
                                                     cache_directory(), tuple(recipe["flags"]))
                 if message is not None:
                     warnings.warn(message, RuntimeWarning, stacklevel=2)
             if res is None:
                 self.backend = "casadi"
             else:
-                self.library, self.freshly_compiled, fns = res[0]
+                self.library, self.freshly_compiled = res[0][0], any(r[1] for r in res)
+                fns = [f for r in res for f in r[2]]
         if fns is None:          # the virtual machine: the serialised block functions
             fns = [ca.Function.deserialize(text) for text in recipe["vm"]]
         self._fns = {"fast": fns[0], "safe": fns[1] if len(fns) > 1 else fns[0]}
@@ -1070,16 +1067,13 @@ def evaluator_from_parts(parts, blk, safe_blk, point, backend, *, block, compile
     fresh = False
     fn, safe_fn = blk, safe_blk
     if backend == "compiled":
-        fns = [blk] + ([safe_blk] if safe_blk is not None else [])
-        code = _generate_code(fns, [parts.lockstep] if parts.lockstep else [])
-
-        def compile_one(codes, cc_path, cache_dir, flags, rebuild=False):
-            return [_compile(codes[0], cc_path, cache_dir, flags, rebuild=rebuild)]
-
-        res, _, message = _load_or_fallback(compile_one, [code], [([f.name() for f in fns],
-                                                                   [_signature(f) for f in fns])],
-                                            cc_path, cache_dir if cache_dir is not None else cache_directory(),
-                                            tuple(flags))
+        # the fast function (with its lockstep variant) and the safe one in libraries of their own: the two
+        # compile at once on two cores
+        groups = [[blk]] + ([[safe_blk]] if safe_blk is not None else [])
+        codes = [_generate_code(g, [parts.lockstep] if parts.lockstep and k == 0 else []) for k, g in enumerate(groups)]
+        specs = [([f.name() for f in g], [_signature(f) for f in g]) for g in groups]
+        res, _, message = _load_or_fallback(_compile_all, codes, specs, cc_path,
+                                            cache_dir if cache_dir is not None else cache_directory(), tuple(flags))
         if message is not None:
             warnings.warn(message, RuntimeWarning, stacklevel=3)
         if res is None:
@@ -1088,7 +1082,8 @@ def evaluator_from_parts(parts, blk, safe_blk, point, backend, *, block, compile
             lib, fresh, loaded = res[0]
             fn = loaded[0]
             if safe_blk is not None:
-                safe_fn = loaded[1]
+                safe_fn = res[1][2][0]
+                fresh = fresh or res[1][1]
     ev = CasadiEvaluator(fn, block, n_params, shape, backend, inputs, outputs, parameters,
                          time.perf_counter() - t0, lib, point, source, safe_fn)
     ev.freshly_compiled = fresh
@@ -1096,8 +1091,7 @@ def evaluator_from_parts(parts, blk, safe_blk, point, backend, *, block, compile
     ev._recipe = {"vm": [f.serialize() for f in [blk] + ([safe_blk] if safe_blk is not None else [])],
                   "point": point.serialize()}
     if backend == "compiled":
-        ev._recipe.update(code=code, names=[f.name() for f in fns], signatures=[_signature(f) for f in fns],
-                          flags=tuple(flags), compiler=compiler)
+        ev._recipe.update(codes=codes, specs=specs, flags=tuple(flags), compiler=compiler)
     return ev
 
 
