@@ -298,8 +298,9 @@ def test_compiled_smith_recompute_is_built_once_and_bit_identical(monkeypatch, t
             got, want = sel(f, [K, 10.0]), ref(f, [K, 10.0])
             assert sel.last_recomputed == ref.last_recomputed == f.size, (o, i, K)
             assert _same_bits(got, want), (o, i, K)
-    # two per-selection libraries, and one Smith library per direction used (1x1: forward, 1x2: transposed)
-    assert count.fresh == 2 + 2 + 2
+    # two per-selection evaluators of two libraries each (the fast and the safe block functions), and one
+    # Smith library per direction used (1x1: forward, 1x2: transposed)
+    assert count.fresh == 2 * 2 + 2 + 2
     assert st.builds == 4
 
 

@@ -67,49 +67,50 @@ static void recip_lanes(double *restrict tr, double *restrict ti, int safe, int 
 
 /* target_clones: an AVX2 and a baseline version, chosen when the library is loaded; both give the
  * same bits (no fused multiply-adds, IEEE operations only) */
+/* One loop per run of operations of the same code: the branch on the code is taken once per run,
+ * not once per operation (an elimination is long runs of Schur updates). */
+#define RUN(BODY)                                                                              \
+    do {                                                                                       \
+        for (; o < n_ops && ops[4 * o] == code; ++o) {                                         \
+            const int32_t t = ops[4 * o + 1], a = ops[4 * o + 2], b = ops[4 * o + 3];          \
+            (void)a; (void)b;                                                                  \
+            BODY                                                                               \
+        }                                                                                      \
+    } while (0)
+
+#define PRODUCT vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b); \
+                vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
+
+/* target_clones: an AVX2 and a baseline version, chosen when the library is loaded; both give the
+ * same bits (no fused multiply-adds, IEEE operations only) */
 __attribute__((target_clones("avx2", "default")))
 static void run_program(double *restrict V, int n_ops, const int32_t *restrict ops, int safe,
                         int *restrict bad)
 {
-    for (int o = 0; o < n_ops; ++o) {
-        const int32_t *op = ops + 4 * o;
-        int32_t t = op[1], a = op[2], b = op[3];
-        switch (op[0]) {
+    int o = 0;
+    while (o < n_ops) {
+        const int32_t code = ops[4 * o];
+        switch (code) {
         case OP_RECIP:
-            recip_lanes(RE(t), IM(t), safe, bad);
+            RUN(recip_lanes(RE(t), IM(t), safe, bad););
             break;
-        case OP_MUL: {
-            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
-            VR(t) = ar * br - ai * bi;
-            VI(t) = ar * bi + ai * br;
+        case OP_MUL:
+            RUN(PRODUCT VR(t) = xr; VI(t) = xi;);
             break;
-        }
-        case OP_SUBMUL: {
-            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
-            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
-            VR(t) = VR(t) - xr;
-            VI(t) = VI(t) - xi;
+        case OP_SUBMUL:
+            RUN(PRODUCT VR(t) = VR(t) - xr; VI(t) = VI(t) - xi;);
             break;
-        }
-        case OP_NEGMUL: {
-            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
-            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
-            VR(t) = -xr;
-            VI(t) = -xi;
+        case OP_NEGMUL:
+            RUN(PRODUCT VR(t) = -xr; VI(t) = -xi;);
             break;
-        }
-        case OP_ADDMUL: {
-            vd ar = VR(a), ai = VI(a), br = VR(b), bi = VI(b);
-            vd xr = ar * br - ai * bi, xi = ar * bi + ai * br;
-            VR(t) = VR(t) + xr;
-            VI(t) = VI(t) + xi;
+        case OP_ADDMUL:
+            RUN(PRODUCT VR(t) = VR(t) + xr; VI(t) = VI(t) + xi;);
             break;
-        }
         case OP_COPY:
-            VR(t) = VR(a);
-            VI(t) = VI(a);
+            RUN(VR(t) = VR(a); VI(t) = VI(a););
             break;
         default:
+            ++o;
             break;
         }
     }
@@ -186,4 +187,4 @@ int e2esus_kernel_run(int n_points, const double *f, const double *c, lockstep_f
 }
 
 /* The kernel's interface version (the Python side checks it). */
-int e2esus_kernel_version(void) { return 2; }
+int e2esus_kernel_version(void) { return 3; }

@@ -55,7 +55,7 @@ CHUNK = 4096
 LANES = 8
 
 _KERNEL_SOURCE = Path(__file__).with_name("kernel.c")
-_KERNEL_VERSION = 2
+_KERNEL_VERSION = 3
 _LIBS = {}
 _LOCK = threading.Lock()
 

@@ -188,9 +188,89 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
     out_slot = np.full(len(outs) * len(ins), -1, dtype=np.int32)
     for (a, b), s in H.items():
         out_slot[a * len(ins) + b] = s
+    ops = _live_operations(ops, {int(s) for s in out_slot if s >= 0})
+    read = {int(s) for op in ops for s in op[1:]}
+    entry_slot[[e for e, s in enumerate(entry_slot) if s >= 0 and s not in read and s not in H.values()]] = -1
+    ops, entry_slot, out_slot, n_slots = _compact(ops, entry_slot, out_slot)
     flat = np.array(ops, dtype=np.int32).reshape(-1) if ops else np.zeros(0, dtype=np.int32)
-    return Program(entry_slot=entry_slot, ops=flat, out_slot=out_slot, n_slots=slots[0], outputs=outs,
+    return Program(entry_slot=entry_slot, ops=flat, out_slot=out_slot, n_slots=n_slots, outputs=outs,
                    inputs=ins, transposed=bool(transposed))
+
+
+def _reads(op):
+    """The slots operation ``op`` reads (an in-place operation reads its target)."""
+    code, t, a, b = op
+    if code == RECIP:
+        return (t,)
+    if code == COPY:
+        return (a,)
+    if code in (SUBMUL, ADDMUL):
+        return (t, a, b)
+    return (a, b)                      # MUL, NEGMUL (MUL t, t, p reads t as its a)
+
+
+def _live_operations(ops, live_out):
+    """``ops`` without the operations whose results never reach ``live_out`` (a backward liveness pass).
+
+    The elimination computes every row of ``X`` and every multiplier; a selection reads only some of
+    them (the rows its ``C_R`` or ``A`` touches, and what they depend on), so the rest is dead code.
+    """
+    live = set(live_out)
+    keep = []
+    for op in reversed(ops):
+        t = op[1]
+        if t not in live:
+            continue
+        keep.append(op)
+        r = _reads(op)
+        if t not in r:
+            live.discard(t)            # overwritten: its earlier value is dead here
+        live.update(r)
+    keep.reverse()
+    return keep
+
+
+def _compact(ops, entry_slot, out_slot):
+    """Renumber the slots in the order of first use, each slot freed after its last read and reused.
+
+    Returns ``(ops, entry_slot, out_slot, n_slots)``.  The entries are written before the program runs,
+    so they keep slots of their own until their last read; ``H``'s slots live to the end.
+    """
+    last = {}
+    for k, op in enumerate(ops):
+        for s in _reads(op):
+            last[s] = k
+    n_ops = len(ops)
+    for s in out_slot:
+        if s >= 0:
+            last[int(s)] = n_ops
+    new = {}
+    free = []
+    top = [0]
+
+    def alloc():
+        if free:
+            return free.pop()
+        top[0] += 1
+        return top[0] - 1
+
+    for s in entry_slot:
+        if s >= 0 and int(s) not in new:
+            new[int(s)] = alloc()
+    es = np.array([new[int(s)] if s >= 0 else -1 for s in entry_slot], dtype=np.int32)
+    out = []
+    for k, (code, t, a, b) in enumerate(ops):
+        r = _reads((code, t, a, b))
+        srcs = [new[x] for x in (a, b)] if code not in (RECIP, COPY) else [new[a]]
+        if t not in new:
+            new[t] = alloc()
+        nt = new[t]
+        out.append((code, nt, srcs[0], srcs[1] if len(srcs) > 1 else srcs[0]))
+        for x in set(r) | {t}:
+            if last.get(x, -1) <= k and x in new:
+                free.append(new.pop(x))
+    os_ = np.array([new[int(s)] if s >= 0 else -1 for s in out_slot], dtype=np.int32)
+    return out, es, os_, max(top[0], 1)
 
 
 def _eliminate(T, n, B, ncols, ops, new_slot):
