@@ -43,7 +43,7 @@ from .kernel_program import Pattern, build_program
 from .translate import Translator
 
 __all__ = ["KernelStructure", "KernelEvaluator", "KernelSelection", "kernel_structure", "kernel_selection",
-           "KERNEL_FLAGS", "kernel_library"]
+           "KERNEL_FLAGS", "kernel_library", "entry_functions", "entries_code", "entry_pointers", "compile_entries"]
 
 #: Flags of the kernel's build: no fused multiply-adds (the same bits on every machine).
 KERNEL_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
@@ -111,6 +111,118 @@ def _scalar_lanes(name, fn, n, static=False):
 """
 
 
+def entry_functions(assembly, exprs, fast, name, source="<model>", directions=None):
+    """The CasADi functions of the entries ``exprs`` (sympy, in ``s`` and the assembly's parameters).
+
+    Parameters
+    ----------
+    assembly : Assembly
+        The numeric form the expressions belong to.
+    exprs : list of sympy.Expr
+        The entries, in the order of the output.
+    fast : bool
+        One-division reciprocals with a range flag (output ``bad``), else Smith's algorithm.
+    name : str
+        Function name (``name + "_prep"`` for the parameter-only part).
+    source : str
+        Model file name for error messages.
+    directions : sequence of int, optional
+        Entries of the parameter vector to differentiate by: the output then also holds the nonzero
+        directional derivatives of the entries (forward-mode, along the exact ``dc/dp``), and ``prep``
+        returns ``[c; nonzeros of dc/dp]``.
+
+    Returns
+    -------
+    (casadi.Function, casadi.Function, list of (int, int))
+        ``prep(p) -> c`` and ``fn(f, c) -> E[, bad]`` (``E``: Re, Im of every entry, then of every
+        derivative), and the derivatives' ``(entry, direction)`` in their output order (empty without
+        ``directions``).
+    """
+    a = assembly
+    f = ca.SX.sym("f")
+    p = ca.SX.sym("p", len(a.parameters))
+    flags = [] if fast else None
+    tr = Translator(a.s, a.parameters, f, p, source, hoist=True, flags=flags, tables=getattr(a, "functions", None))
+    flat = []
+    for e in exprs:
+        v = tr(e)
+        flat += [v.re if isinstance(v.re, ca.SX) else ca.SX(float(v.re)),
+                 v.im if isinstance(v.im, ca.SX) else ca.SX(float(v.im))]
+    c = ca.vertcat(*tr.hoisted_symbols) if tr.hoisted_symbols else ca.SX(0, 1)
+    prep_out = ca.vertcat(*tr.hoisted_values) if tr.hoisted_values else ca.SX(0, 1)
+    c_in = c
+    where = []
+    if directions is not None:
+        directions = [int(i) for i in directions]
+        sel = ca.vertcat(*[p[i] for i in directions]) if directions else ca.SX(0, 1)
+        n_c = c.numel()
+        Jc = ca.jacobian(prep_out, sel) if n_c and directions else ca.SX(n_c, len(directions))
+        nz = Jc.nonzeros()
+        prep_out = ca.vertcat(prep_out, *nz)
+        w = ca.SX.sym("dc", len(nz))
+        dc = ca.SX(Jc.sparsity())
+        if nz:
+            dc.nz[:] = w
+        c_in = ca.vertcat(c, w)
+        if flat and n_c and directions:
+            J = ca.jtimes(ca.vertcat(*flat), c, dc)
+            extra = []
+            for e in range(len(exprs)):
+                for d in range(len(directions)):
+                    re, im = J[2 * e, d], J[2 * e + 1, d]
+                    if re.is_zero() and im.is_zero():
+                        continue
+                    where.append((e, d))
+                    extra += [re, im]
+            flat += extra
+    prep = ca.Function(f"{name}_prep", [p], [ca.cse(ca.densify(prep_out))], ["p"], ["c"])
+    outs = [ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)]
+    names = ["E"]
+    if fast:
+        outs.append(cc.range_flag(flags))
+        names.append("bad")
+    fn = ca.Function(name, [f, c_in], ca.cse(outs), ["f", "c"], names)
+    return prep, fn, where
+
+
+def entries_code(fast_fn, safe_fn, lockstep=False):
+    """C of the entries functions ``fast_fn`` and ``safe_fn`` with their LANES-point wrappers
+    ``e2esus_entries_fast_x8`` and ``e2esus_entries_safe_x8`` (the functions' names must be those).
+
+    ``lockstep``: the fast one runs its eight points in lockstep on AVX2 (:mod:`~e2esus.backends.lanes`;
+    the same bits as CasADi's scalar code, which runs without AVX2).
+    """
+    cg = ca.CodeGenerator("e2esus_entries.c", {"with_header": False, "verbose": False})
+    cg.add(fast_fn)
+    cg.add(safe_fn)
+    code = cg.dump()
+    defs = lanes.lockstep_function(fast_fn, "e2_ls_fast", base=False) if lockstep else None
+    if defs is None:
+        # CasADi's scalar code, point by point: the entries are a small part of a point's time, and the
+        # lockstep copy of their code would double the build (benchmarks/RESULTS.md)
+        code += _scalar_lanes("e2esus_entries_fast", fast_fn, lanes.POINTS)
+    else:
+        code += _scalar_lanes("e2esus_entries_fast", fast_fn, lanes.POINTS, static=True)
+        code += f"{defs}\nint e2esus_entries_fast_x{lanes.POINTS}(const double** arg, double** res) {{\n" \
+                f"  int st = e2_ls_fast(arg, res);\n" \
+                f"  return st == -1 ? e2esus_entries_fast_x{lanes.POINTS}_scalar(arg, res) : st;\n}}\n"
+    # the safe ones (only the points the fast reciprocals flag): CasADi's scalar code, point by point
+    code += _scalar_lanes("e2esus_entries_safe", safe_fn, lanes.POINTS)
+    return code
+
+
+def entry_pointers(lib):
+    """``{"fast": address, "safe": address}`` of the LANES-point entries functions of the loaded ``lib``."""
+    return {which: ctypes.cast(getattr(lib, f"e2esus_entries_{which}_x{lanes.POINTS}"), ctypes.c_void_p).value
+            for which in ("fast", "safe")}
+
+
+def compile_entries(code, compiler="cc", cache_dir=None):
+    """Compile entries ``code`` (:func:`entries_code`) into the cache; returns ``(ctypes.CDLL, fresh)``."""
+    path, fresh = _compile(code, ENTRIES_FLAGS, compiler, cache_dir)
+    return ctypes.CDLL(str(path)), fresh
+
+
 def _entries_list(M, rows=None, cols=None):
     rows = range(M.rows) if rows is None else rows
     cols = range(M.cols) if cols is None else cols
@@ -148,57 +260,21 @@ class KernelStructure:
                                T=tuple(k for k, _ in T), A=tuple(k for k, _ in A), CR=tuple(k for k, _ in CR),
                                CX=tuple(k for k, _ in CX))
         exprs = [e for _, e in T + A + CR + CX]
-        self._fast = self._translate(exprs, fast=True, name="e2esus_entries_fast")
-        self._safe = self._translate(exprs, fast=False, name="e2esus_entries_safe")
-        cg = ca.CodeGenerator("e2esus_entries.c", {"with_header": False, "verbose": False})
-        for prep, fn in (self._fast, self._safe):
-            cg.add(fn)
-        code = cg.dump()
-        defs = lanes.lockstep_function(self._fast[1], "e2_ls_fast", base=False) if lockstep else None
-        if defs is None:
-            # CasADi's scalar code, point by point: the entries are a small part of a point's time, and the
-            # lockstep copy of their code would double the build (benchmarks/RESULTS.md)
-            code += _scalar_lanes("e2esus_entries_fast", self._fast[1], lanes.POINTS)
-        else:
-            # LANES points in lockstep on AVX2 (bit-identical to the scalar code, which runs without it)
-            code += _scalar_lanes("e2esus_entries_fast", self._fast[1], lanes.POINTS, static=True)
-            code += f"{defs}\nint e2esus_entries_fast_x{lanes.POINTS}(const double** arg, double** res) {{\n" \
-                    f"  int st = e2_ls_fast(arg, res);\n" \
-                    f"  return st == -1 ? e2esus_entries_fast_x{lanes.POINTS}_scalar(arg, res) : st;\n}}\n"
-        # the safe ones (only the points the fast reciprocals flag): CasADi's scalar code, point by point
-        code += _scalar_lanes("e2esus_entries_safe", self._safe[1], lanes.POINTS)
+        self._fast = entry_functions(assembly, exprs, True, "e2esus_entries_fast", source)[:2]
+        self._safe = entry_functions(assembly, exprs, False, "e2esus_entries_safe", source)[:2]
         #: the generated C of the entries (its size grows linearly with the model)
-        self.code = code
+        self.code = entries_code(self._fast[1], self._safe[1], lockstep=lockstep)
         path, fresh = _compile(self.code, ENTRIES_FLAGS, compiler, cache_dir)
         #: whether building this structure compiled its entries library (False: found in the cache)
         self.compiled = fresh
         self._lib = ctypes.CDLL(str(path))
-        self._kernel = kernel_library(compiler, cache_dir)
-        self._ptrs = {which: ctypes.cast(getattr(self._lib, f"e2esus_entries_{which}_x{lanes.POINTS}"),
-                                         ctypes.c_void_p).value for which in ("fast", "safe")}
+        #: the loaded kernel (:func:`kernel_library`)
+        self.kernel = kernel_library(compiler, cache_dir)
+        #: addresses of the entries functions of LANES points, ``{"fast": int, "safe": int}``
+        self.entry_pointers = entry_pointers(self._lib)
+        #: length of the entries vector the functions return (complex values)
+        self.n_entries = self.pattern.n_entries
         self._prep_cache = {}
-
-    def _translate(self, exprs, fast, name):
-        a = self.assembly
-        f = ca.SX.sym("f")
-        p = ca.SX.sym("p", len(a.parameters))
-        flags = [] if fast else None
-        tr = Translator(a.s, a.parameters, f, p, self.source, hoist=True, flags=flags,
-                        tables=getattr(a, "functions", None))
-        flat = []
-        for e in exprs:
-            v = tr(e)
-            flat += [v.re, v.im]
-        c = ca.vertcat(*tr.hoisted_symbols) if tr.hoisted_symbols else ca.SX(0, 1)
-        prep_out = ca.vertcat(*tr.hoisted_values) if tr.hoisted_values else ca.SX(0, 1)
-        prep = ca.Function(f"{name}_prep", [p], [ca.cse(ca.densify(prep_out))], ["p"], ["c"])
-        outs = [ca.densify(ca.vertcat(*flat)) if flat else ca.SX(0, 1)]
-        names = ["E"]
-        if fast:
-            outs.append(cc.range_flag(flags))
-            names.append("bad")
-        fn = ca.Function(name, [f, c], ca.cse(outs), ["f", "c"], names)
-        return prep, fn
 
     def prep(self, param_values):
         """``(c_fast, c_safe)``: the parameter-only values of the entries at ``param_values``."""
@@ -235,17 +311,18 @@ class KernelEvaluator:
     ``(len(f), n_out, n_in)`` of complex values.
     """
 
-    def __init__(self, structure, program):
+    def __init__(self, structure, program, shape=None):
         self.structure = structure
         self.program = program
-        self.shape = (len(program.outputs), len(program.inputs))
+        #: the shape of one point's result (default ``(outputs, inputs)`` of the program)
+        self.shape = tuple(shape) if shape is not None else (len(program.outputs), len(program.inputs))
         self._buffers = threading.local()
 
     def _work(self):
         tl = self._buffers
         bufs = getattr(tl, "bufs", None)
         if bufs is None:
-            n_e = max(self.structure.pattern.n_entries, 1)
+            n_e = max(self.structure.n_entries, 1)
             bufs = (np.zeros(self.program.n_slots * 2 * LANES), np.zeros(LANES * 2 * n_e))
             tl.bufs = bufs
         return bufs
@@ -255,9 +332,9 @@ class KernelEvaluator:
         work, ebuf = self._work()
         i32 = ctypes.POINTER(ctypes.c_int32)
         dbl = ctypes.POINTER(ctypes.c_double)
-        status = st._kernel.e2esus_kernel_run(
-            len(f), f.ctypes.data_as(dbl), c.ctypes.data_as(dbl), st._ptrs[which],
-            st.pattern.n_entries, prog.entry_slot.ctypes.data_as(i32), 1 if which == "fast" else 0,
+        status = st.kernel.e2esus_kernel_run(
+            len(f), f.ctypes.data_as(dbl), c.ctypes.data_as(dbl), st.entry_pointers[which],
+            st.n_entries, prog.entry_slot.ctypes.data_as(i32), 1 if which == "fast" else 0,
             prog.n_slots, prog.n_ops, prog.ops.ctypes.data_as(i32), 0 if which == "fast" else 1,
             len(prog.out_slot), prog.out_slot.ctypes.data_as(i32),
             work.ctypes.data_as(dbl), ebuf.ctypes.data_as(dbl), H.ctypes.data_as(dbl),

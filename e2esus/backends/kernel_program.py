@@ -32,7 +32,8 @@ import numpy as np
 
 from ..ordering import pivot_order
 
-__all__ = ["Pattern", "Program", "build_program", "RECIP", "MUL", "SUBMUL", "NEGMUL", "ADDMUL", "COPY"]
+__all__ = ["Pattern", "Program", "Elimination", "build_program", "eliminate", "finish_program", "RECIP", "MUL",
+           "SUBMUL", "NEGMUL", "ADDMUL", "COPY"]
 
 RECIP, MUL, SUBMUL, NEGMUL, ADDMUL, COPY = range(6)
 
@@ -161,7 +162,7 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
     else:
         B = dict(A)
         ncols = len(ins)
-    X = (_eliminate_symmetric if symmetric else _eliminate)(T, n, B, ncols, ops, new_slot)
+    X = eliminate(T, n, B, ncols, ops, new_slot, symmetric).X
 
     def accumulate(key, a, b):
         if key in H:
@@ -188,13 +189,112 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
     out_slot = np.full(len(outs) * len(ins), -1, dtype=np.int32)
     for (a, b), s in H.items():
         out_slot[a * len(ins) + b] = s
-    ops = _live_operations(ops, {int(s) for s in out_slot if s >= 0})
-    read = {int(s) for op in ops for s in op[1:]}
-    entry_slot[[e for e, s in enumerate(entry_slot) if s >= 0 and s not in read and s not in H.values()]] = -1
+    return finish_program(ops, entry_slot, out_slot, outs, ins, transposed)
+
+
+def finish_program(ops, entry_slot, out_slot, outputs, inputs, transposed=False):
+    """The :class:`Program` of the operations ``ops`` (tuples ``(code, target, a, b)``) over slots.
+
+    The operations whose results never reach ``out_slot`` are removed, the entries nothing reads get
+    slot ``-1``, and the slots are renumbered and reused by liveness.
+
+    Parameters
+    ----------
+    ops : list of tuple
+    entry_slot, out_slot : ndarray of int32
+        Slot of every entry (``-1``: unused) and of every output (``-1``: a structural zero).
+    outputs, inputs : tuple of int
+        The selection, kept on the program.
+    transposed : bool
+        Whether the program solves ``T^T``.
+
+    Returns
+    -------
+    Program
+    """
+    entry_slot = np.array(entry_slot, dtype=np.int32)
+    live_out = {int(s) for s in out_slot if s >= 0}
+    ops = _live_operations(ops, live_out)
+    read = {int(s) for op in ops for s in op[1:]} | live_out
+    entry_slot[[e for e, s in enumerate(entry_slot) if s >= 0 and int(s) not in read]] = -1
     ops, entry_slot, out_slot, n_slots = _compact(ops, entry_slot, out_slot)
     flat = np.array(ops, dtype=np.int32).reshape(-1) if ops else np.zeros(0, dtype=np.int32)
-    return Program(entry_slot=entry_slot, ops=flat, out_slot=out_slot, n_slots=n_slots, outputs=outs,
-                   inputs=ins, transposed=bool(transposed))
+    return Program(entry_slot=entry_slot, ops=flat, out_slot=out_slot, n_slots=n_slots, outputs=tuple(outputs),
+                   inputs=tuple(inputs), transposed=bool(transposed))
+
+
+class Elimination:
+    """The result of :func:`eliminate`: ``X`` (``{(row, col): slot}``) and the factors, which solve
+    further right-hand sides (:meth:`solve`) with the operations of a forward and a back substitution."""
+
+    def __init__(self, X, order, records, ws, ops, new_slot):
+        self.X = X
+        self._order = order
+        self._records = records
+        self._ws = ws
+        self._ops = ops
+        self._new_slot = new_slot
+
+    def solve(self, B, ncols):
+        """Append the operations of ``T X2 = B`` (``{(row, col): slot}``, ``ncols`` columns) on the factors
+        of the elimination; returns ``{(row, col): slot}`` of ``X2``.
+
+        Per pivot ``k``: ``y_k = b_k / p_k`` and ``b_i -= T_ik y_k`` (or ``b_i -= l_ik b_k`` where the
+        elimination kept the multiplier ``l_ik = T_ik / p_k`` in ``T_ik``'s slot); then the back substitution
+        with the scaled upper factors ``u_kj / p_k``.
+        """
+        ops, new_slot = self._ops, self._new_slot
+        rhs = {}
+        for (i, c), slot in B.items():
+            rhs.setdefault(i, {})[c] = slot
+        ys = {}
+        for k in self._order:
+            p, below = self._records[k]
+            bk = rhs.get(k, {})
+            yk = {}
+            for c, slot in bk.items():
+                t = new_slot()
+                ops.append((MUL, t, slot, p))
+                yk[c] = t
+            ys[k] = yk
+            for i, slot, scaled in below:
+                src = bk if scaled else yk
+                ri = rhs.setdefault(i, {})
+                for c, v in src.items():
+                    if c in ri:
+                        ops.append((SUBMUL, ri[c], slot, v))
+                    else:
+                        t = new_slot()
+                        ops.append((NEGMUL, t, slot, v))
+                        ri[c] = t
+        return _back_substitute(self._order, ys, self._ws, ncols, ops, new_slot)
+
+
+def eliminate(T, n, B, ncols, ops, new_slot, symmetric=False):
+    """Append the elimination of ``T X = B`` to ``ops``.
+
+    Parameters
+    ----------
+    T : dict {(i, j): slot}
+        ``T``'s entries (with ``symmetric``, mirrored entries share one slot).
+    n : int
+        Size of ``T``.
+    B : dict {(row, col): slot}
+        Right-hand sides.
+    ncols : int
+        Columns of ``B``.
+    ops : list
+        Operations, appended to.
+    new_slot : callable
+        ``new_slot()`` returns an unused slot.
+    symmetric : bool
+        ``L D L^T`` (see :func:`build_program`).
+
+    Returns
+    -------
+    Elimination
+    """
+    return (_eliminate_symmetric if symmetric else _eliminate)(T, n, B, ncols, ops, new_slot)
 
 
 def _reads(op):
@@ -282,7 +382,7 @@ def _eliminate(T, n, B, ncols, ops, new_slot):
         col.setdefault(j, set()).add(i)
     order = pivot_order(set(T), n)
     done = set()
-    ys, ws = {}, {}
+    ys, ws, records = {}, {}, {}
     for k in order:
         p = rows[k].get(k)
         if p is None:
@@ -294,10 +394,13 @@ def _eliminate(T, n, B, ncols, ops, new_slot):
         yk = ys[k] = dict(rhs[k])
         for c, s in yk.items():
             ops.append((MUL, s, s, p))
+        below = []
+        records[k] = (p, below)
         for i in sorted(col.get(k, ())):
             if i in done or k not in rows[i]:
                 continue
             tik = rows[i].pop(k)
+            below.append((i, tik, bool(upper)))     # scaled to l_ik in place below when row k has an upper part
             ri = rows[i]
             for c, yc in yk.items():            # the right-hand side first: it reads T_ik itself
                 if c in rhs[i]:
@@ -320,7 +423,8 @@ def _eliminate(T, n, B, ncols, ops, new_slot):
             ops.append((MUL, ukj, ukj, p))
         ws[k] = upper
         rows[k] = {}
-    return _back_substitute(order, ys, ws, ncols, ops, new_slot)
+    X = _back_substitute(order, ys, ws, ncols, ops, new_slot)
+    return Elimination(X, order, records, ws, ops, new_slot)
 
 
 def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
@@ -329,7 +433,7 @@ def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
     order = pivot_order(set(T), n)
     pos = {k: a for a, k in enumerate(order)}
     done = set()
-    ys, ws = {}, {}
+    ys, ws, records = {}, {}, {}
     for k in order:
         p = rows[k].get(k)
         if p is None:
@@ -343,6 +447,7 @@ def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
             ops.append((MUL, s, s, p))
         mult = {}
         below = sorted(upper, key=pos.get)         # the rows holding column k are the columns of row k
+        records[k] = (p, [(i, rows[i][k], False) for i in below])
         for i in below:
             tik = rows[i][k]
             for c, yc in yk.items():
@@ -372,7 +477,8 @@ def _eliminate_symmetric(T, n, B, ncols, ops, new_slot):
         for i in below:
             rows[i].pop(k, None)
         rows[k] = {}
-    return _back_substitute(order, ys, ws, ncols, ops, new_slot)
+    X = _back_substitute(order, ys, ws, ncols, ops, new_slot)
+    return Elimination(X, order, records, ws, ops, new_slot)
 
 
 def _rows(T, B, n):

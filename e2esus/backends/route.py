@@ -14,7 +14,22 @@ import shutil
 
 from . import compiled
 
-__all__ = ["selection_evaluator"]
+__all__ = ["selection_evaluator", "kernel_available"]
+
+
+def kernel_available(backend="compiled", compiler="cc", flags=None):
+    """Whether the fixed kernel can serve: the compiled backend, default compiler flags and a compiler on ``PATH``.
+
+    Parameters
+    ----------
+    backend : str
+        ``"compiled"`` (the kernel's) or another backend (never the kernel).
+    compiler : str
+        C compiler name or path.
+    flags : sequence of str, optional
+        Explicit compiler flags (the unrolled design's; they keep it).
+    """
+    return backend == "compiled" and not flags and shutil.which(compiler) is not None
 
 
 def selection_evaluator(assembly, backend="compiled", *, source="<model>", inputs=None, outputs=None, **options):
@@ -34,7 +49,7 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
         Passed to :func:`e2esus.backends.compiled.selection_evaluator`.
     """
     compiler = options.get("compiler", "cc")
-    if (backend == "compiled" and not options.get("flags") and shutil.which(compiler) is not None
+    if (kernel_available(backend, compiler, options.get("flags"))
             and compiled.whole_map_cost(assembly) > compiled.WHOLE_MAP_LIMIT):
         from .kernel import kernel_selection
 

@@ -62,6 +62,8 @@ from .compiled import COMPILE_FLAGS, DEFAULT_BLOCK, PointFunctions, evaluator_fr
 from .compiled import entries_of as _entries
 from .compiled import select_channels as _select
 from .csolve import lu_solve, pivot_order
+from .kernel_sensitivity import KernelSensitivity, kernel_sensitivity
+from .route import kernel_available
 from .translate import Translator
 
 __all__ = ["build_sensitivity_parts", "SensitivityEvaluator", "sensitivity_evaluator", "solve_mode"]
@@ -282,14 +284,15 @@ class SensitivityEvaluator:
         Seconds of translation, differentiation and compilation.
     """
 
-    def __init__(self, ev, shape, directions, mode):
+    def __init__(self, ev, shape, directions, mode, build_time=None):
         self._ev = ev
         self.shape = tuple(shape)
         self.directions = tuple(directions)
         self.mode = mode
         self.backend = ev.backend
-        self.build_time = ev.build_time
-        self.library = ev.library
+        self.build_time = ev.build_time if build_time is None else build_time
+        self.library = getattr(ev, "library", None)
+        self._split = not isinstance(ev, KernelSensitivity)
 
     def __call__(self, f, pvec, *, threads=1):
         """Responses and their derivatives.
@@ -309,6 +312,8 @@ class SensitivityEvaluator:
         dH : ndarray, complex, shape (len(f), n_out, n_in, len(directions))
             ``dH/dp_i`` in response units per unit of ``p_i``.
         """
+        if not self._split:
+            return self._ev(f, pvec, threads=threads)
         out = self._ev(f, pvec, threads=threads)
         out = out.reshape(out.shape[0], -1)
         pout, k = self.shape
@@ -321,6 +326,11 @@ def sensitivity_evaluator(assembly, directions, backend="compiled", *, source="<
                           outputs=None, mode="auto", cache_dir=None, block=DEFAULT_BLOCK, compiler="cc",
                           flags=COMPILE_FLAGS, lockstep=True):
     """Build a :class:`SensitivityEvaluator` (cached on ``assembly`` per selection, directions and mode).
+
+    With the compiled backend, a compiler and the default flags, ``mode`` ``"auto"`` and ``"forward"``
+    run on the fixed kernel (:mod:`~e2esus.backends.kernel_sensitivity`: the entries and their
+    derivatives compile once per structure and directions, in seconds); ``"reverse"``, explicit flags or
+    the ``"casadi"`` backend build the unrolled design of this module.
 
     Parameters
     ----------
@@ -349,6 +359,12 @@ def sensitivity_evaluator(assembly, directions, backend="compiled", *, source="<
     in_idx = _select(list(assembly.inputs), inputs, "inputs", source)
     out_idx = _select(list(assembly.outputs), outputs, "outputs", source)
     directions = tuple(int(i) for i in directions)
+    if mode in ("auto", "forward") and flags == COMPILE_FLAGS and kernel_available(backend, compiler):
+        # the fixed kernel: entries and their derivatives compile in seconds, one elimination serves H and dH
+        t0 = time.perf_counter()
+        ks = kernel_sensitivity(assembly, directions, source=source, outputs=out_idx, inputs=in_idx,
+                                compiler=compiler, cache_dir=cache_dir)
+        return SensitivityEvaluator(ks, ks.shape, directions, "forward", build_time=time.perf_counter() - t0)
     if mode == "auto":
         mode = solve_mode(len(out_idx), len(in_idx), len(directions))
     key = ("sensitivity", backend, tuple(out_idx), tuple(in_idx), directions, mode)
