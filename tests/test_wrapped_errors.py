@@ -178,3 +178,15 @@ def test_fuzz_findings_are_one_line_errors(tmp_path, capsys):
     rc = main(["modes", str(path), "--fmax", "100", "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc in (0, 2) and all(line.startswith("e2esus: ") for line in err)
+
+
+@pytest.mark.parametrize("argv", [["loops", "double_pendulum_damped"], ["noise", "double_pendulum", "--output", "mass2.x"],
+                                  ["report", "double_pendulum"]])
+def test_point_counts_beyond_memory_are_refused_before_the_work(argv, tmp_path, capsys):
+    """``--points`` of loops, noise and report is checked against the memory budget, as for sweep."""
+    from e2esus.cli import main
+
+    status = main(argv + ["--points", "100000000000", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "--points" in err[0] and "memory" in err[0], err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

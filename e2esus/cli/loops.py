@@ -12,9 +12,11 @@ from .common import (
     add_band_args,
     add_model_args,
     check_band,
+    check_memory,
     load_model_arg,
     output_directory,
     safe_output_path,
+    sweep_bytes,
 )
 
 __all__ = ["cmd_loops", "register"]
@@ -49,6 +51,8 @@ def cmd_loops(args):
         raise ChannelError(args.model, "--points", f"must be at least 10, got {args.points}")
     rep = Reporter(quiet=args.quiet)
     model = load_model_arg(args)
+    check_memory(sweep_bytes(args.points, len(model.outputs), len(model.inputs)), "--points", args.model,
+                 f"loop gains and closed-loop responses at {args.points} points")
     if model.control is None or not model.control.loops:
         raise ModelError(model.source, "loops", "the model has no loops ([[loops]] tables)")
     pairs = []

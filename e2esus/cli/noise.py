@@ -10,9 +10,11 @@ from .common import (
     add_band_args,
     add_model_args,
     check_band,
+    check_memory,
     load_model_arg,
     output_directory,
     safe_output_path,
+    sweep_bytes,
 )
 
 __all__ = ["cmd_noise", "register"]
@@ -48,6 +50,8 @@ def cmd_noise(args):
         raise ChannelError(args.model, "--points", f"must be at least 2, got {args.points}")
     rep = Reporter(quiet=args.quiet)
     model = load_model_arg(args)
+    check_memory(sweep_bytes(args.points, len(model.outputs), len(model.inputs)), "--points", args.model,
+                 f"the noise breakdown at {args.points} points")
     output = {args.output: 1.0}
     if args.tilt is not None:
         if not np.isfinite(args.tilt):

@@ -10,9 +10,11 @@ from .common import (
     add_band_args,
     add_model_args,
     check_band,
+    check_memory,
     load_model_arg,
     output_directory,
     safe_output_path,
+    sweep_bytes,
 )
 
 __all__ = ["cmd_report", "register", "report_pairs"]
@@ -83,6 +85,8 @@ def cmd_report(args):
         raise ChannelError(args.model, "--points", f"must be at least 2, got {args.points}")
     rep = Reporter(quiet=args.quiet)
     model = load_model_arg(args)
+    check_memory(sweep_bytes(args.points, len(model.outputs), len(model.inputs)), "--points", args.model,
+                 f"the report's responses at {args.points} points")
     pairs = report_pairs(model, args.pair)
     out = output_directory(args.out)
     with rep.status(f"searching the resonances of {model.name} in {args.fmin:g}-{args.fmax:g} Hz"):
