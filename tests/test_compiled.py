@@ -262,7 +262,7 @@ def test_default_cache_directory_from_environment(chain3, monkeypatch, tmp_path)
 
 def test_fallback_without_compiler_warns_once(chain3, monkeypatch):
     asm, values = chain3
-    monkeypatch.setattr(compiled_mod.shutil, "which", lambda name: None)
+    monkeypatch.setattr(shutil, "which", lambda name: None)
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         ev = build_evaluator(asm, "compiled", inputs=[0], outputs=[2])

@@ -24,6 +24,7 @@ import sympy as sp
 import e2esus
 from e2esus.assembly import Assembly
 from e2esus.backends import compiled as compiled_mod
+from e2esus.backends import library_cache
 from e2esus.backends.compiled import (
     DIRECTIONS,
     StructureEvaluator,
@@ -191,11 +192,11 @@ def test_directions_built_on_demand_when_not_together(quad):
 # compiled: one build per structure
 # ---------------------------------------------------------------------------
 class _Counter:
-    """Counts the libraries compiled through both compile steps of the module."""
+    """Counts the libraries compiled through both compile steps of the library cache."""
 
     def __init__(self, monkeypatch):
         self.fresh = 0
-        one, many = compiled_mod._compile, compiled_mod._compile_all
+        one, many = library_cache.compile_code, library_cache.compile_all
 
         def compile_one(*args, **kw):
             lib, fresh = one(*args, **kw)
@@ -207,8 +208,8 @@ class _Counter:
             self.fresh += sum(int(fresh) for _, fresh in out)
             return out
 
-        monkeypatch.setattr(compiled_mod, "_compile", compile_one)
-        monkeypatch.setattr(compiled_mod, "_compile_all", compile_many)
+        monkeypatch.setattr(library_cache, "compile_code", compile_one)
+        monkeypatch.setattr(library_cache, "compile_all", compile_many)
 
 
 def _libraries(cache):
@@ -322,7 +323,7 @@ def test_threads_chunks_and_tails_give_identical_results(quad):
 
 def test_fallback_without_compiler_warns_once_and_uses_the_vm(monkeypatch):
     asm = _scaled_assembly()
-    monkeypatch.setattr(compiled_mod.shutil, "which", lambda name: None)
+    monkeypatch.setattr(shutil, "which", lambda name: None)
     with pytest.warns(RuntimeWarning, match="compiler") as rec:
         st = StructureEvaluator(asm, "compiled")
     f = np.logspace(-1, 3, 20)
