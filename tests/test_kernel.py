@@ -107,3 +107,30 @@ def test_threads_change_no_bit_and_symmetric_agrees(cella):
     assert np.max(normwise(sym, full)) < 1e-10
     # and the symmetric program does fewer operations
     assert (build_program(ks.pattern, symmetric=True).n_ops < build_program(ks.pattern).n_ops)
+
+
+def test_a_pickled_selection_is_bit_identical_and_compiles_from_its_source(cache, tmp_path):
+    """A kernel selection travels as data (C source, pattern, program, serialised parameter-only
+    functions): unpickled in a fresh process with an empty cache it compiles the source and gives the
+    same bits."""
+    import pickle
+    import subprocess
+
+    from e2esus.backends.kernel import KernelSelection
+
+    model, num, ks = _structure("double_pendulum_3d", cache)
+    ev = ks.evaluator([0, 3], [1])
+    sel = KernelSelection(ev, [num.outputs[0], num.outputs[3]], [num.inputs[1]])
+    f = np.geomspace(0.1, 300.0, 37)
+    pv = np.asarray(model.parameter_vector(), dtype=float)
+    want = sel(f, pv)
+    blob = tmp_path / "sel.pkl"
+    blob.write_bytes(pickle.dumps((sel, f, pv)))
+    code = ("import pickle, sys, numpy as np\n"
+            "sel, f, pv = pickle.loads(open(sys.argv[1], 'rb').read())\n"
+            "np.save(sys.argv[2], sel(f, pv))\n")
+    env = {**__import__("os").environ, "XDG_CACHE_HOME": str(tmp_path / "fresh")}
+    subprocess.run([sys.executable, "-c", code, str(blob), str(tmp_path / "got.npy")], check=True, env=env)
+    got = np.load(tmp_path / "got.npy")
+    assert got.tobytes() == want.tobytes()
+    assert list((tmp_path / "fresh" / "e2esus").glob("*.so"))      # compiled there from the source

@@ -43,7 +43,8 @@ from .kernel_program import Pattern, build_program
 from .translate import Translator
 
 __all__ = ["KernelStructure", "KernelEvaluator", "KernelSelection", "kernel_structure", "kernel_selection",
-           "KERNEL_FLAGS", "kernel_library", "entry_functions", "entries_code", "entry_pointers", "compile_entries"]
+           "KERNEL_FLAGS", "kernel_library", "entry_functions", "entries_code", "entry_pointers", "compile_entries",
+           "structure_entries"]
 
 #: Flags of the kernel's build: no fused multiply-adds (the same bits on every machine).
 KERNEL_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
@@ -229,6 +230,30 @@ def _entries_list(M, rows=None, cols=None):
     return [((i, j), M[i, j]) for i in rows for j in cols if M[i, j] != 0]
 
 
+def structure_entries(assembly):
+    """The structure of ``assembly`` and its entries: ``(Pattern, exprs)``.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        The numeric form (:meth:`~e2esus.assembly.Assembly.for_numerics`).
+
+    Returns
+    -------
+    (Pattern, list of sympy.Expr)
+        The structurally nonzero entries of ``T``, ``A``, ``C_R`` and ``C_X`` (in that order, each row by
+        row) and their expressions, in the order of the entries function's output.
+    """
+    T = _entries_list(assembly.T)
+    A = _entries_list(assembly.A)
+    CR = _entries_list(assembly.C_R)
+    CX = _entries_list(assembly.C_X)
+    pattern = Pattern(n=assembly.T.rows, n_in=assembly.A.cols, n_out=assembly.C_R.rows,
+                      T=tuple(k for k, _ in T), A=tuple(k for k, _ in A), CR=tuple(k for k, _ in CR),
+                      CX=tuple(k for k, _ in CX))
+    return pattern, [e for _, e in T + A + CR + CX]
+
+
 class KernelStructure:
     """The compiled entries of one model structure and the kernel that eliminates them.
 
@@ -251,15 +276,9 @@ class KernelStructure:
         assembly.check_symbols(source)
         self.assembly = assembly
         self.source = source
-        T = _entries_list(assembly.T)
-        A = _entries_list(assembly.A)
-        CR = _entries_list(assembly.C_R)
-        CX = _entries_list(assembly.C_X)
+        pattern, exprs = structure_entries(assembly)
         #: the structure (the order of the entries function's outputs)
-        self.pattern = Pattern(n=assembly.T.rows, n_in=assembly.A.cols, n_out=assembly.C_R.rows,
-                               T=tuple(k for k, _ in T), A=tuple(k for k, _ in A), CR=tuple(k for k, _ in CR),
-                               CX=tuple(k for k, _ in CX))
-        exprs = [e for _, e in T + A + CR + CX]
+        self.pattern = pattern
         self._fast = entry_functions(assembly, exprs, True, "e2esus_entries_fast", source)[:2]
         self._safe = entry_functions(assembly, exprs, False, "e2esus_entries_safe", source)[:2]
         #: the generated C of the entries (its size grows linearly with the model)
@@ -274,6 +293,32 @@ class KernelStructure:
         self.entry_pointers = entry_pointers(self._lib)
         #: length of the entries vector the functions return (complex values)
         self.n_entries = self.pattern.n_entries
+        #: ``T`` equals its transpose entry by entry (the programs' default elimination)
+        self.symmetric = bool(assembly.is_symmetric())
+        self._compiler, self._cache_dir = compiler, cache_dir
+        self._prep_cache = {}
+
+    #: what a pickle leaves out: rebuilt from the C source on the other side
+    _TRANSIENT = ("assembly", "_lib", "kernel", "entry_pointers", "_fast", "_safe", "_prep_cache")
+
+    def __getstate__(self):
+        """The structure as data: its C source, pattern and parameter-only functions (serialised), not the
+        symbolic assembly or the loaded libraries (a Dask worker compiles the source into its own cache)."""
+        state = {k: v for k, v in self.__dict__.items() if k not in self._TRANSIENT}
+        state["_preps"] = [self._fast[0].serialize(), self._safe[0].serialize()]
+        state["_cache_dir"] = None        # the receiving process's own cache (cache_directory())
+        return state
+
+    def __setstate__(self, state):
+        preps = state.pop("_preps")
+        self.__dict__.update(state)
+        self.assembly = None
+        self._fast = (ca.Function.deserialize(preps[0]), None)
+        self._safe = (ca.Function.deserialize(preps[1]), None)
+        path, _fresh = _compile(self.code, ENTRIES_FLAGS, self._compiler, self._cache_dir)
+        self._lib = ctypes.CDLL(str(path))
+        self.kernel = kernel_library(self._compiler, self._cache_dir)
+        self.entry_pointers = entry_pointers(self._lib)
         self._prep_cache = {}
 
     def prep(self, param_values):
@@ -296,7 +341,7 @@ class KernelStructure:
         updates once (:func:`~e2esus.backends.kernel_program.build_program`).
         """
         if symmetric is None:
-            symmetric = self.assembly.is_symmetric()
+            symmetric = self.symmetric
         return KernelEvaluator(self, build_program(self.pattern, outputs, inputs, transposed, symmetric=symmetric))
 
     def key(self):
@@ -316,6 +361,13 @@ class KernelEvaluator:
         self.program = program
         #: the shape of one point's result (default ``(outputs, inputs)`` of the program)
         self.shape = tuple(shape) if shape is not None else (len(program.outputs), len(program.inputs))
+        self._buffers = threading.local()
+
+    def __getstate__(self):
+        return {"structure": self.structure, "program": self.program, "shape": self.shape}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
         self._buffers = threading.local()
 
     def _work(self):
