@@ -1,11 +1,15 @@
 """The evaluator a model's selection gets: the one place that chooses between the compiled designs.
 
-Small models (a whole map of at most :data:`~e2esus.backends.compiled.WHOLE_MAP_LIMIT` complex
-multiply-adds per point) keep the unrolled elimination of :mod:`~e2esus.backends.compiled`, which
-is the faster per point there; larger ones (the 3-D quads) get the fixed kernel
-(:mod:`~e2esus.backends.kernel`): the structure's entries compile once and every selection is a
-program of index arrays (``benchmarks/RESULTS.md``, "The fixed kernel").  ``backend="casadi"``,
-explicit compiler ``flags`` or a missing compiler keep the unrolled design (its CasADi fallback).
+Small models (a whole map of at most :data:`KERNEL_THRESHOLD` complex multiply-adds per point in the
+unrolled elimination) keep the unrolled design of :mod:`~e2esus.backends.compiled`, which is 1.3 to
+2.5 times faster per point there and builds in under 10 s; larger ones (the 3-D quads, chains of
+more than about 17 stages) get the fixed kernel (:mod:`~e2esus.backends.kernel`): the structure's
+entries compile once in seconds and every selection is a program of index arrays, within 1.35 times
+the unrolled per-point time at the threshold and faster above 30 000 (``benchmarks/kernel_crossover.py``,
+``docs/img/kernel_crossover.png``, ``benchmarks/RESULTS.md``, "Where the kernel takes over").
+Sensitivities take the kernel at every size (their unrolled build is what a fit waits for).
+``backend="casadi"``, explicit compiler ``flags`` or a missing compiler keep the unrolled design (its
+CasADi fallback).
 """
 
 from __future__ import annotations
@@ -14,7 +18,13 @@ import shutil
 
 from . import compiled
 
-__all__ = ["selection_evaluator", "kernel_available"]
+__all__ = ["selection_evaluator", "kernel_available", "KERNEL_THRESHOLD"]
+
+#: whole-map cost (complex multiply-adds per point of the unrolled elimination,
+#: :func:`~e2esus.backends.compiled.whole_map_cost`) above which a selection runs on the kernel: there
+#: the unrolled build passes 10 s (18 s at 7 500, 46 s at 17 700) while the kernel's stays under 2 s
+#: and its per-point time is within 1.35x (measured by ``benchmarks/kernel_crossover.py``)
+KERNEL_THRESHOLD = 5_000
 
 
 def kernel_available(backend="compiled", compiler="cc", flags=None):
@@ -50,7 +60,7 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
     """
     compiler = options.get("compiler", "cc")
     if (kernel_available(backend, compiler, options.get("flags"))
-            and compiled.whole_map_cost(assembly) > compiled.WHOLE_MAP_LIMIT):
+            and compiled.whole_map_cost(assembly) > KERNEL_THRESHOLD):
         from .kernel import kernel_selection
 
         return kernel_selection(assembly, source=source, outputs=outputs, inputs=inputs, compiler=compiler,
