@@ -64,6 +64,7 @@ resolved element is a new object.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
@@ -71,7 +72,7 @@ import sympy as sp
 from .assembly import Joint
 from .errors import ModelError, ParameterError
 
-__all__ = ["AuxParameters", "hanging_tensions"]
+__all__ = ["AuxParameters", "StaticsSystem", "hanging_tensions", "independent_rows"]
 
 _XYZ = ("x", "y", "z")
 
@@ -156,6 +157,86 @@ def hanging_tensions(elements, joints, g, gravity, source):
                              "nothing hangs below this wire, so its tension cannot be computed: give it")
         out.append(w.with_hanging_weight(g * load))
     return out
+
+
+def independent_rows(G, rtol=1e-10):
+    """Indices of a maximal set of linearly independent rows of ``G``, taken in row order.
+
+    Each row, scaled to unit length, is kept when its part orthogonal to the rows kept before it
+    (modified Gram-Schmidt, twice) is longer than ``rtol``; zero rows are never kept.
+
+    Parameters
+    ----------
+    G : array_like, shape (m, n)
+        The matrix (e.g. the statics' ``G`` at the model's values).
+    rtol : float
+        Relative length below which a row counts as a combination of the rows before it.
+
+    Returns
+    -------
+    list of int
+    """
+    G = np.asarray(G, dtype=float)
+    basis, keep = [], []
+    for i, row in enumerate(G):
+        norm = float(np.linalg.norm(row))
+        if not norm > 0:
+            continue
+        v = row / norm
+        for _ in range(2):
+            for q in basis:
+                v = v - (q @ v) * q
+        rest = float(np.linalg.norm(v))
+        if rest > rtol:
+            basis.append(v / rest)
+            keep.append(i)
+    return keep
+
+
+@dataclass(frozen=True)
+class StaticsSystem:
+    """The 3-D statics of a model as sympy expressions (:meth:`AuxParameters.statics_system`).
+
+    The compatible tensions ``t`` minimise ``t^T F t / 2`` under ``G t = W``, with
+    ``F = diag(1 / K) + sum_b C_b c_b c_b^T``; the declared quantities follow from ``t``.
+
+    Attributes
+    ----------
+    known : list of sympy.Symbol
+        The parameters and derived quantities the expressions are written in (with :attr:`tensions`).
+    tensions : list of sympy.Symbol
+        The unknown tensions, in the order of the parameter vector.
+    wires : list of str
+        Their wires.
+    labels : list of str
+        The balance rows (``"force balance of 'top' (x)"``, ...).
+    G : sympy.Matrix
+        ``len(labels) x len(tensions)``: the rows' coefficients of the tensions.
+    W : sympy.Matrix
+        ``len(labels) x 1``: the rows' loads.
+    stiffness : list of sympy.Expr
+        ``K``: the wires' axial stiffnesses (N/m), one per tension.
+    springs : list of (list of sympy.Expr, sympy.Expr)
+        The compliant joints (blades): ``(c, C)``, the coefficients of the tensions in the load along
+        the joint's axis and its compliance (m/N).
+    declared : list of (sympy.Symbol, sympy.Expr)
+        The quantities the bodies declare (restoring matrices, blade loads), in the order of the
+        parameter vector, in :attr:`known` and :attr:`tensions`.
+    rows : list of int
+        Balance rows that are linearly independent at the values the system was asked for
+        (:func:`independent_rows` of ``G`` there); the others are combinations of them.
+    """
+
+    known: list
+    tensions: list
+    wires: list
+    labels: list
+    G: object
+    W: object
+    stiffness: list
+    springs: list
+    declared: list
+    rows: list
 
 
 class _Groups:
@@ -279,6 +360,36 @@ class AuxParameters:
             for fn in self._d_fns:
                 out.extend(float(v) for v in fn(*vals, *tens))
         return out
+
+    def derived_expressions(self):
+        """``[(Symbol, expression)]`` of the derived quantities, in order (each in the parameters and earlier ones)."""
+        return [(sym, expr) for sym, expr in self.derived.values()]
+
+    def statics_system(self, base_values):
+        """The 3-D statics as expressions, with its independent balance rows at ``base_values``.
+
+        Parameters
+        ----------
+        base_values : dict
+            ``{name: value}`` of the parameters (SI), at which the rows are chosen.
+
+        Returns
+        -------
+        StaticsSystem or None
+            ``None`` for a model without 3-D statics.
+        """
+        st = self._statics
+        if st is None:
+            return None
+        ex = st["exprs"]
+        rows = []
+        if st["n_rows"] and st["wires"]:
+            vals, _ = self._derived_values(base_values)
+            rows = independent_rows(np.asarray(st["G"](*vals), dtype=float).reshape(st["n_rows"], len(st["wires"])))
+        return StaticsSystem(known=list(self._known), tensions=list(ex["tensions"]), wires=list(st["wires"]),
+                             labels=list(st["labels"]), G=ex["G"], W=ex["W"], stiffness=list(ex["K"]),
+                             springs=[(list(c), C) for c, C in ex["springs"]], declared=list(ex["declared"]),
+                             rows=rows)
 
     def all_values(self, base_values):
         """``{Symbol: value}`` for the parameters, derived quantities and tensions."""
@@ -440,20 +551,27 @@ class AuxParameters:
         G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
         W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
         args = list(self._known)
+        G = sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0)
+        W = sp.Matrix(W)
+        K = [1 / w.axial_compliance() for w in unknown]
+        springs = self._spring_compliances(by_name, unknown, member_force)
         self._statics = {
             "labels": [lbl for lbl, _ in rows],
-            "G": sp.lambdify(args, sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0), modules="numpy", dummify=True),
-            "W": sp.lambdify(args, sp.Matrix(W), modules="numpy", dummify=True),
-            "K": sp.lambdify(args, [1 / w.axial_compliance() for w in unknown], modules="numpy", dummify=True),
-            "springs": self._spring_compliances(by_name, unknown, member_force, args),
+            "G": sp.lambdify(args, G, modules="numpy", dummify=True),
+            "W": sp.lambdify(args, W, modules="numpy", dummify=True),
+            "K": sp.lambdify(args, K, modules="numpy", dummify=True),
+            "springs": [(sp.lambdify(args, coeff, modules="numpy", dummify=True),
+                         sp.lambdify(args, compliance, modules="numpy", dummify=True)) for coeff, compliance in springs],
             "wires": [w.name for w in unknown],
             "n_rows": len(rows),
+            # the same quantities as expressions (statics_system)
+            "exprs": dict(G=G, W=W, K=K, springs=springs, tensions=list(tsyms), declared=list(declared)),
         }
         # validate now, with the model's own values
         self._solve(known_vals)
 
-    def _spring_compliances(self, by_name, unknown, member_force, args):
-        r"""The compliant joints (blades) in the load sharing: ``(c(args), C(args))`` per joint, numeric functions.
+    def _spring_compliances(self, by_name, unknown, member_force):
+        r"""The compliant joints (blades) in the load sharing: ``(c, C)`` per joint, sympy expressions.
 
         A blade of static compliance ``C`` (m/N along its axis ``e``) holding
         wire ends ``w`` deflects by ``C sum_w t_w c_w`` with
@@ -476,8 +594,7 @@ class AuxParameters:
                     coeff[index[e]] += (sp.Matrix(axis).T * sp.diff(member_force[(e, p)], tsym))[0]
             if all(c == 0 for c in coeff):
                 continue
-            out.append((sp.lambdify(args, coeff, modules="numpy", dummify=True),
-                        sp.lambdify(args, compliance, modules="numpy", dummify=True)))
+            out.append((coeff, compliance))
         return out
 
     def _solve(self, known_vals):
