@@ -414,6 +414,12 @@ class Model:
         """Names of the parameters (the mechanical ones, then the loops'), in the order of the parameter vector."""
         return list(self._mech_names) + list(self._loop_names)
 
+    @property
+    def aux_parameters(self):
+        """The model's :class:`~e2esus.statics.AuxParameters`: how the derived quantities, statics tensions
+        and declared quantities of the parameter vector follow from the parameters (read only)."""
+        return self._aux
+
     def parameter_vector(self, params=None):
         """Numeric parameter vector (SI units), with optional overrides ``{name: value}``.
 
