@@ -59,8 +59,10 @@ def c_prefix(name, source, given):
 def cmd_codegen(args):
     """Run ``e2esus codegen``: write ``NAME.c`` and ``NAME.h`` into ``--out``.
 
-    The generated functions take frequencies in Hz and parameters in SI units;
-    the model's parameter values (with the ``--set`` overrides) are written as
+    The generated functions take frequencies in Hz and the model's independent
+    parameters in SI units (the derived quantities and the statics are computed
+    in C; ``NAME_sweep_full`` takes a full parameter vector instead); the
+    model's parameter values (with the ``--set`` overrides) are written as
     ``NAME_default_params``.
 
     Parameters
@@ -93,10 +95,11 @@ def cmd_codegen(args):
     out = output_directory(args.out)
     for suffix in (".c", ".h"):
         safe_output_path(out, name, suffix)      # inside --out (the prefix has no separator or dot)
+    values = model.parameter_values_for()
     try:
         c_path, h_path = write_standalone_c(
-            model.assembly, out, name, source=args.model, inputs=args.input, outputs=args.output,
-            defaults=model.parameter_vector())
+            model, out, name, source=args.model, inputs=args.input, outputs=args.output,
+            defaults=[values[k] for k in model.parameter_names])
     except OSError as exc:
         raise ModelError(args.model, "--out", f"cannot write into {out}: {exc.strerror or exc}") from None
     if not args.quiet:
