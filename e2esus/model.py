@@ -15,62 +15,25 @@ models.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import sympy as sp
 
+from . import evaluation
 from .assembly import S, Joint, assemble, check_ports
 from .closedform import TIDY_MAX_REACTIONS, closed_form, tidy  # noqa: F401  (re-exported)
-from .errors import BackendError, ChannelError, FrequencyError, ModelError, NumericalError, ParameterError
+from .errors import ChannelError, ModelError, NumericalError, ParameterError
+from .evaluation import BACKENDS, check_frequencies  # noqa: F401  (re-exported)
 from .response import FrequencyResponse
 from .statics import AuxParameters, hanging_tensions
 
 __all__ = ["Model", "FREQUENCY_RANGE_HZ"]
 
-BACKENDS = ("compiled", "casadi", "numpy")
+#: frequencies a response is computed at, Hz (:data:`e2esus.evaluation.FREQUENCY_RANGE_HZ`): below 1 uHz
+#: every suspension is at its static limit to far better than double precision shows, above 1 GHz no
+#: mechanical model here applies (and s^2 overflows far sooner than the hyperbolic functions would tell)
+FREQUENCY_RANGE_HZ = evaluation.FREQUENCY_RANGE_HZ
 
-#: frequencies a response is computed at, Hz: below 1 uHz every suspension is at its static limit to far
-#: better than double precision shows, above 1 GHz no mechanical model here applies (and s^2 overflows far
-#: sooner than the hyperbolic functions would tell)
-FREQUENCY_RANGE_HZ = (1e-6, 1e9)
-
-
-def check_frequencies(f, source="<model>"):
-    """Frequencies as a 1-D float array, or :class:`~e2esus.errors.FrequencyError`.
-
-    Parameters
-    ----------
-    f : array_like
-        Frequencies, Hz: real, finite, within :data:`~e2esus.model.FREQUENCY_RANGE_HZ`.
-    source : str
-        Model file for the message.
-
-    Returns
-    -------
-    ndarray
-        ``float64``, one-dimensional.
-    """
-    if f is None or isinstance(f, (str, bytes)):
-        raise FrequencyError(f"{source}: f: frequencies must be numbers (Hz), got {type(f).__name__}")
-    try:
-        raw = np.asarray(f)
-        if np.iscomplexobj(raw):
-            raise FrequencyError(f"{source}: f: frequencies must be real (Hz), got complex values")
-        arr = raw.astype(float)
-    except (TypeError, ValueError):
-        raise FrequencyError(f"{source}: f: frequencies must be a one-dimensional array of numbers (Hz)") from None
-    arr = np.atleast_1d(arr)
-    if arr.ndim != 1:
-        raise FrequencyError(f"{source}: f: frequencies must be one-dimensional, got shape {arr.shape}")
-    if arr.size == 0:
-        raise FrequencyError(f"{source}: f: no frequencies given")
-    lo, hi = FREQUENCY_RANGE_HZ
-    bad = ~np.isfinite(arr) | (arr < lo) | (arr > hi)
-    if np.any(bad):
-        v = float(arr[np.argmax(bad)])
-        raise FrequencyError(f"{source}: f: every frequency must be finite and within {lo:g}-{hi:g} Hz, got {v!r}")
-    return arr
 
 class Model:
     """A suspension model.
@@ -755,21 +718,7 @@ class Model:
         return list(self.assembly.outputs)
 
     def _index(self, names, kind):
-        allnames = self.inputs if kind == "input" else self.outputs
-        if names is None:
-            return list(range(len(allnames)))
-        if isinstance(names, str):
-            names = [names]
-        if not isinstance(names, (list, tuple)):
-            raise ChannelError(self.source, f"{kind}s", f"channels are names (str) or lists of names, got {names!r}")
-        idx = []
-        for n in names:
-            if not isinstance(n, str):
-                raise ChannelError(self.source, f"{kind}s", f"a channel is a name (str), got {n!r}")
-            if n not in allnames:
-                raise ChannelError(self.source, f"{kind}s", f"unknown {kind} channel {n!r} (known: {', '.join(allnames)})")
-            idx.append(allnames.index(n))
-        return idx
+        return evaluation.channel_indices(names, kind, self.inputs if kind == "input" else self.outputs, self.source)
 
     # -- closed forms ---------------------------------------------------------
     def transfer_function(self, output, input, symbolic=False, simplify=True, params=None):
@@ -818,18 +767,10 @@ class Model:
         are those of an evaluator of just the selection, bit for bit); the
         numpy reference computes everything and is sliced.  Both evaluate
         the assembly's conditioned form (:meth:`Assembly.for_numerics`),
-        which has the same ``H``.
+        which has the same ``H`` (:func:`e2esus.evaluation.evaluator`).
         """
-        if backend not in BACKENDS:
-            raise BackendError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
-        asm = self.assembly.for_numerics()
-        if backend == "numpy":
-            from .backends.numpy_backend import NumpyEvaluator
-            return asm.cached("evaluator:numpy", lambda: NumpyEvaluator(asm))
-        from .backends.route import selection_evaluator
-        return asm.cached(("evaluator", backend, tuple(oi), tuple(ii)),
-                          lambda: selection_evaluator(asm, backend=backend, source=self.source,
-                                                      inputs=list(ii), outputs=list(oi)))
+        evaluation.check_backend(backend)
+        return evaluation.evaluator(self.assembly, backend, oi, ii, self.source)
 
     def frequency_response(self, f, outputs=None, inputs=None, backend="compiled", params=None, threads=1):
         """Complex frequency response ``H(i 2 pi f)``.
@@ -867,29 +808,8 @@ class Model:
             values that overflow).  A frequency exactly on an undamped
             resonance gives an infinite response, which is returned.
         """
-        f = check_frequencies(f, self.source)
-        threads = max(1, min(int(threads), os.cpu_count() or 1))
-        oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
-        pvec = self.parameter_vector(params)
-        for fn in self.assembly.functions.values():      # tabulated elements: the sweep must stay in band
-            if hasattr(fn, "check_band"):
-                fn.check_band(f)
-        try:
-            with np.errstate(all="ignore"):
-                if backend == "numpy":
-                    H = self._evaluator(backend)(f, pvec)[:, oi, :][:, :, ii]
-                else:
-                    H = self._evaluator(backend, oi, ii)(f, pvec, threads=threads)
-        except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
-            raise NumericalError(f"{self.source}: response: {exc} (the parameter values overflow)") from None
-        bad = np.isnan(H)
-        if np.any(bad):
-            # NaN is never an answer (an infinite response exactly on an undamped resonance is)
-            k, o, i = np.argwhere(bad)[0]
-            raise NumericalError(
-                f"{self.source}: response: not finite (NaN) at f = {float(f[k])!r} Hz "
-                f"({self.outputs[oi[o]]} / {self.inputs[ii[i]]}): the parameter values overflow")
-        return H
+        return evaluation.frequency_response(self, f, outputs, inputs, backend=backend, params=params,
+                                             threads=threads)
 
     def sensitivity(self, f, params, outputs=None, inputs=None, backend="compiled", at=None, log=False,
                     with_response=False, threads=1, mode="auto"):
@@ -947,12 +867,10 @@ class Model:
         if not params:
             raise ParameterError(self.source, "params", "no parameter to differentiate by")
         f = check_frequencies(f, self.source)
-        threads = max(1, min(int(threads), os.cpu_count() or 1))
+        threads = evaluation.worker_threads(threads)
         oi, ii = self._index(outputs, "output"), self._index(inputs, "input")
         pvec, D = self.parameter_jacobian(params, at)
-        for fn in self.assembly.functions.values():
-            if hasattr(fn, "check_band"):
-                fn.check_band(f)
+        evaluation.check_bands(self.assembly, f)
         asm = self.assembly.for_numerics()
         # differentiate by the parameter-vector entries the parameters move, then combine
         rows = np.flatnonzero(np.any(D != 0, axis=1))
@@ -1005,15 +923,7 @@ class Model:
         )
 
     def _grid(self, f, grid, params):
-        f = check_frequencies(f, self.source)
-        if grid == "exact":
-            return f, None
-        if grid != "resonances":
-            raise ValueError(f"grid must be 'exact' or 'resonances', got {grid!r}")
-        from .analysis.grid import refine_around_resonances
-
-        f, added, _ = refine_around_resonances(self, f, params=params)
-        return f, added
+        return evaluation.frequency_grid(self, f, grid, params)
 
     def modes(self, fmin=0.1, fmax=1000.0, params=None, damping=None, shapes=True, max_modes=None):
         """Resonances between ``fmin`` and ``fmax`` (Hz): zeros of ``det T(s)``.
