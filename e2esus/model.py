@@ -20,6 +20,7 @@ import numpy as np
 import sympy as sp
 
 from . import evaluation
+from . import parameters as model_parameters
 from .assembly import S, Joint, assemble, check_ports
 from .closedform import TIDY_MAX_REACTIONS, closed_form, tidy  # noqa: F401  (re-exported)
 from .errors import ChannelError, ModelError, NumericalError, ParameterError
@@ -125,7 +126,7 @@ class Model:
             self._set_control(control)
 
     #: prefix of the loss switches: parameter ``loss__NAME`` multiplies every dissipation of element ``NAME``
-    LOSS_SWITCH = "loss__"
+    LOSS_SWITCH = model_parameters.LOSS_SWITCH
 
     def __getstate__(self):
         """Pickled without its assemblies: they and their caches (evaluators, compiled libraries) are rebuilt on use.
@@ -139,6 +140,19 @@ class Model:
         state["_assembly"] = state["_mech"] = None
         state.pop("_constraint_fns", None)
         return state
+
+    def _clone(self, **changes):
+        """A copy of this model sharing everything it holds (elements, assemblies, caches), ``changes`` set on it.
+
+        The one way a model derives another (:meth:`with_params`,
+        :meth:`with_control`, :attr:`noise_view`): the copy's attributes are
+        this model's objects; whatever it must not share, it gets new
+        (``changes``, or new dicts made by the caller before changing them).
+        """
+        new = object.__new__(Model)
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(changes)
+        return new
 
     def _loss_switches(self, elements):
         """The elements, with a loss switch ``loss__NAME`` (value 1) on each whose losses are not parameters.
@@ -169,15 +183,8 @@ class Model:
         return out
 
     def _new_switch(self, name):
-        sname = f"{self.LOSS_SWITCH}{name}"
-        if sname in self.symbols:
-            raise ModelError(self.source, f"parameters.{sname}",
-                             f"is the loss switch of element {name!r}; choose another parameter name")
-        sym = sp.Symbol(sname, nonnegative=True)
-        self.symbols[sname] = sym
-        self._switch_values[sname] = 1.0
-        self.loss_switches[name] = sname
-        return sym
+        return model_parameters.add_loss_switch(name, self.symbols, self._switch_values, self.loss_switches,
+                                                self.source)
 
     @property
     def noise_view(self):
@@ -196,10 +203,8 @@ class Model:
         if not todo:
             self._noise_view = self
             return self
-        new = object.__new__(Model)
-        new.__dict__.update(self.__dict__)
-        new.symbols, new._switch_values = dict(self.symbols), dict(self._switch_values)
-        new.loss_switches, new._switched_parameters = dict(self.loss_switches), list(self._switched_parameters)
+        new = self._clone(symbols=dict(self.symbols), _switch_values=dict(self._switch_values),
+                          loss_switches=dict(self.loss_switches), _switched_parameters=list(self._switched_parameters))
         elements = []
         for el in self.elements:
             if el in todo:
@@ -217,10 +222,6 @@ class Model:
         new._noise_view = new
         self._noise_view = new
         return new
-
-    def _switched_values(self, vals, sub):
-        """Values of :attr:`_switched_parameters` for parameter values ``vals`` and ``{Symbol: value}`` ``sub``."""
-        return [float(sub[d]) * float(vals[sw]) for _sym, d, sw in self._switched_parameters]
 
     #: the structure drives made by ``_add_ground_drives`` (units m for the first three, rad for the rest)
     GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
@@ -390,10 +391,8 @@ class Model:
         parameters, the derived quantities and statics tensions, then the
         loops' parameters (gains, root frequencies).
         """
-        vals = self._merged(params)
-        switched = self._switched_values(vals, self._aux.all_values(vals)) if self._switched_parameters else []
-        return np.array([vals[k] for k in self._mech_names] + self._aux.values(vals) + switched
-                        + [vals[k] for k in self._loop_names], dtype=float)
+        return model_parameters.parameter_vector(self._merged(params), self._mech_names, self._aux,
+                                                 self._switched_parameters, self._loop_names)
 
     def parameter_jacobian(self, names, params=None):
         """Derivatives of the parameter vector with respect to model parameters.
@@ -431,43 +430,13 @@ class Model:
         """
         names = list(names)
         vals = self._merged(params)
-        pvec = self.parameter_vector(params)
-        order = self.parameter_names
-        n_mech, n_loop = len(self._mech_names), len(self._loop_names)
-        J = np.zeros((len(pvec), len(names)))
-        for j, name in enumerate(names):
-            if name not in self.symbols or name not in order:
-                raise ParameterError(self.source, f"parameters.{name}",
-                                     f"unknown parameter (known: {', '.join(order)})")
-            i = order.index(name)
-            J[i if i < n_mech else len(pvec) - n_loop + (i - n_mech), j] = 1.0
-            lo, hi = n_mech, len(pvec) - n_loop
-            if hi <= lo:
-                continue
-            x = float(vals[name])
-
-            def mid(step):
-                return self.parameter_vector({**(params or {}), name: x + step})[lo:hi]
-
-            if x != 0:
-                h = 1e-2 * abs(x)
-
-                def central(step):
-                    return (mid(step) - mid(-step)) / (2 * step)
-
-                J[lo:hi, j] = (64 * central(h / 4) - 20 * central(h / 2) + central(h)) / 45
-            else:
-                # a parameter at zero (a damping rate, which may not be negative): one-sided differences
-                h, m0 = 1e-6, mid(0.0)
-                J[lo:hi, j] = 2 * (mid(h / 2) - m0) / (h / 2) - (mid(h) - m0) / h
-        return pvec, J
+        return model_parameters.parameter_jacobian(self.parameter_vector, names, vals, params, self.parameter_names,
+                                                   self.symbols, len(self._mech_names), len(self._loop_names),
+                                                   self.source)
 
     def _all_values(self, vals):
         """``{Symbol: value}`` of every parameter, derived quantity, tension and loop parameter."""
-        sub = self._aux.all_values(vals)
-        sub.update(zip((s for s, _, _ in self._switched_parameters), self._switched_values(vals, sub)))
-        sub.update({self.symbols[k]: float(vals[k]) for k in self._loop_names})
-        return sub
+        return model_parameters.all_values(vals, self._aux, self._switched_parameters, self.symbols, self._loop_names)
 
     @property
     def loss_switch_values(self):
@@ -475,22 +444,10 @@ class Model:
         return dict(self._switch_values)
 
     def _merged(self, params):
-        vals = {**self.parameter_values, **self._switch_values}
-        if params is not None and not isinstance(params, dict):
-            raise ParameterError(self.source, "params", f"must be a dict {{name: value}}, got {type(params).__name__}")
+        """The values with the overrides ``params``, checked (:func:`e2esus.parameters.merged_values`)."""
+        vals = model_parameters.merged_values(self.parameter_values, self._switch_values, self.symbols, params,
+                                              self.source)
         if params:
-            for k, v in params.items():
-                if k not in self.symbols:
-                    raise ParameterError(self.source, f"parameters.{k}",
-                                         f"unknown parameter (known: {', '.join(self.symbols)})")
-                try:
-                    v = float(v)
-                except (TypeError, ValueError):
-                    raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not a number") from None
-                if k in self._switch_values and not v >= 0:
-                    raise ParameterError(self.source, f"parameters.{k}",
-                                         f"a loss switch must be >= 0 (1 on, 0 off), got {v!r}")
-                vals[k] = v
             self.check_parameters(vals)
         return vals
 
@@ -502,82 +459,29 @@ class Model:
         that finds a violation (or cannot decide) are they evaluated one by
         one with sympy, which names the first violated constraint.
         """
-        for k, v in values.items():
-            if not math.isfinite(v):
-                raise ParameterError(self.source, f"parameters.{k}", f"value {v!r} is not finite")
+        model_parameters.check_finite(values, self.source)
         table = self._aux.table(values) if getattr(self, "_aux", None) is not None else {}
         if self._constraints_hold(values, table):
             return
-        sub = {self.symbols[k]: sp.Float(v) for k, v in values.items()}
-        sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in table.items()})
-        for key, what, expr, rel in self.constraints:
-            v = sp.sympify(expr).xreplace(sub)
-            if v.free_symbols:
-                continue
-            try:
-                c = complex(v)
-            except (TypeError, ValueError):
-                raise ParameterError(self.source, key, f"{what} cannot be evaluated ({v})") from None
-            if not (math.isfinite(c.real) and math.isfinite(c.imag)):
-                raise ParameterError(self.source, key, f"{what} is not finite ({v}) with these parameters")
-            if c.imag != 0 and abs(c.imag) > 1e-12 * abs(c.real):
-                raise ParameterError(self.source, key, f"{what} is not real ({c:.6g}) with these parameters")
-            val = c.real
-            if rel == "real":
-                continue
-            bad = (val <= 0) if rel == ">0" else (val < 0)
-            if bad:
-                raise ParameterError(self.source, key, f"{what} must be {'> 0' if rel == '>0' else '>= 0'}, got {val:g}")
+        model_parameters.check_constraints(values, table, self.symbols, self.constraints, self.source)
 
     def _constraints_hold(self, values, table):
-        """Whether every constraint evaluates, in double precision, to a finite real value of its sign.
+        """Whether every constraint holds in double precision (:func:`e2esus.parameters.constraints_hold`).
 
-        ``False`` means "check exactly" (a violation, a complex or
-        non-finite value, or an expression that does not compile), never an
-        error by itself.
+        The compiled constraints are kept on the model (and the models copied
+        from it) for as long as its list of constraints is the same.
         """
         if not self.constraints:
             return True
-        key = (tuple(values), tuple(table), len(self.constraints))
         cache = self.__dict__.get("_constraint_fns")
         if cache is None or cache[0] is not self.constraints:
             cache = self._constraint_fns = (self.constraints, {})
-        hit = cache[1].get(key)
-        if hit is None:
-            args = [self.symbols[k] for k in values] + [sp.Symbol(k, real=True) for k in table]
-            have = set(args)
-            used = [(sp.sympify(expr), rel) for _, _, expr, rel in self.constraints]
-            used = [(e, rel) for e, rel in used if e.free_symbols <= have]
-            try:
-                fn = sp.lambdify(args, [e for e, _ in used], modules="numpy") if used else None
-            except (TypeError, ValueError, SyntaxError, NameError):
-                fn = False
-            hit = cache[1][key] = (fn, np.array([r == ">0" for _, r in used]), np.array([r == ">=0" for _, r in used]))
-        fn, pos, nonneg = hit
-        if fn is None:
-            return True
-        if fn is False:
-            return False
-        try:
-            with np.errstate(all="ignore"):
-                c = np.asarray(fn(*(complex(v) for v in values.values()), *(complex(v) for v in table.values())),
-                               dtype=complex)
-        except (TypeError, ValueError, ZeroDivisionError, OverflowError, AttributeError, NameError):
-            return False
-        if c.shape != pos.shape or not np.all(np.isfinite(c)):
-            return False
-        if np.any(np.abs(c.imag) > 1e-12 * np.abs(c.real)):
-            return False
-        return bool(np.all(c.real[pos] > 0) and np.all(c.real[nonneg] >= 0))
+        return model_parameters.constraints_hold(values, table, self.symbols, self.constraints, cache[1])
 
     def with_params(self, **params):
         """Return a model sharing this one's structure and evaluators, with new parameter values."""
-        vals = self._merged(params)
-        new = object.__new__(Model)
-        new.__dict__.update(self.__dict__)
-        new.parameter_values = {k: v for k, v in vals.items() if k not in self._switch_values}
-        new._switch_values = {k: vals[k] for k in self._switch_values}
-        return new
+        values, switches = model_parameters.split_values(self._merged(params), self._switch_values)
+        return self._clone(parameter_values=values, _switch_values=switches)
 
     # -- channels -----------------------------------------------------------
     @property
@@ -659,8 +563,7 @@ class Model:
             (and compiled evaluators of the new closed loop built on use).
         """
         _ = self.mechanical_assembly
-        new = object.__new__(Model)
-        new.__dict__.update(self.__dict__)
+        new = self._clone()
         if control is None:
             new._clear_control()
         else:
