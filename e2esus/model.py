@@ -19,6 +19,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from . import drives as named_drives
 from . import evaluation
 from . import parameters as model_parameters
 from .assembly import S, Joint, assemble, check_ports
@@ -224,43 +225,13 @@ class Model:
         return new
 
     #: the structure drives made by ``_add_ground_drives`` (units m for the first three, rad for the rest)
-    GROUND_DRIVES = ("ground_x", "ground_y", "ground_z", "ground_roll", "ground_pitch", "ground_yaw")
+    GROUND_DRIVES = named_drives.GROUND_DRIVES
 
     def _add_ground_drives(self):
-        r"""Drives that move every structure point together as one rigid body.
-
-        Every input that displaces a point ``p`` of the structure along a
-        unit vector ``e`` (:meth:`~e2esus.elements.base.Element.rigid_motion_inputs`,
-        the displacement sources) takes the weight ``e . t`` for a
-        translation ``t`` (``ground_x|y|z``, m) and ``e . (a x (p - p_0))``
-        for a small rotation about the GRF axis ``a`` through the reference
-        point ``p_0`` (``ground_roll|pitch|yaw``, rad; right-handed about
-        the GRF ``x, y, z``, ``z`` down).  Weights that depend on
-        parameters are evaluated with the model's values at every call.
-        """
-        points = {}
-        for el in self.elements:
-            points.update(el.rigid_motion_inputs())
-        if not points:
-            raise ModelError(self.source, "model.ground_reference",
-                             "the model has no displacement sources with positions to move")
-        p0 = sp.Matrix(self.ground_reference)
-        axes = [sp.Matrix(a) for a in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
-        for k, name in enumerate(self.GROUND_DRIVES):
-            if name in self.drives:
-                raise ModelError(self.source, f"drives.{name}", "is made by model.ground_reference; choose another name")
-            combo = {}
-            for ch, (pos, e) in points.items():
-                e = sp.Matrix(e)
-                if pos is None:     # a frame's rotation about e (rad): turned by the structure's rotation alone
-                    w = 0 if k < 3 else axes[k - 3].dot(e)
-                else:
-                    w = axes[k].dot(e) if k < 3 else e.dot(axes[k - 3].cross(sp.Matrix(pos) - p0))
-                w = sp.nsimplify(w) if not sp.sympify(w).free_symbols else w
-                if w != 0:
-                    combo[ch] = w
-            self.drives[name] = combo
-            self._drive_units[name] = "m" if k < 3 else "rad"
+        """Drives that move every structure point together as one rigid body (:func:`e2esus.drives.ground_drives`)."""
+        combos, units = named_drives.ground_drives(self.elements, self.ground_reference, self.drives, self.source)
+        self.drives.update(combos)
+        self._drive_units.update(units)
 
     def drive_unit(self, name):
         """Unit of a drive's amplitude: ``"m"``/``"N"`` from its inputs, ``"rad"`` for a structure rotation,
@@ -279,7 +250,11 @@ class Model:
         params : dict, optional
             Parameter overrides ``{name: value}`` (SI units).
         """
-        return self._drive_weight(w, params)
+        def substitution():
+            vals = self._merged(params)
+            return named_drives.weight_substitution(self.symbols, vals, self._aux.table(vals))
+
+        return named_drives.drive_weight(w, substitution)
 
     def parameter_values_for(self, params=None):
         """``{name: value}`` of every independent parameter (SI units), with the overrides ``params`` checked."""
@@ -326,18 +301,6 @@ class Model:
             return self._evaluator(backend)
         return self._evaluator(backend, list(outputs if outputs is not None else range(len(self.outputs))),
                                list(inputs if inputs is not None else range(len(self.inputs))))
-
-    def _drive_weight(self, w, params=None):
-        """A drive weight as a float, expressions evaluated with the parameter values."""
-        if isinstance(w, (int, float)):
-            return float(w)
-        w = sp.sympify(w)
-        if not w.free_symbols:
-            return float(w)
-        vals = self._merged(params)
-        sub = {self.symbols[k]: sp.Float(v) for k, v in vals.items()}
-        sub.update({sp.Symbol(k, real=True): sp.Float(v) for k, v in self._aux.table(vals).items()})
-        return float(w.xreplace(sub))
 
     # -- construction helpers ------------------------------------------
     def _joint(self, j, by_name):
@@ -576,15 +539,7 @@ class Model:
         return self if self.control is None else self.with_control(None)
 
     def _mech_drive_unit(self, name, mech):
-        if name in self._drive_units:
-            return self._drive_units[name]
-        units = dict(zip(mech.inputs, mech.input_units))
-        for ch in self.drives[name]:
-            if ch not in units and not ch.startswith("structure."):
-                raise ModelError(self.source, f"drives.{name}.{ch}",
-                                 f"unknown input channel (known: {', '.join(mech.inputs)})")
-        u = {units[ch] for ch in self.drives[name] if not ch.startswith("structure.")}
-        return u.pop() if len(u) == 1 else "mixed"
+        return named_drives.drive_unit(name, self.drives, self._drive_units, mech, self.source)
 
     def open_loop_params(self, loops=True, params=None):
         """Parameter overrides that open loops: their gains set to zero.
@@ -945,36 +900,15 @@ class Model:
             ``(len(f), n_outputs, n_drives)`` for a list; output units per
             unit drive amplitude.
         """
-        single = isinstance(drives, str)
-        names = [drives] if single else list(drives)
-        for d in names:
-            if d not in self.drives:
-                raise ChannelError(self.source, "drives", f"unknown drive {d!r} (known: {', '.join(self.drives) or 'none'})")
-        used = sorted({ch for d in names for ch in self.drives[d]}, key=self.inputs.index)
-        H = self.frequency_response(f, outputs, used, backend=backend, params=params, threads=threads)
-        Wm = np.zeros((len(used), len(names)))
-        for k, d in enumerate(names):
-            for ch, w in self.drives[d].items():
-                Wm[used.index(ch), k] = self._drive_weight(w, params)
-        out = H @ Wm
-        return out[:, :, 0] if single else out
+        return named_drives.drive_response(self, f, drives, outputs, backend=backend, params=params, threads=threads)
 
     def drive_sweep(self, f, drives, outputs=None, backend="compiled", params=None, threads=1, grid="exact"):
         """Like :meth:`drive_response` but returns a :class:`FrequencyResponse` whose inputs are the drives.
 
         ``grid`` as for :meth:`sweep`.
         """
-        names = [drives] if isinstance(drives, str) else list(drives)
-        f, added = self._grid(f, grid, params)
-        H = self.drive_response(f, names, outputs, backend=backend, params=params, threads=threads)
-        outs = [self.outputs[i] for i in self._index(outputs, "output")]
-        asm = self.assembly
-        units = [self.drive_unit(d) for d in names]
-        return FrequencyResponse(
-            f=np.asarray(f, dtype=float), H=H, outputs=outs, inputs=names,
-            output_units=[asm.output_units[asm.outputs.index(o)] for o in outs],
-            input_units=units, parameters=self._merged(params), model=self.name, added=added,
-        )
+        return named_drives.drive_sweep(self, f, drives, outputs, backend=backend, params=params, threads=threads,
+                                        grid=grid)
 
     def __repr__(self):
         loops = f", {len(self.control.loops)} loops" if self.control is not None and self.control.loops else ""
