@@ -201,7 +201,8 @@ def test_standalone_c_matches_python(tmp_path):
     kernel = KernelStructure(num, source="chain3").evaluator([2, 0])(f, values)
     assert np.array_equal(got, kernel)
     py = build_evaluator(num, "compiled", outputs=["mass3.x", "mass1.x"])(f, values)
-    assert normwise(got, py).max() <= 1e-13           # another operation order (measured 2e-15)
+    # the unrolled evaluator: another operation order (measured 1.1e-14, above the 1e-14 of the unrolled C)
+    assert normwise(got, py).max() <= 1e-13
     ref = numpy_reference(asm, f, values)
     full = build_evaluator(num, "compiled")(f, values)
     check_against_numpy(full, ref, asm, f, values)       # the evaluator the C program was checked against
@@ -213,7 +214,7 @@ def test_standalone_c_matches_python(tmp_path):
 UNDAMPED = {"double_pendulum": {"gamma_over_rho": 0.0},
             "aligo_quad": {"phi_steel": 0.0, "phi_silica": 0.0}}
 #: normwise error at 1 Hz against 40 digits that the double-precision evaluation of the
-#: conditioned form achieves (measured 2e-16 and 1.5e-14 for the unrolled evaluator, 2.4e-16 and 1.2e-14 here)
+#: conditioned form achieves (measured 2e-16 and 1.5e-14 for the unrolled evaluator, 8.5e-16 and 5.2e-15 here)
 EXACT_AT_1HZ = {"double_pendulum": 1e-15, "aligo_quad": 1e-13}
 
 
@@ -243,7 +244,7 @@ def test_agrees_with_the_in_process_evaluator(generated):
     got = _response(generated, FREQS)
     assert np.array_equal(got, _kernel(model)(FREQS, model.parameter_vector()))
     py = model.frequency_response(FREQS, backend="compiled")
-    assert normwise(got, py).max() <= 1e-13             # measured 4e-16 and 1.4e-15
+    assert normwise(got, py).max() <= 1e-14             # measured 1.2e-15 and 1.1e-15
     k = int(np.flatnonzero(FREQS == 1.0)[0])
     exact = _to_np(mpmath_reference(model.assembly, 1.0, model.parameter_vector(),
                                     list(range(len(model.inputs))), dps=40))
@@ -252,16 +253,17 @@ def test_agrees_with_the_in_process_evaluator(generated):
 
 
 def test_undamped_response_is_real_as_in_process(generated):
-    """Undamped, ``H`` is real: the imaginary parts are those of the in-process kernel evaluator (its bits),
-    and within rounding of the unrolled evaluator's."""
+    """Undamped, ``H`` is real: the imaginary parts are those of the in-process evaluator (rounding), and
+    the in-process kernel evaluator's bit for bit."""
     model, _ = generated
     params = UNDAMPED[model.name]
     got = _response(generated, FREQS, params)
-    kernel = _kernel(model)(FREQS, model.parameter_vector(params))
-    assert np.array_equal(got, kernel)
+    assert np.array_equal(got, _kernel(model)(FREQS, model.parameter_vector(params)))
     py = model.frequency_response(FREQS, backend="compiled", params=params)
-    assert (got.imag == 0).any()
-    assert np.all(np.abs(got.imag) <= np.abs(py.imag) + 4 * np.finfo(float).eps * np.abs(py))
+    exact_zero = py.imag == 0
+    assert exact_zero.any()
+    assert np.all(got.imag[exact_zero] == 0)
+    assert np.all(np.abs(got.imag) <= np.abs(py.imag) + np.finfo(float).eps * np.abs(py))
 
 
 @pytest.mark.parametrize("defaults", [False, True])
@@ -353,8 +355,9 @@ force = "force2"
 #: the response frequencies of the per-parameter comparisons (Hz)
 STEP_FREQS = np.logspace(-1, 3, 23)
 #: the largest relative normwise difference between the C and Python at ``with_params`` (measured: 0 for
-#: cella_chain, whose vector the C copies; 2e-16 for the derived chain; 2.6e-12 for the 3-D quad, whose
-#: tensions numpy's lstsq gives to 3e-12 and the C's refined KKT solve to 3e-15)
+#: cella_chain, whose vector the C copies, and for the derived chain, whose derived values agree bit for bit;
+#: 6.5e-12 for the 3-D quad, whose tensions numpy's lstsq gives to 3e-12 and the C's refined KKT solve to
+#: 3e-15 of a 50-digit solve)
 STEP_TOL = 1e-10
 
 
@@ -503,7 +506,7 @@ def test_codegen_command_line(tmp_path, capsys):
     exe = Program(_build(out / "cella.c", "cella", tmp_path), len(model.outputs))
     got = exe.sweep(_independent(model), f, full=False)
     py = model.frequency_response(f, inputs=["top.x"], backend="compiled")
-    assert normwise(got.reshape(py.shape), py).max() <= 1e-13
+    assert normwise(got.reshape(py.shape), py).max() <= 1e-14
     ref = model.frequency_response(f, inputs=["top.x"], backend="numpy")
     assert normwise(got.reshape(ref.shape), ref).max() <= 1e-9  # no point close to a pole here
     header = (out / "cella.h").read_text()
