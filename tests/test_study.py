@@ -466,3 +466,24 @@ def test_identical_tables_compares_bits():
     assert not identical_tables(a, pa.table({"x": [1.0, math.nan, 0.0], "s": ["a", "", "c"]}))
     assert not identical_tables(a, pa.table({"x": [1.0, math.nan, 5e-324], "s": ["a", "", "b"]}))
     assert not identical_tables(a, a.slice(0, 2))
+
+
+def test_a_response_study_of_the_3d_quad_runs_on_the_kernel_in_a_worker(tmp_path):
+    """The 3-D quad's response quantity takes the kernel (route.worker_evaluator), travels to a Dask
+    worker process as data and gives the client's values bit for bit."""
+    from e2esus.backends.kernel import KernelSelection
+
+    m = e2esus.load_model("aligo_quad_3d")
+    spec = parse_spec({"study": {"samples": 3, "seed": 2},
+                       "parameters": {"m_tm": {"distribution": "normal", "rel_std": 0.01}},
+                       "quantity": [{"kind": "response", "output": "tm.pitch", "input": "top.x", "f": [0.5, 3.0],
+                                     "form": "complex"}]}, m)
+    from e2esus.backends.route import worker_evaluator
+
+    assert isinstance(worker_evaluator(m.assembly.for_numerics(), outputs=["tm.pitch"], inputs=["top.x"]),
+                      KernelSelection)
+    t = read_results(run_study(m, spec, tmp_path / "q", workers=1).directory)
+    for row in t.to_pylist():
+        h = m.frequency_response([0.5, 3.0], ["tm.pitch"], ["top.x"], params={"m_tm": row["m_tm"]})[:, 0, 0]
+        assert [row["response.re@0.5Hz"], row["response.im@0.5Hz"], row["response.re@3Hz"],
+                row["response.im@3Hz"]] == [h[0].real, h[0].imag, h[1].real, h[1].imag]

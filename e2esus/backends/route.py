@@ -18,7 +18,7 @@ import shutil
 
 from . import compiled
 
-__all__ = ["selection_evaluator", "kernel_available", "KERNEL_THRESHOLD"]
+__all__ = ["selection_evaluator", "worker_evaluator", "kernel_available", "KERNEL_THRESHOLD"]
 
 #: whole-map cost (complex multiply-adds per point of the unrolled elimination,
 #: :func:`~e2esus.backends.compiled.whole_map_cost`) above which a selection runs on the kernel: there
@@ -66,3 +66,34 @@ def selection_evaluator(assembly, backend="compiled", *, source="<model>", input
         return kernel_selection(assembly, source=source, outputs=outputs, inputs=inputs, compiler=compiler,
                                 cache_dir=options.get("cache_dir"))
     return compiled.selection_evaluator(assembly, backend, source=source, inputs=inputs, outputs=outputs, **options)
+
+
+def worker_evaluator(assembly, backend="compiled", *, source="<model>", inputs=None, outputs=None):
+    """The evaluator of one selection that travels to worker processes (pickled as data, rebuilt there).
+
+    Above :data:`KERNEL_THRESHOLD` the kernel's selection (its entries' C source, pattern and program;
+    bit-identical to :func:`selection_evaluator`'s), else the unrolled design's evaluator of just the
+    selection (:func:`~e2esus.backends.compiled.build_evaluator`: its C source, compiled in the worker's
+    cache once per machine).  The whole-map structure evaluators that :func:`selection_evaluator` gives
+    small models in the client keep their libraries by index files and are not sent.
+
+    Parameters
+    ----------
+    assembly : Assembly
+        The numeric form.
+    backend : {"compiled", "casadi"}
+    source : str
+        Model file name for messages.
+    inputs, outputs : sequence of str or int, optional
+        The selection; default all.
+
+    Returns
+    -------
+    callable
+        ``ev(f, p, threads=1)`` of shape ``(len(f), n_out, n_in)``.
+    """
+    if kernel_available(backend) and compiled.whole_map_cost(assembly) > KERNEL_THRESHOLD:
+        from .kernel import kernel_selection
+
+        return kernel_selection(assembly, source=source, outputs=outputs, inputs=inputs)
+    return compiled.build_evaluator(assembly, backend, source=source, inputs=inputs, outputs=outputs)

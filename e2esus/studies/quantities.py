@@ -6,7 +6,8 @@ kinds register with :func:`register_quantity`.  A quantity is prepared once
 in the client (:meth:`Quantity.prepare`: channels checked, evaluators built)
 and then pickled to the workers with everything it needs, so that a worker
 never regenerates or recompiles anything per sample: a response quantity
-carries its :class:`~e2esus.backends.compiled.CasadiEvaluator`, which
+carries the evaluator of :func:`e2esus.backends.route.worker_evaluator` (the
+kernel's selection for large models, else the unrolled design's), which
 pickles as its generated C source and is compiled (or found in the local
 cache) once per machine; the parameters go in as the evaluator's inputs.
 """
@@ -237,10 +238,10 @@ class ResponseQuantity(Quantity):
             if hasattr(fn, "check_band"):
                 fn.check_band(self.f)
         if self.backend != "numpy":
-            from ..backends.compiled import build_evaluator
+            from ..backends.route import worker_evaluator
 
-            self.evaluator = build_evaluator(model.assembly.for_numerics(), self.backend, source=model.source,
-                                             inputs=list(self.ii), outputs=[self.oi])
+            self.evaluator = worker_evaluator(model.assembly.for_numerics(), self.backend, source=model.source,
+                                              inputs=list(self.ii), outputs=[self.oi])
 
     def evaluate(self, model, params):
         if self.evaluator is None:
