@@ -30,24 +30,22 @@ import numpy as np
 
 def scan(model, loop, output, inp, gains, points, label):
     from e2esus.backends import compiled as C
+    from e2esus.backends import library_cache
 
     f = np.geomspace(0.05, 100.0, points)
     gname = f"{loop}_gain"
     t0 = time.perf_counter()
     H0 = model.frequency_response(f, [output], [inp])
     t_first = time.perf_counter() - t0
-    built, compiled = [], []
-    orig_sel, orig_comp = C.selection_evaluator, C._compile
+    built = []
+    orig_sel = C.selection_evaluator
 
     def count_sel(*a, **k):
         built.append(1)
         return orig_sel(*a, **k)
 
-    def count_comp(*a, **k):
-        compiled.append(1)
-        return orig_comp(*a, **k)
-
-    C.selection_evaluator, C._compile = count_sel, count_comp
+    compiles0 = library_cache.compiled_count()
+    C.selection_evaluator = count_sel
     try:
         t0 = time.perf_counter()
         peaks = []
@@ -56,7 +54,8 @@ def scan(model, loop, output, inp, gains, points, label):
             peaks.append(float(np.max(np.abs(H))))
         t_scan = time.perf_counter() - t0
     finally:
-        C.selection_evaluator, C._compile = orig_sel, orig_comp
+        C.selection_evaluator = orig_sel
+    compiled = [1] * (library_cache.compiled_count() - compiles0)
     ref = model.frequency_response(f[:: max(1, points // 200)], [output], [inp], backend="numpy")
     err = float(np.max(np.abs(H0[:: max(1, points // 200)] - ref) / np.abs(ref)))
     print(f"{label}: first compiled sweep {t_first:.1f} s; scan of {gains} gains x {points} points: "

@@ -44,6 +44,7 @@ def main(argv=None):
 
     from e2esus.backends import compiled as C
     from e2esus.backends import lanes
+    from e2esus.backends.codegen import generate_code
     from e2esus.backends.numpy_backend import NumpyEvaluator
     from e2esus.modelfile import load_model
 
@@ -60,11 +61,11 @@ def main(argv=None):
     pv = m.parameter_vector()
 
     with tempfile.TemporaryDirectory() as cache:
-        in_idx = C._select(list(num.inputs), ins, "inputs", "bench")
+        in_idx = C.select_channels(list(num.inputs), ins, "inputs", "bench")
         t0 = time.perf_counter()
         parts = C.build_point_function(num, inputs=in_idx, parts=True, fast=True)
         blk = parts.block(C.DEFAULT_BLOCK, lockstep=lanes.POINTS)
-        code = C._generate_code([blk], [parts.lockstep] if parts.lockstep else [])
+        code = generate_code([blk], [parts.lockstep] if parts.lockstep else [])
         t_gen = time.perf_counter() - t0
         print(f"generated C: {len(code) / 1e6:.2f} MB, {code.count(chr(10))} lines, point function "
               f"{parts.point.n_instructions()} instructions ({t_gen:.1f} s to generate)")

@@ -81,20 +81,15 @@ def test_kernel_derivatives_equal_the_unrolled_adjoint(name, tmp_path):
 def test_model_sensitivity_takes_the_kernel_and_compiles_per_structure(tmp_path, monkeypatch):
     """``Model.sensitivity`` (mode auto) runs on the kernel; a second selection of the same directions
     compiles nothing."""
-    from e2esus.backends import kernel_sensitivity as mod
+    from e2esus.backends import library_cache
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     model = e2esus.load_model(str(ROOT / "models" / "cella_chain.toml"))
-    built = []
-    orig = mod.SensitivityStructure.__init__
-
-    def counting(self, *a, **k):
-        built.append(1)
-        orig(self, *a, **k)
-
-    monkeypatch.setattr(mod.SensitivityStructure, "__init__", counting)
     f = np.geomspace(0.5, 50.0, 7)
+    n0 = library_cache.compiled_count()
     a = model.sensitivity(f, ["m1", "l2"], inputs=["top.x"])
+    n1 = library_cache.compiled_count()
     b = model.sensitivity(f, ["m1", "l2"], inputs=["force1.x"], outputs=["mass1.x"])
-    assert len(built) == 1
+    # the first compiles the structure's entries and their derivatives (and the kernel, once per machine)
+    assert 1 <= n1 - n0 <= 3 and library_cache.compiled_count() == n1
     assert a.shape == (7, len(model.outputs), 1, 2) and b.shape == (7, 1, 1, 2)

@@ -15,7 +15,8 @@ import pytest
 
 import e2esus
 from e2esus.backends import compiled as compiled_mod
-from e2esus.backends import lanes
+from e2esus.backends import lanes, library_cache
+from e2esus.backends.codegen import generate_code
 from e2esus.backends.compiled import build_evaluator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -65,7 +66,7 @@ def _source_of(asm, ev):
     # the cached library's source is not kept; regenerate it as build_evaluator does
     parts = compiled_mod.build_point_function(asm, inputs=list(ev.inputs), parts=True, fast=True)
     blk = parts.block(ev.block, lockstep=lanes.POINTS)
-    return compiled_mod._generate_code([blk], [parts.lockstep])
+    return generate_code([blk], [parts.lockstep])
 
 
 def test_every_translated_operation_matches_casadi_code(variant, tmp_path):
@@ -92,9 +93,9 @@ def test_every_translated_operation_matches_casadi_code(variant, tmp_path):
         cm = ca.MX.sym("c", 2)
         outer = inner.map("pt_m", "serial", n // lanes.POINTS, [1], [])
         blk = ca.Function("e2esus_block", [fm, cm], list(outer(fm, cm)), ["f", "c"], ["H", "bad"])
-        code = compiled_mod._generate_code([blk], [("pt_x8", point, lanes.POINTS)] if mode == "lockstep" else [])
+        code = generate_code([blk], [("pt_x8", point, lanes.POINTS)] if mode == "lockstep" else [])
         assert ("e2_lockstep_" in code) == (mode == "lockstep")
-        lib, _ = compiled_mod._compile(code, shutil.which("cc"), tmp_path)
+        lib, _ = library_cache.compile_code(code, shutil.which("cc"), tmp_path)
         ext = ca.external("e2esus_block", str(lib))
         built[mode] = [np.asarray(v) for v in ext(xs.reshape(1, -1), cv)]
     for a, b in zip(built["casadi"], built["lockstep"]):

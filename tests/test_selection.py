@@ -192,24 +192,14 @@ def test_directions_built_on_demand_when_not_together(quad):
 # compiled: one build per structure
 # ---------------------------------------------------------------------------
 class _Counter:
-    """Counts the libraries compiled through both compile steps of the library cache."""
+    """Counts the libraries compiled since it was made (the library cache's public counter)."""
 
-    def __init__(self, monkeypatch):
-        self.fresh = 0
-        one, many = library_cache.compile_code, library_cache.compile_all
+    def __init__(self, monkeypatch=None):
+        self._start = library_cache.compiled_count()
 
-        def compile_one(*args, **kw):
-            lib, fresh = one(*args, **kw)
-            self.fresh += int(fresh)
-            return lib, fresh
-
-        def compile_many(*args, **kw):
-            out = many(*args, **kw)
-            self.fresh += sum(int(fresh) for _, fresh in out)
-            return out
-
-        monkeypatch.setattr(library_cache, "compile_code", compile_one)
-        monkeypatch.setattr(library_cache, "compile_all", compile_many)
+    @property
+    def fresh(self):
+        return library_cache.compiled_count() - self._start
 
 
 def _libraries(cache):

@@ -78,8 +78,3 @@ __all__ = ["build_point_function", "build_evaluator", "CasadiEvaluator", "PointF
            "structure_evaluator", "selection_evaluator", "evaluator_from_parts", "compile_library",
            "select_channels", "entries_of", "c_ident", "code_generation_modules"]
 
-# the steps under their private names, for the benchmarks and tests that drive them one by one
-_select = select_channels
-_generate_code = generate_code
-_compile = compile_code
-_compile_all = compile_all

@@ -25,6 +25,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -37,7 +38,7 @@ from .cache_keys import INDEX_VERSION, compiler_id, library_path
 
 __all__ = ["COMPILE_FLAGS", "STALE_BUILD_AGE", "cache_directory", "signature", "load_functions", "clean_stale",
            "compile_code", "compile_all", "compile_library", "load_or_fallback", "usable_compiler", "read_index",
-           "write_index"]
+           "write_index", "compiled_count"]
 
 #: Flags of the shared-library build (``-fno-math-errno`` lets the compiler
 #: inline ``sqrt``; IEEE results are unchanged).
@@ -197,6 +198,23 @@ def _temporary_cache():
     return _TEMP_CACHE[0]
 
 
+_COMPILED = [0]
+_COMPILED_LOCK = threading.Lock()
+
+
+def compiled_count():
+    """The number of libraries this process has compiled so far (every design: unrolled, kernel, entries).
+
+    A library found in the cache is not counted; one rebuilt because its checksum failed is.  Take the
+    difference of two calls to count the compiles of a piece of work.
+
+    Returns
+    -------
+    int
+    """
+    return _COMPILED[0]
+
+
 def _build_libraries(todo, cc_path, cache_dir, jobs=2):
     """Compile ``{lib: code}`` into ``cache_dir``, ``jobs`` compilers at once.
 
@@ -220,6 +238,8 @@ def _build_libraries(todo, cc_path, cache_dir, jobs=2):
             digest = _sha256(out)
             os.replace(out, lib)  # atomic within the cache directory
             atomic_write(_checksum_path(lib), lambda fh: fh.write(digest + "\n"))
+            with _COMPILED_LOCK:
+                _COMPILED[0] += 1
 
         try:
             for lib, (code, flags) in todo.items():
