@@ -218,9 +218,10 @@ def entry_pointers(lib):
             for which in ("fast", "safe")}
 
 
-def compile_entries(code, compiler="cc", cache_dir=None):
-    """Compile entries ``code`` (:func:`entries_code`) into the cache; returns ``(ctypes.CDLL, fresh)``."""
-    path, fresh = _compile(code, ENTRIES_FLAGS, compiler, cache_dir)
+def compile_entries(code, compiler="cc", cache_dir=None, flags=None):
+    """Compile entries ``code`` (:func:`entries_code`) into the cache (with ``flags``, default
+    :data:`ENTRIES_FLAGS`); returns ``(ctypes.CDLL, fresh)``."""
+    path, fresh = _compile(code, ENTRIES_FLAGS if flags is None else tuple(flags), compiler, cache_dir)
     return ctypes.CDLL(str(path)), fresh
 
 

@@ -37,7 +37,11 @@ from .kernel import (KernelEvaluator, compile_entries, entries_code, entry_funct
                      kernel_library, kernel_structure)
 from .kernel_program import ADDMUL, MUL, NEGMUL, SUBMUL, eliminate, finish_program
 
-__all__ = ["SensitivityStructure", "KernelSensitivity", "build_sensitivity_program", "kernel_sensitivity"]
+__all__ = ["SensitivityStructure", "KernelSensitivity", "build_sensitivity_program", "kernel_sensitivity",
+           "SENSITIVITY_FLAGS"]
+
+#: Flags of a sensitivity entries library (its lockstep code is long; -O1 halves the build for 30 % more time)
+SENSITIVITY_FLAGS = ("-O1", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
 
 
 class SensitivityStructure:
@@ -80,8 +84,10 @@ class SensitivityStructure:
         #: ``(entry, direction)`` of every derivative entry, in the entries function's order after the base
         self.derivatives = tuple(where)
         self.n_entries = pat.n_entries + len(where)
-        self.code = entries_code(fast, safe)
-        self._lib, self.compiled = compile_entries(self.code, compiler, cache_dir)
+        # the eight lanes' derivatives in lockstep on AVX2, at -O1: on the nine-stage chain with ten directions
+        # 1.9 us a point against 2.4 (scalar, -O2) and 1.4 (lockstep, -O2), for a build of 5 s against 4 and 9
+        self.code = entries_code(fast, safe, lockstep=True)
+        self._lib, self.compiled = compile_entries(self.code, compiler, cache_dir, flags=SENSITIVITY_FLAGS)
         self.kernel = kernel_library(compiler, cache_dir)
         self.entry_pointers = entry_pointers(self._lib)
         self.build_time = time.perf_counter() - t0
