@@ -1,10 +1,10 @@
 """The evaluator a model's selection gets: the one place that chooses between the compiled designs.
 
 Small models (a whole map of at most :data:`KERNEL_THRESHOLD` complex multiply-adds per point in the
-unrolled elimination) keep the unrolled design of :mod:`~e2esus.backends.compiled`, which is 1.3 to
-2.5 times faster per point there and builds in under 10 s; larger ones (the 3-D quads, chains of
+unrolled elimination) keep the unrolled design of :mod:`~e2esus.backends.compiled`, which is 1.4 to
+2.8 times faster per point there and builds in under 10 s; larger ones (the 3-D quads, chains of
 more than about 17 stages) get the fixed kernel (:mod:`~e2esus.backends.kernel`): the structure's
-entries compile once in seconds and every selection is a program of index arrays, within 1.35 times
+entries compile once in seconds and every selection is a program of index arrays, within 1.4 times
 the unrolled per-point time at the threshold and faster above 30 000 (``benchmarks/kernel_crossover.py``,
 ``docs/img/kernel_crossover.png``, ``benchmarks/RESULTS.md``, "Where the kernel takes over").
 Sensitivities take the kernel at every size (their unrolled build is what a fit waits for).
@@ -22,8 +22,8 @@ __all__ = ["selection_evaluator", "worker_evaluator", "kernel_available", "KERNE
 
 #: whole-map cost (complex multiply-adds per point of the unrolled elimination,
 #: :func:`~e2esus.backends.compiled.whole_map_cost`) above which a selection runs on the kernel: there
-#: the unrolled build passes 10 s (18 s at 7 500, 46 s at 17 700) while the kernel's stays under 2 s
-#: and its per-point time is within 1.35x (measured by ``benchmarks/kernel_crossover.py``)
+#: the unrolled build passes 10 s (16 s at 7 500, 47 s at 17 700) while the kernel's stays under 2 s
+#: and its per-point time is within 1.4x (measured by ``benchmarks/kernel_crossover.py``)
 KERNEL_THRESHOLD = 5_000
 
 
