@@ -157,8 +157,12 @@ def _materials(path, data, values):
         merged.setdefault(name, {}).update({k: float(v) for k, v in props.items()})
     used = []
     for raw in data.get("elements", []) if isinstance(data.get("elements"), list) else []:
-        if isinstance(raw, dict) and "material" in raw:
-            m = raw["material"]
+        if not isinstance(raw, dict):
+            continue
+        # an element's own material, and those of the tables in its lists (a stiff wire's segments)
+        named = [raw.get("material")] + [x.get("material") for v in raw.values() if isinstance(v, list)
+                                         for x in v if isinstance(x, dict)]
+        for m in named:
             if isinstance(m, str) and m in merged and m not in used:
                 used.append(m)
     out, vals, assume = {}, {}, {}

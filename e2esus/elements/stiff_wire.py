@@ -126,13 +126,20 @@ The derivation and its checks: :doc:`/stiff_wire` (``docs/stiff_wire.md``).
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
+import numpy as np
 import sympy as sp
 
 from ..loss import Loss
+from . import segments as seg
+from .base import Stamp
 from .table import Key
 from .wire import Wire, string_compliances
 
-__all__ = ["StiffWire", "complex_modulus", "axial_compliances", "END_CONDITIONS"]
+__all__ = ["StiffWire", "SegmentedStiffWire", "Segment", "SEGMENT_KEYS", "TAPER_KEYS", "complex_modulus",
+           "axial_compliances", "END_CONDITIONS"]
 
 #: the two end conditions, applied at both ends
 END_CONDITIONS = ("clamped", "pinned")
@@ -171,6 +178,86 @@ def axial_compliances(s, axial_stiffness, linear_density, length, loss_angle=0, 
     """
     ea = sp.sympify(axial_stiffness) * (1 + sp.I * sp.sympify(loss_angle))
     return string_compliances(s, ea, linear_density, gamma_over_rho, length)
+
+
+#: keys of one table of a stiff wire's ``segments`` list
+SEGMENT_KEYS = (
+    Key("length", "m", "length", required=True, sign=">0"),
+    Key("radius", "m", "radius", sign=">0"),
+    Key("diameter", "m", "diameter", sign=">0"),
+    Key("linear_density", "kg/m", "linear density", sign=">0"),
+    Key("density", "kg/m^3", "density", sign=">0"),
+    Key("second_moment", "m^4", "second moment of area", sign=">0"),
+    Key("youngs_modulus", "Pa", "Young's modulus", sign=">0"),
+    Key("material", "-", "material (shipped or [materials.NAME])"),
+    Key("loss_angle", "rad", "loss angle of the bending stiffness (a number or an expression of the parameters "
+        "and of f in Hz)", default=0, sign=">=0"),
+)
+
+#: the tapered-fibre shorthand of a stiff wire (``radius`` is the thin middle's)
+TAPER_KEYS = (
+    Key("end_radius", "m", "radius of the thick end pieces (tapered fibre; the wire's radius is the middle's)",
+        sign=">0"),
+    Key("end_length", "m", "length of the thick end pieces (tapered fibre)", sign=">0"),
+    Key("taper_length", "m", "length of the linear tapers between the ends and the middle (tapered fibre)",
+        default=0, sign=">=0"),
+    Key("taper_segments", "", "uniform segments per taper (piecewise-constant approximation at the midpoint "
+        "radii; tapered fibre)", default=1),
+    Key("bottom_end_radius", "m", "radius of the bottom end piece (tapered fibre; default end_radius)", sign=">0"),
+    Key("bottom_end_length", "m", "length of the bottom end piece (tapered fibre; default end_length)", sign=">0"),
+    Key("bottom_taper_length", "m", "length of the bottom taper (tapered fibre; default taper_length)",
+        sign=">=0"),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """One uniform piece of a stiff wire made of segments (one wire of a bundle).
+
+    Attributes
+    ----------
+    length : sympy.Expr
+        m.
+    linear_density : sympy.Expr
+        kg/m.
+    youngs_modulus : sympy.Expr
+        Pa (the real part of the complex modulus).
+    second_moment : sympy.Expr
+        m^4.
+    loss : Loss
+        Loss of the bending stiffness: ``EI = E (1 + i phi(s)) I``.
+    radius : sympy.Expr or None
+        m, when known (the static stress ``T/(pi r^2)`` of the thermoelastic loss).
+    """
+
+    length: sp.Expr
+    linear_density: sp.Expr
+    youngs_modulus: sp.Expr
+    second_moment: sp.Expr
+    loss: Loss = Loss()
+    radius: sp.Expr | None = None
+
+    def symbols(self):
+        """Parameter Symbols of the segment."""
+        out = set(self.loss.free_symbols())
+        for e in (self.length, self.linear_density, self.youngs_modulus, self.second_moment, self.radius):
+            if e is not None:
+                out |= sp.sympify(e).free_symbols
+        return out
+
+    def stress(self, tension):
+        """Static stress ``T/(pi r^2)`` (Pa) of one wire (0 if the radius is not known)."""
+        if self.radius is None or tension is None:
+            return sp.Integer(0)
+        return tension / (sp.pi * self.radius**2)
+
+    def bending_stiffness(self, tension, s=None, lossy=True):
+        """``E I`` (N m^2) of one wire; complex ``E (1 + i phi(s)) I`` if ``lossy`` (``s`` in rad/s)."""
+        EI = self.youngs_modulus * self.second_moment
+        if not lossy or self.loss.is_zero:
+            return EI
+        phi = self.loss.angle(sp.I if s is None else s, self.stress(tension))
+        return EI * (1 + sp.I * phi)
 
 
 class StiffWire(Wire):
@@ -215,11 +302,21 @@ class StiffWire(Wire):
         Key("loss_angle", "rad", "loss angle of the bending stiffness: a number or an expression of the "
             "parameters and of f (Hz); default the material's loss (bulk, surface and thermoelastic)",
             default=0, sign=">=0"),
+        Key("segments", "-", "the wire as a list of uniform segments, top first: tables of length (m), radius "
+            "or diameter (m) or linear_density (kg/m) with second_moment (m^4), and optionally material, "
+            "density (kg/m^3), youngs_modulus (Pa), loss_angle (rad); the wire's own values are their defaults"),
+        *TAPER_KEYS,
     )
     own_keys_note = "(the ideal string has no bending stiffness)"
 
     @classmethod
+    def reads_own_section(cls, table):
+        return SegmentedStiffWire.is_segmented(table)
+
+    @classmethod
     def from_wire_table(cls, ctx, name, table, common):
+        if SegmentedStiffWire.is_segmented(table):
+            return SegmentedStiffWire.from_wire_table(ctx, name, table, common)
         radius = common.pop("radius")
         material = common.pop("material")
         ends = ctx.choice(table, "ends", END_CONDITIONS, "clamped")
@@ -410,6 +507,377 @@ class StiffWire(Wire):
         same = (sp.coth(l2 * L) / l2 - coth1 / l1) / (n * delta)
         cross = (sp.csch(l2 * L) / l2 - csch1 / l1) / (n * delta)
         return same, cross
+
+
+class SegmentedStiffWire(Wire):
+    """A stiff wire made of uniform segments: a thick-ended or tapered fibre, or any stepped wire.
+
+    One transverse polarisation, clamped ends (zero slope), one tension
+    ``T`` along the whole wire; every segment has its own length, section
+    (linear density and bending stiffness) and loss angle.  The end
+    compliances are exact (the uniform stiff wire's solution in every
+    segment, continuity of displacement, slope, moment and shear at the
+    joints) and evaluated through the normalised second compound of the
+    transfer matrices (:mod:`e2esus.elements.segments`), bounded for any
+    ``l/d``.  ``docs/stiff_wire.md`` ("Segmented wires") has the derivation.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    segments : sequence of Segment
+        Top first (one wire of the bundle).
+    gamma_over_rho : sympy expression
+        Viscous damping rate ``gamma/rho`` (1/s), the same in every segment.
+    tension : sympy expression, optional
+        Tension of one wire (N); ``None``: the weight hanging below.
+    count : int
+        Number of identical wires in parallel.
+    temperature : sympy expression, optional
+        Temperature of the losses (K).
+    profile : str, optional
+        How the segments were given (for ``e2esus info``).
+
+    Notes
+    -----
+    Ports ``top`` (z = 0) and ``bottom`` (z = l), as for :class:`Wire`.
+    Unlike a uniform wire the two ends differ: the stamp is
+    ``s^2 [[C_tt, C_tb], [C_tb, C_bb]]`` (reciprocal: one cross compliance).
+    """
+
+    #: the second boundary condition at both ends (the only one offered for segmented wires)
+    ends = "clamped"
+
+    @staticmethod
+    def is_segmented(table):
+        """True if a wire table describes a wire of segments (``segments`` or the tapered-fibre keys)."""
+        return "segments" in table or any(k.name in table for k in TAPER_KEYS)
+
+    # -- model files --------------------------------------------------------------
+    @classmethod
+    def from_wire_table(cls, ctx, name, table, common):
+        length = common.pop("length")
+        for k in ("linear_density", "radius"):
+            common.pop(k)
+        material = common.pop("material")
+        if ctx.choice(table, "ends", END_CONDITIONS, "clamped") != "clamped":
+            raise ctx.err("ends", 'a stiff wire made of segments has clamped ends, got "pinned"')
+        if "second_moment" in table:
+            raise ctx.err("second_moment", "a stiff wire made of segments takes second_moment per segment")
+        temperature = ctx.value(table, "temperature") if "temperature" in table else None
+        if "segments" in table:
+            taper = [k.name for k in TAPER_KEYS if k.name in table]
+            if taper:
+                raise ctx.err(taper[0], "give either segments or the tapered-fibre keys, not both")
+            for k in ("radius", "diameter", "linear_density"):
+                if k in table:
+                    raise ctx.err(k, "the segments give their own sections; give the radius per segment")
+            segments = cls._read_segments(ctx, name, table, material, temperature)
+            total = sp.Add(*[sg.length for sg in segments])
+            if length is not None:
+                cls._check_total(ctx, total, length, table)
+            profile = f"{len(segments)} segments"
+        else:
+            segments, profile = cls._read_taper(ctx, name, table, material, temperature, length)
+        return cls(name, segments, profile=profile, **common)
+
+    @staticmethod
+    def _check_total(ctx, total, length, table):
+        diff = sp.simplify(total - length)
+        if diff == 0:
+            return
+        if diff.is_number and total.is_number and abs(float(diff)) <= 1e-9 * abs(float(length)):
+            return
+        if total.is_number and length.is_number:
+            raise ctx.err("segments", f"the segment lengths sum to {float(total):.9g} m, not length = "
+                          f"{float(length):.9g} m (omit length, or make them agree)")
+        raise ctx.err("segments", f"cannot show that the segment lengths ({total}) sum to length = "
+                      f"{table['length']!r}: omit length, or give it as their sum")
+
+    @classmethod
+    def _read_segments(cls, ctx, name, table, material, temperature):
+        raw = table["segments"]
+        if not isinstance(raw, list) or not raw or not all(isinstance(x, dict) for x in raw):
+            raise ctx.err("segments", f"must be a non-empty list of tables [{{length = ..., radius = ...}}, ...], "
+                          f"got {raw!r}")
+        if len(raw) > seg.MAX_SEGMENTS:
+            raise ctx.err("segments", f"at most {seg.MAX_SEGMENTS} segments, got {len(raw)} (see docs/stiff_wire.md, "
+                          "'Segmented wires': the exact expressions grow like N^3.6)")
+        known = {k.name for k in SEGMENT_KEYS}
+        out = []
+        for i, st in enumerate(raw):
+            sc = ctx.scoped(f"{name}.segments[{i}]", SEGMENT_KEYS)
+            for k in st:
+                if k not in known:
+                    raise sc.err(k, f"unknown key for a segment (known: {', '.join(sorted(known))})")
+            if "length" not in st:
+                raise sc.err("length", "missing required key for a segment")
+            out.append(cls._segment(sc, st, table, material, temperature))
+        return out
+
+    @staticmethod
+    def _segment(sc, st, wire_table, wire_material, temperature):
+        """One :class:`Segment` from its table ``st``; the wire's density, modulus and loss angle are defaults."""
+        mat = sc.material(st) if "material" in st else wire_material
+        merged = dict(st)
+        if not any(k in st for k in ("density", "linear_density")) and "density" in wire_table and "material" not in st:
+            merged["density"] = wire_table["density"]
+        for k in ("youngs_modulus", "loss_angle"):
+            if k not in st and k in wire_table and "material" not in st:
+                merged[k] = wire_table[k]
+        rho, radius = sc.section(merged, material=mat)
+        if "youngs_modulus" not in merged and mat is None:
+            raise sc.err("youngs_modulus", "missing: give youngs_modulus (Pa) or a material, for the segment or "
+                         "for the whole wire")
+        E = sc.material_value(merged, "youngs_modulus", mat)
+        if "second_moment" in merged:
+            inertia = sc.value(merged, "second_moment")
+        elif radius is not None:
+            inertia = sp.pi * radius**4 / 4
+        else:
+            raise sc.err("second_moment", "give second_moment (m^4) or radius/diameter for the bending stiffness")
+        loss = sc.loss(merged, mat, "round" if radius is not None else None,
+                       None if radius is None else 2 * radius)
+        if temperature is not None:
+            loss = dataclasses.replace(loss, temperature=temperature)
+        return Segment(sc.value(merged, "length"), rho, E, inertia, loss, radius)
+
+    @classmethod
+    def _read_taper(cls, ctx, name, table, material, temperature, length):
+        for k in ("end_radius", "end_length"):
+            if k not in table:
+                raise ctx.err(k, "missing: a tapered fibre needs end_radius and end_length (m) "
+                              "(or give segments)")
+        if length is None:
+            raise ctx.err("length", "missing required key for a tapered fibre")
+        if "linear_density" in table or ("radius" not in table and "diameter" not in table):
+            raise ctx.err("radius", "a tapered fibre needs the middle's radius (or diameter) with density or "
+                          "a material")
+        r_mid = ctx.value(table, "radius") if "radius" in table else ctx.value(table, "diameter") / 2
+        r_top, l_top = ctx.value(table, "end_radius"), ctx.value(table, "end_length")
+        t_top = ctx.value(table, "taper_length")
+        r_bot = ctx.value(table, "bottom_end_radius") if "bottom_end_radius" in table else r_top
+        l_bot = ctx.value(table, "bottom_end_length") if "bottom_end_length" in table else l_top
+        t_bot = ctx.value(table, "bottom_taper_length") if "bottom_taper_length" in table else t_top
+        n = ctx.integer(table, "taper_segments", default=1, what="taper_segments")
+        tapers = [t for t in (t_top, t_bot) if t != 0]
+        total = 3 + n * len(tapers)
+        if total > seg.MAX_SEGMENTS:
+            raise ctx.err("taper_segments", f"{total} segments (ends, middle and {n} per taper) exceed the "
+                          f"{seg.MAX_SEGMENTS} a stiff wire may have (see docs/stiff_wire.md, 'Segmented wires')")
+        l_mid = length - l_top - t_top - l_bot - t_bot
+        if l_mid.is_number and not l_mid > 0:
+            raise ctx.err("length", f"the ends and tapers ({float(length - l_mid):.6g} m) leave no middle in "
+                          f"length = {float(length):.6g} m")
+        if not l_mid.is_number:
+            ctx.constraints.append((ctx.key("length"), f"middle length (length minus the ends and tapers) of "
+                                    f"{name!r}", l_mid, ">0"))
+        pieces = [(l_top, r_top)]
+        if t_top != 0:
+            pieces += [(t_top / n, r_top + (r_mid - r_top) * sp.Rational(2 * k + 1, 2 * n)) for k in range(n)]
+        pieces.append((l_mid, r_mid))
+        if t_bot != 0:
+            pieces += [(t_bot / n, r_mid + (r_bot - r_mid) * sp.Rational(2 * k + 1, 2 * n)) for k in range(n)]
+        pieces.append((l_bot, r_bot))
+        if "density" not in table and material is None:
+            raise ctx.err("density", "missing required key (material density, kg/m^3) of a tapered fibre")
+        density = ctx.value(table, "density") if "density" in table else material["density"]
+        if "youngs_modulus" not in table and material is None:
+            raise ctx.err("youngs_modulus", 'missing required key for transverse = "stiff" (Pa), or give a material')
+        E = ctx.material_value(table, "youngs_modulus", material)
+        segments = []
+        for L, r in pieces:
+            loss = ctx.loss(table, material, "round", 2 * r)
+            if temperature is not None:
+                loss = dataclasses.replace(loss, temperature=temperature)
+            segments.append(Segment(L, sp.pi * r**2 * density, E, sp.pi * r**4 / 4, loss, r))
+        profile = (f"tapered fibre: {len(pieces)} segments ({n} per taper)" if tapers else
+                   "thick-ended fibre: 3 segments")
+        return segments, profile
+
+    # -- construction -------------------------------------------------------------
+    def __init__(self, name, segments, gamma_over_rho=0, tension=None, count=1, temperature=None, profile=None):
+        segments = tuple(segments)
+        if not segments:
+            raise ValueError("a segmented stiff wire needs at least one segment")
+        if len(segments) > seg.MAX_SEGMENTS:
+            raise ValueError(f"at most {seg.MAX_SEGMENTS} segments, got {len(segments)}")
+        length = sp.Add(*[s.length for s in segments])
+        mass = sp.Add(*[s.linear_density * s.length for s in segments])
+        super().__init__(name, length, mass / length, gamma_over_rho, tension=tension, count=count,
+                         temperature=temperature)
+        self.segments = segments
+        self.profile = profile or f"{len(segments)} segments"
+
+    def substituted(self, mapping):
+        new = super().substituted(mapping)
+        new.__dict__.pop("_compliance_cache", None)
+        return new
+
+    def symbols(self):
+        out = super().symbols()
+        for s in self.segments:
+            out |= s.symbols()
+        return out
+
+    def mass(self):
+        return self.count * sp.Add(*[s.linear_density * s.length for s in self.segments])
+
+    # -- losses -----------------------------------------------------------------------
+    def damping_symbols(self):
+        out = super().damping_symbols()
+        for s in self.segments:
+            out |= s.loss.damping_symbols()
+        return out
+
+    def dissipative(self):
+        return super().dissipative() or any(not s.loss.is_zero for s in self.segments)
+
+    def with_loss_scale(self, scale):
+        segs = tuple(dataclasses.replace(s, loss=s.loss.scaled(scale)) for s in self.segments)
+        return self.replace(gamma_over_rho=self.gamma_over_rho * scale, segments=segs)
+
+    def loss_temperature(self):
+        for s in self.segments:
+            t = s.loss.loss_temperature()
+            if t is not None:
+                return t
+        return self.temperature
+
+    # -- description --------------------------------------------------------------------
+    def flexural_lengths(self):
+        """Flexural lengths ``d_i = sqrt(E_i I_i/T)`` (m) of the segments (real moduli), top first."""
+        self._need_tension()
+        return [sp.sqrt(s.bending_stiffness(self.tension, lossy=False) / self.tension) for s in self.segments]
+
+    def violin_frequency(self, n=1):
+        """Estimated n-th violin frequency (Hz) with both ends held fixed.
+
+        The string's ``n/(2 tau)`` with the travel time ``tau = sum l_i/a_i``
+        (``a_i = sqrt(T/rho_i)``) shortened by one flexural length of the end
+        segment at each clamp (the boundary layers): for a uniform wire the
+        first-order term ``1 + 2d/l`` of González and Saulson's expansion.
+        """
+        self._need_tension()
+        T = self.tension
+        speed = [sp.sqrt(T / s.linear_density) for s in self.segments]
+        d = self.flexural_lengths()
+        tau = sp.Add(*[s.length / a for s, a in zip(self.segments, speed)])
+        return n / (2 * (tau - d[0] / speed[0] - d[-1] / speed[-1]))
+
+    def info(self, num):
+        out = {
+            "length": num(self.length),
+            "count": self.count,
+            "tension": num(self.tension),
+            "mass": num(self.mass()),
+            "ends": self.ends,
+            "segments": self.profile,
+            "segment_length": [num(s.length) for s in self.segments],
+        }
+        if all(s.radius is not None for s in self.segments):
+            out["segment_radius"] = [num(s.radius) for s in self.segments]
+        out.update({
+            "segment_linear_density": [num(s.linear_density) for s in self.segments],
+            "segment_bending_stiffness": [num(s.youngs_modulus * s.second_moment) for s in self.segments],
+            "segment_flexural_length": [num(d) for d in self.flexural_lengths()],
+            "segment_loss_angle": [num(sp.re(s.loss.angle(sp.I * 2 * sp.pi * 100, s.stress(self.tension))))
+                                   if not s.loss.is_zero else 0.0 for s in self.segments],
+            "gamma_over_rho": num(self.gamma_over_rho),
+            "violin_estimate_hz": [num(self.violin_frequency(n)) for n in (1, 2, 3)],
+        })
+        return out
+
+    # -- Green's function --------------------------------------------------------------
+    def end_compliances(self, s):
+        """``(C_tt, C_tb, C_bb, Z12, Z22)`` of the bundle (m/N) at ``s``: see :func:`segments.chain_compliances`."""
+        self._need_tension()
+        key = (s, self.tension, self.count, self.gamma_over_rho, self.segments)
+        hit = self.__dict__.get("_compliance_cache")
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        T = self.tension
+        leaves = [seg.leaf_blocks(seg.segment_atoms(s, T, sg.bending_stiffness(T, s), sg.linear_density,
+                                                    self.gamma_over_rho, sg.length)) for sg in self.segments]
+        out = tuple(x / self.count for x in seg.chain_compliances(leaves))
+        self.__dict__["_compliance_cache"] = (key, out)
+        return out
+
+    def compliances(self, s):
+        """End compliances ``(C_tt, C_tb, C_bb)`` (m/N) of the bundle: top, cross (reciprocal) and bottom."""
+        return self.end_compliances(s)[:3]
+
+    def stamp(self, s):
+        ctt, ctb, cbb, _z12, _z22 = self.end_compliances(s)
+        Y = s**2 * sp.Matrix([[ctt, ctb], [ctb, cbb]])
+        return Stamp(Y=Y, B=sp.zeros(2, 0))
+
+    def conditioned_stamp(self, s):
+        """``Q = [[1, 1], [0, -1]]``, ``Z = s^2 [[C_tt, C_tt - C_tb], [C_tt - C_tb, C_tt - 2 C_tb + C_bb]]``,
+        the differences each in a closed form of its own (:func:`segments.chain_compliances`)."""
+        ctt, _ctb, _cbb, z12, z22 = self.end_compliances(s)
+        return sp.Matrix([[1, 1], [0, -1]]), s**2 * sp.Matrix([[ctt, z12], [z12, z22]])
+
+    # -- numbers -------------------------------------------------------------------------
+    def numeric_segments(self, sub, lossy=False, s=None):
+        """``[(T, EI, rho, gamma_over_rho, l)]`` of one wire as numbers (``sub``: ``{Symbol: value}``), top first.
+
+        ``lossy``: the complex bending stiffness at the point ``s`` (rad/s).
+        """
+        def num(e):
+            return complex(sp.sympify(e).xreplace(sub))
+
+        T = num(self.tension).real
+        beta = num(self.gamma_over_rho)
+        out = []
+        for sg in self.segments:
+            EI = num(sg.bending_stiffness(self.tension, s=sp.sympify(s) if s is not None else None, lossy=lossy))
+            out.append((T, EI if lossy else EI.real, num(sg.linear_density).real, beta, num(sg.length).real))
+        return out
+
+    # -- modes ---------------------------------------------------------------------------
+    def pole_arguments(self, s, stamp):
+        """None: the poles (free modes) are zeros of ``D``, found by :meth:`axis_poles`."""
+        return []
+
+    def axis_poles(self, sub, w_lo, w_hi):
+        """Free modes (rad/s) of the lossless wire in ``(w_lo, w_hi)``: the zeros of ``D(i omega)``.
+
+        ``D`` (the normalised free-mode determinant of :mod:`e2esus.elements.segments`)
+        is real on the axis without losses; it is sampled at a twentieth of
+        the string's mode spacing ``pi/tau`` and its sign changes refined
+        with Brent's method.
+        """
+        from scipy.optimize import brentq
+
+        segs = self.numeric_segments(sub)
+        tau = sum(L * math.sqrt(rho / T) for T, _EI, rho, _b, L in segs)
+        step = math.pi / tau / 20
+        n = int(min(max((w_hi - w_lo) / step, 16), 200000)) + 1
+        w = np.linspace(w_lo, w_hi, n)
+
+        def D(x):
+            return seg.numeric_determinant(1j * np.atleast_1d(x), segs).real
+
+        d = D(w)
+        out = []
+        for i in np.nonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0)[0]:
+            out.append(brentq(lambda x: float(D(x)[0]), w[i], w[i + 1], xtol=1e-14 * w[i + 1], rtol=1e-15))
+        return out
+
+    def mode_energy(self, sub, numeric_Y):
+        """Kinetic energy of the wire from its displacement profile (:func:`segments.numeric_profile`)."""
+        segs = self.numeric_segments(sub)
+        count = self.count
+
+        def energy(s, F, y):
+            e = 0.0
+            for z, U, rho in seg.numeric_profile(s, segs, F[0] / count, F[1] / count):
+                e += count * rho * float(np.trapezoid(np.abs(U) ** 2, z))
+            phase = sum(np.sqrt(complex(r) * (s * s + b * s) / T) * L for T, _EI, r, b, L in segs)
+            return abs(s) ** 2 * e, {"z": phase}
+
+        return energy
 
 
 Wire.transverse_models["stiff"] = StiffWire

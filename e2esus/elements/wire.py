@@ -180,7 +180,8 @@ class Wire(Element):
     #: transverse models a wire table can choose (``transverse = "..."``) -> class; others add themselves
     transverse_models = {}
     keys = (
-        Key("length", "m", "length", required=True, sign=">0"),
+        Key("length", "m", "length (required; a stiff wire made of segments may give the segments' lengths "
+            "instead)", sign=">0"),
         *WIRE_KEYS,
         Key("gamma_over_rho", "1/s", "gamma_over_rho", default=0, sign=">=0"),
         Key("count", "", "number of identical wires in parallel", default=1),
@@ -198,16 +199,6 @@ class Wire(Element):
 
     @classmethod
     def from_table(cls, ctx, name, table):
-        length = ctx.value(table, "length")
-        material = ctx.material(table)
-        rho, radius = ctx.section(table, material=material)
-        common = dict(length=length, linear_density=rho, radius=radius,
-                      gamma_over_rho=ctx.value(table, "gamma_over_rho"),
-                      tension=ctx.value(table, "tension"),
-                      count=ctx.integer(table, "count", default=1, what="count"),
-                      temperature=ctx.material_value(table, "temperature", material) if
-                      ("temperature" in table or material is not None) else None)
-        common["material"] = material
         model = table.get("transverse", "string")
         impl = cls.transverse_models.get(model)
         if impl is None:
@@ -218,7 +209,30 @@ class Wire(Element):
             for k in other_cls.own_keys:
                 if k.name in table and k.name not in mine:
                     raise ctx.err(k.name, f'{k.name} needs transverse = "{other}" {other_cls.own_keys_note}')
+        own_section = impl.reads_own_section(table)
+        if "length" not in table and not own_section:
+            raise ctx.err("length", "missing required key for a wire")
+        length = ctx.value(table, "length")
+        material = ctx.material(table)
+        rho, radius = (None, None) if own_section else ctx.section(table, material=material)
+        common = dict(length=length, linear_density=rho, radius=radius,
+                      gamma_over_rho=ctx.value(table, "gamma_over_rho"),
+                      tension=ctx.value(table, "tension"),
+                      count=ctx.integer(table, "count", default=1, what="count"),
+                      temperature=ctx.material_value(table, "temperature", material) if
+                      ("temperature" in table or material is not None) else None)
+        common["material"] = material
         return impl.from_wire_table(ctx, name, table, common)
+
+    @classmethod
+    def reads_own_section(cls, table):
+        """True if this transverse model reads the table's length and cross-section itself (a wire of segments).
+
+        :meth:`from_table` then neither requires ``length`` nor reads the
+        section keys; ``common`` holds ``length`` (``None`` if absent) and no
+        linear density.
+        """
+        return False
 
     #: keys only this transverse model understands, and why (for messages)
     own_keys = (Key("modes", "", "number of violin modes kept (truncated modal wire); default exact"),)
