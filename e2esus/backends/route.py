@@ -1,12 +1,14 @@
 """The evaluator a model's selection gets: the one place that chooses between the compiled designs.
 
 Small models (a whole map of at most :data:`KERNEL_THRESHOLD` complex multiply-adds per point in the
-unrolled elimination) keep the unrolled design of :mod:`~e2esus.backends.compiled`, which is 1.4 to
-2.8 times faster per point there and builds in under 10 s; larger ones (the 3-D quads, chains of
-more than about 17 stages) get the fixed kernel (:mod:`~e2esus.backends.kernel`): the structure's
-entries compile once in seconds and every selection is a program of index arrays, within 1.4 times
-the unrolled per-point time at the threshold and faster above 30 000 (``benchmarks/kernel_crossover.py``,
-``docs/img/kernel_crossover.png``, ``benchmarks/RESULTS.md``, "Where the kernel takes over").
+unrolled elimination: the 1-D chains up to nine stages, ``los_mirror``, ``double_pendulum_3d``) keep
+the unrolled design of :mod:`~e2esus.backends.compiled`, which builds there in under 4 s and runs 1.7
+to 2.8 times faster per point; larger ones (``mirror_two_loops``, the 3-D quads, chains of more than about ten stages) get
+the fixed kernel (:mod:`~e2esus.backends.kernel`): the structure's entries compile once in about a
+second and every selection is a program of index arrays, where the unrolled build takes 4 s to
+minutes (``benchmarks/kernel_crossover.py``, ``docs/img/kernel_crossover.png``,
+``benchmarks/RESULTS.md``, "Where the kernel takes over").  The kernel's per-point time is within 2x
+of the unrolled one above the threshold, within 1.4x from 3 000 and faster from about 30 000.
 Sensitivities take the kernel at every size (their unrolled build is what a fit waits for).
 ``backend="casadi"``, explicit compiler ``flags`` or a missing compiler keep the unrolled design (its
 CasADi fallback).
@@ -21,10 +23,10 @@ from . import compiled
 __all__ = ["selection_evaluator", "worker_evaluator", "kernel_available", "KERNEL_THRESHOLD"]
 
 #: whole-map cost (complex multiply-adds per point of the unrolled elimination,
-#: :func:`~e2esus.backends.compiled.whole_map_cost`) above which a selection runs on the kernel: there
-#: the unrolled build passes 10 s (16 s at 7 500, 47 s at 17 700) while the kernel's stays under 2 s
-#: and its per-point time is within 1.4x (measured by ``benchmarks/kernel_crossover.py``)
-KERNEL_THRESHOLD = 5_000
+#: :func:`~e2esus.backends.compiled.whole_map_cost`) above which a selection runs on the kernel: below it
+#: the unrolled build takes under 4 s (3.6 s at 730, 2.9 s at 1 038), above it 4 s at 1 954, 9 s at 3 088
+#: and 47 s at 17 700, while the kernel's stays at 0.5-2.5 s (``benchmarks/kernel_crossover.py``)
+KERNEL_THRESHOLD = 1_500
 
 
 def kernel_available(backend="compiled", compiler="cc", flags=None):
