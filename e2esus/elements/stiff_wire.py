@@ -121,6 +121,17 @@ Bundles
 ``EI`` by ``count``: ``lambda_1``, ``lambda_2`` are unchanged and the
 compliances are divided by ``count``.
 
+Wires made of segments
+----------------------
+:class:`SegmentedStiffWire` is a clamped stiff wire made of uniform
+segments (:class:`Segment`: its own length, section and loss angle; one
+tension): thick-ended and tapered fibres.  Each segment keeps the exact
+solution above; the segments join by continuity of displacement, slope,
+moment and shear, and the chain is evaluated through the normalised second
+compound of the transfer matrices (:mod:`e2esus.elements.segments`), bounded
+for any ``l/d``.  Model files give ``segments = [...]`` or the tapered-fibre
+keys (:data:`TAPER_KEYS`).
+
 The derivation and its checks: :doc:`/stiff_wire` (``docs/stiff_wire.md``).
 """
 
