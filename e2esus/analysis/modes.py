@@ -488,7 +488,10 @@ class _Problem:
         """
         T = self.ev_det.matrices(np.array([1j * w]), self.pvec)["T"][0].real
         sign, logabs = np.linalg.slogdet(T)
-        return float(sign * math.exp(max(-700.0, min(700.0, logabs - ref)))), float(logabs)
+        if not np.isfinite(logabs):         # an exactly singular T: the determinant is zero
+            return 0.0, float(logabs)
+        scale = ref if np.isfinite(ref) else 0.0
+        return float(sign * math.exp(max(-700.0, min(700.0, logabs - scale)))), float(logabs)
 
     def eig(self, w, k):
         if self.n <= self.MP_MAX and self._near_pole(np.array([w]))[0]:
