@@ -237,7 +237,7 @@ def fibre_pendulum(profile, **wire):
     if profile is not None:
         table["segments"] = [{"length": L, "radius": r} for L, r in profile]
     data = {"model": {"connect": [["fibre.top", "top"], ["fibre.bottom", "bob"]]},
-            "parameters": {"M": M_BOB, "g": G},
+            "parameters": {"M": M_BOB, "g": G, "phi": 1e-5},
             "elements": [{"name": "top", "type": "displacement"}, table,
                          {"name": "bob", "type": "mass", "mass": "M", "force": "f"}]}
     return build_from_dict(data, "fibre_pendulum.toml")
@@ -262,6 +262,23 @@ def test_pendulum_and_violin_modes_match_finite_elements(step_fe):
     # the thick ends matter: the uniform 200 um fibre is off by far more
     thin = taperref.fibre_modes([(0.6, 200e-6)], T_FIBRE, M_BOB, E_SILICA, RHO_SILICA, n_modes=4)
     assert np.all(np.abs(thin["freq_hz"] / got - 1) > 1e-4)
+
+
+def test_dilution_matches_finite_elements(step_fe):
+    """1/(Q phi) of the modes with a loss angle phi = the FE's bending share E_bend/(E_bend + E_tens).
+
+    To first order in phi the loss of a mode is phi times the fraction of its potential energy stored in
+    bending; the pendulum's Q (1.5e7 here) is resolved to some 1e-5 by the mode finder, the violin modes'
+    far better.  The thick ends carry the bending: the pendulum's dilution is L/d_end = 154, not L/d = 620.
+    """
+    phi = 1e-5
+    model = fibre_pendulum(STEP_FIBRE, loss_angle="phi")
+    table = model.modes(0.1, 1.1 * step_fe["freq_hz"][3], damping=["phi"])
+    got = np.array([1 / (m.q * phi) for m in table])
+    r = step_fe["energy_ratio"]
+    rel = np.abs(got / (r / (1 + r)) - 1)
+    assert rel[0] < 1e-4 and np.all(rel[1:] < 1e-9), rel
+    assert 1 / got[0] == pytest.approx(0.6 / math.sqrt(E_SILICA * math.pi * 400e-6**4 / 4 / T_FIBRE), rel=0.05)
 
 
 def test_taper_shorthand_matches_finite_elements_of_its_segments():
@@ -346,7 +363,11 @@ def test_model_file_segments_and_defaults():
     (dict(segments=[]), "elements.w.segments", "non-empty list"),
     (dict(segments={"length": 0.6}), "elements.w.segments", "non-empty list"),
     (dict(segments=[{"length": 0.05, "radius": 2e-4}] * 12), "elements.w.segments", "at most 7 segments"),
-    (dict(segments=[{"length": 0.6}], density=None), "elements.w.segments[0].density", "missing"),
+    (dict(segments=[{"length": 0.6}]), "elements.w.segments[0].radius", "give radius or diameter"),
+    (dict(segments=[{"length": 0.6, "radius": 2e-4}], density=None), "elements.w.segments[0].density", "missing"),
+    (dict(segments=[{"length": 0.6, "radius": 2e-4}], youngs_modulus=None), "elements.w.segments[0].youngs_modulus",
+     "missing"),
+    (dict(loss_angle="phi_x"), "elements.w.loss_angle", "unknown parameter"),
     (dict(segments=[{"length": 0.6, "linear_density": 1e-3}]), "elements.w.segments[0].second_moment",
      "second_moment"),
     (dict(ends="pinned"), "elements.w.ends", "clamped"),

@@ -614,6 +614,11 @@ class SegmentedStiffWire(Wire):
         if len(raw) > seg.MAX_SEGMENTS:
             raise ctx.err("segments", f"at most {seg.MAX_SEGMENTS} segments, got {len(raw)} (see docs/stiff_wire.md, "
                           "'Segmented wires': the exact expressions grow like N^3.6)")
+        # the wire's own values, read (and reported) under the wire's keys, are the segments' defaults
+        wire = {"material": material,
+                "youngs_modulus": ctx.value(table, "youngs_modulus") if "youngs_modulus" in table else None,
+                "density": ctx.value(table, "density") if "density" in table else None,
+                "loss": ctx.loss(table) if "loss_angle" in table else None}
         known = {k.name for k in SEGMENT_KEYS}
         out = []
         for i, st in enumerate(raw):
@@ -623,35 +628,70 @@ class SegmentedStiffWire(Wire):
                     raise sc.err(k, f"unknown key for a segment (known: {', '.join(sorted(known))})")
             if "length" not in st:
                 raise sc.err("length", "missing required key for a segment")
-            out.append(cls._segment(sc, st, table, material, temperature))
+            seg_ = cls._segment(sc, st, wire)
+            if temperature is not None:
+                seg_ = dataclasses.replace(seg_, loss=dataclasses.replace(seg_.loss, temperature=temperature))
+            out.append(seg_)
         return out
 
     @staticmethod
-    def _segment(sc, st, wire_table, wire_material, temperature):
-        """One :class:`Segment` from its table ``st``; the wire's density, modulus and loss angle are defaults."""
-        mat = sc.material(st) if "material" in st else wire_material
-        merged = dict(st)
-        if not any(k in st for k in ("density", "linear_density")) and "density" in wire_table and "material" not in st:
-            merged["density"] = wire_table["density"]
-        for k in ("youngs_modulus", "loss_angle"):
-            if k not in st and k in wire_table and "material" not in st:
-                merged[k] = wire_table[k]
-        rho, radius = sc.section(merged, material=mat)
-        if "youngs_modulus" not in merged and mat is None:
+    def _segment(sc, st, wire):
+        """One :class:`Segment` from its table ``st``.
+
+        A value the segment does not give comes from its own ``material``,
+        then from the wire's key, then from the wire's material.
+        """
+        mat = sc.material(st) if "material" in st else None
+        if "radius" in st and "diameter" in st:
+            raise sc.err("radius", "give exactly one of radius or diameter (or linear_density)")
+        radius = sc.value(st, "radius") if "radius" in st else (
+            sc.value(st, "diameter") / 2 if "diameter" in st else None)
+        if "linear_density" in st:
+            if "density" in st:
+                raise sc.err("linear_density", "give either linear_density or radius/diameter and density")
+            rho = sc.value(st, "linear_density")
+        else:
+            if radius is None:
+                raise sc.err("radius", "give radius or diameter (m), or linear_density (kg/m) with second_moment")
+            if "density" in st:
+                density = sc.value(st, "density")
+            elif mat is not None:
+                density = mat["density"]
+            elif wire["density"] is not None:
+                density = wire["density"]
+            elif wire["material"] is not None:
+                density = wire["material"]["density"]
+            else:
+                raise sc.err("density", "missing: give density (kg/m^3) or a material, for the segment or the "
+                             "whole wire")
+            rho = sp.pi * radius**2 * density
+        if "youngs_modulus" in st:
+            E = sc.value(st, "youngs_modulus")
+        elif mat is not None:
+            E = mat["youngs_modulus"]
+        elif wire["youngs_modulus"] is not None:
+            E = wire["youngs_modulus"]
+        elif wire["material"] is not None:
+            E = wire["material"]["youngs_modulus"]
+        else:
             raise sc.err("youngs_modulus", "missing: give youngs_modulus (Pa) or a material, for the segment or "
-                         "for the whole wire")
-        E = sc.material_value(merged, "youngs_modulus", mat)
-        if "second_moment" in merged:
-            inertia = sc.value(merged, "second_moment")
+                         "the whole wire")
+        if "second_moment" in st:
+            inertia = sc.value(st, "second_moment")
         elif radius is not None:
             inertia = sp.pi * radius**4 / 4
         else:
             raise sc.err("second_moment", "give second_moment (m^4) or radius/diameter for the bending stiffness")
-        loss = sc.loss(merged, mat, "round" if radius is not None else None,
-                       None if radius is None else 2 * radius)
-        if temperature is not None:
-            loss = dataclasses.replace(loss, temperature=temperature)
-        return Segment(sc.value(merged, "length"), rho, E, inertia, loss, radius)
+        geometry, size = ("round", 2 * radius) if radius is not None else (None, None)
+        if "loss_angle" in st:
+            loss = sc.loss(st)
+        elif mat is not None:
+            loss = sc.loss({}, mat, geometry, size)
+        elif wire["loss"] is not None:
+            loss = wire["loss"]
+        else:
+            loss = sc.loss({}, wire["material"], geometry, size)
+        return Segment(sc.value(st, "length"), rho, E, inertia, loss, radius)
 
     @classmethod
     def _read_taper(cls, ctx, name, table, material, temperature, length):
@@ -724,6 +764,12 @@ class SegmentedStiffWire(Wire):
         new = super().substituted(mapping)
         new.__dict__.pop("_compliance_cache", None)
         return new
+
+    def __getstate__(self):
+        """Pickled without the compliances it built (a model goes to a study's workers as its elements)."""
+        state = dict(self.__dict__)
+        state.pop("_compliance_cache", None)
+        return state
 
     def symbols(self):
         out = super().symbols()
