@@ -135,8 +135,12 @@ ELEMENT_NOTES = {
                  "wire; ``count`` identical wires in parallel; ``modes = K`` keeps the first ``K`` violin "
                  "modes (ideal string only); ``transverse = \"stiff\"`` adds bending stiffness and needs "
                  "``youngs_modulus`` (or a ``material``), ``second_moment`` defaults to ``pi r^4/4`` "
-                 "(required with ``linear_density``).  The keys of one transverse model on a wire of "
-                 "the other are an error.",
+                 "(required with ``linear_density``).  A stiff wire may instead be a list of uniform "
+                 "``segments`` (each its own ``length``, section, ``material``, ``youngs_modulus``, "
+                 "``loss_angle``; ``length`` is then optional and must be their sum), or a tapered fibre "
+                 "(``radius`` the middle's, ``end_radius``, ``end_length``, ``taper_length``, "
+                 "``taper_segments``, optionally the ``bottom_`` ones): clamped ends, at most 7 segments.  "
+                 "The keys of one transverse model on a wire of the other are an error.",
     },
     "wire3d": {
         "ports": "``top`` and ``bottom``; the ends' positions come from the ports they are joined to.",

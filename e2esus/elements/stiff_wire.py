@@ -838,7 +838,7 @@ class SegmentedStiffWire(Wire):
             "segment_linear_density": [num(s.linear_density) for s in self.segments],
             "segment_bending_stiffness": [num(s.youngs_modulus * s.second_moment) for s in self.segments],
             "segment_flexural_length": [num(d) for d in self.flexural_lengths()],
-            "segment_loss_angle": [num(sp.re(s.loss.angle(sp.I * 2 * sp.pi * 100, s.stress(self.tension))))
+            "segment_loss_angle_at_100hz": [num(sp.re(s.loss.angle(sp.I * 2 * sp.pi * 100, s.stress(self.tension))))
                                    if not s.loss.is_zero else 0.0 for s in self.segments],
             "gamma_over_rho": num(self.gamma_over_rho),
             "violin_estimate_hz": [num(self.violin_frequency(n)) for n in (1, 2, 3)],

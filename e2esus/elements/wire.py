@@ -180,8 +180,7 @@ class Wire(Element):
     #: transverse models a wire table can choose (``transverse = "..."``) -> class; others add themselves
     transverse_models = {}
     keys = (
-        Key("length", "m", "length (required; a stiff wire made of segments may give the segments' lengths "
-            "instead)", sign=">0"),
+        Key("length", "m", "length", sign=">0"),      # required but for a stiff wire made of segments (from_table)
         *WIRE_KEYS,
         Key("gamma_over_rho", "1/s", "gamma_over_rho", default=0, sign=">=0"),
         Key("count", "", "number of identical wires in parallel", default=1),
