@@ -391,6 +391,24 @@ def test_model_file_errors(change, key, text):
     assert str(exc.value).startswith("p.toml: ")
 
 
+def test_material_loss_per_segment():
+    """Without a loss_angle each segment takes its material's loss with its own diameter and static stress:
+    phi = phi_0 (1 + 8 d_s/d) + Delta w tau/(1 + w^2 tau^2), Delta = E T0 (alpha - beta sigma/E)^2/(rho C),
+    tau = 0.0737 rho C d^2/K, sigma = T/(pi r^2) (fused silica's constants, written here)."""
+    m = build_from_dict(_table(youngs_modulus=None, density=None, material="fused_silica", segments=None,
+                               length=0.6, radius=2e-4, end_radius=4e-4, end_length=0.02, taper_length=0.004),
+                        "p.toml")
+    got = m.element_data()["w"]["segment_loss_angle_at_100hz"]
+    rho, E, phi0, alpha, beta, C, K, ds, T0 = 2200.0, 72e9, 4.1e-10, 3.9e-7, 1.52e-4, 772.0, 1.38, 1.5e-2, 290.0
+    w = 2 * math.pi * 100
+    for r, phi in zip((4e-4, 3e-4, 2e-4, 3e-4, 4e-4), got):
+        d, sigma = 2 * r, 98.1 / (math.pi * r**2)
+        delta = E * T0 * (alpha - beta * sigma / E) ** 2 / (rho * C)
+        tau = 0.0737 * rho * C * d**2 / K
+        assert phi == pytest.approx(phi0 * (1 + 8 * ds / d) + delta * w * tau / (1 + (w * tau) ** 2), rel=1e-12)
+    assert got[2] > 10 * got[0]            # the thin middle's thermoelastic peak is near 100 Hz
+
+
 def test_info_shows_the_segments(capsys):
     from e2esus.cli import main
 

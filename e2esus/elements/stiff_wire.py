@@ -602,7 +602,8 @@ class SegmentedStiffWire(Wire):
         if total.is_number and length.is_number:
             raise ctx.err("segments", f"the segment lengths sum to {float(total):.9g} m, not length = "
                           f"{float(length):.9g} m (omit length, or make them agree)")
-        raise ctx.err("segments", f"cannot show that the segment lengths ({total}) sum to length = "
+        shown = f"{float(total):.9g} m" if total.is_number else str(total)
+        raise ctx.err("segments", f"cannot show that the segment lengths ({shown}) sum to length = "
                       f"{table['length']!r}: omit length, or give it as their sum")
 
     @classmethod
