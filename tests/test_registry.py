@@ -67,11 +67,17 @@ def readme_example():
 
 @pytest.fixture(scope="module")
 def plugin(tmp_path_factory):
+    from e2esus.elements.base import _REGISTRY
+
+    before = dict(_REGISTRY)
     d = tmp_path_factory.mktemp("plugin")
     (d / "spring.py").write_text(readme_example())
     (d / "spring_mass.toml").write_text(MODEL)
     e2esus.elements.import_plugin(str(d / "spring.py"))
-    return d
+    yield d
+    # the registry as it was: the example's type must not leak into the modules tested after this one
+    _REGISTRY.clear()
+    _REGISTRY.update(before)
 
 
 def closed_form(f, k, m_end, M):
