@@ -44,7 +44,7 @@ from .translate import Translator
 
 __all__ = ["KernelStructure", "KernelEvaluator", "KernelSelection", "kernel_structure", "kernel_selection",
            "KERNEL_FLAGS", "kernel_library", "entry_functions", "entries_code", "entry_pointers", "compile_entries",
-           "structure_entries"]
+           "structure_entries", "cached_prep"]
 
 #: Flags of the kernel's build: no fused multiply-adds (the same bits on every machine).
 KERNEL_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno", "-shared", "-fPIC")
@@ -212,6 +212,26 @@ def entries_code(fast_fn, safe_fn, lockstep=False):
     return code
 
 
+def cached_prep(cache, preps, param_values):
+    """The values of the parameter-only functions ``preps`` at ``param_values``, kept in ``cache`` (a dict,
+    keyed by the vector's bytes; at most 17 entries).
+
+    Returns
+    -------
+    tuple of ndarray
+        One contiguous float vector per function of ``preps``.
+    """
+    pv = np.ascontiguousarray(param_values, dtype=float)
+    key = pv.tobytes()
+    hit = cache.get(key)
+    if hit is None:
+        hit = tuple(np.ascontiguousarray(np.asarray(prep(pv)).ravel(), dtype=float) for prep in preps)
+        if len(cache) > 16:
+            cache.clear()
+        cache[key] = hit
+    return hit
+
+
 def entry_pointers(lib):
     """``{"fast": address, "safe": address}`` of the LANES-point entries functions of the loaded ``lib``."""
     return {which: ctypes.cast(getattr(lib, f"e2esus_entries_{which}_x{lanes.POINTS}"), ctypes.c_void_p).value
@@ -324,16 +344,7 @@ class KernelStructure:
 
     def prep(self, param_values):
         """``(c_fast, c_safe)``: the parameter-only values of the entries at ``param_values``."""
-        pv = np.ascontiguousarray(param_values, dtype=float)
-        key = pv.tobytes()
-        hit = self._prep_cache.get(key)
-        if hit is None:
-            hit = tuple(np.ascontiguousarray(np.asarray(prep(pv)).ravel(), dtype=float)
-                        for prep, _fn in (self._fast, self._safe))
-            if len(self._prep_cache) > 16:
-                self._prep_cache.clear()
-            self._prep_cache[key] = hit
-        return hit
+        return cached_prep(self._prep_cache, (self._fast[0], self._safe[0]), param_values)
 
     def evaluator(self, outputs=None, inputs=None, transposed=None, symmetric=None):
         """A :class:`KernelEvaluator` of the outputs and inputs (indices into the assembly's; default all).

@@ -32,7 +32,8 @@ import numpy as np
 
 from ..ordering import pivot_order
 
-__all__ = ["Pattern", "Program", "Elimination", "build_program", "eliminate", "finish_program", "RECIP", "MUL",
+__all__ = ["Pattern", "Program", "Elimination", "build_program", "eliminate", "finish_program", "add_product",
+           "RECIP", "MUL",
            "SUBMUL", "NEGMUL", "ADDMUL", "COPY"]
 
 RECIP, MUL, SUBMUL, NEGMUL, ADDMUL, COPY = range(6)
@@ -165,12 +166,7 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
     X = eliminate(T, n, B, ncols, ops, new_slot, symmetric).X
 
     def accumulate(key, a, b):
-        if key in H:
-            ops.append((ADDMUL, H[key], a, b))
-        else:
-            t = new_slot()
-            ops.append((MUL, t, a, b))
-            H[key] = t
+        add_product(ops, H, key, a, b, new_slot)
 
     if transposed:
         by_row = {}
@@ -190,6 +186,31 @@ def build_program(pattern, outputs=None, inputs=None, transposed=None, symmetric
     for (a, b), s in H.items():
         out_slot[a * len(ins) + b] = s
     return finish_program(ops, entry_slot, out_slot, outs, ins, transposed)
+
+
+def add_product(ops, acc, key, a, b, new_slot, sign=1):
+    """Append ``acc[key] += sign * V[a] * V[b]``; where ``acc`` has no ``key`` the product (or its
+    negative) goes to a new slot, which becomes ``acc[key]`` (so the value array never needs clearing).
+
+    Parameters
+    ----------
+    ops : list
+        Operations, appended to.
+    acc : dict
+        ``{key: slot}``, updated.
+    key : hashable
+    a, b : int
+        The factors' slots.
+    new_slot : callable
+        ``new_slot()`` returns an unused slot.
+    sign : {1, -1}
+    """
+    if key in acc:
+        ops.append((ADDMUL if sign > 0 else SUBMUL, acc[key], a, b))
+    else:
+        t = new_slot()
+        ops.append((MUL if sign > 0 else NEGMUL, t, a, b))
+        acc[key] = t
 
 
 def finish_program(ops, entry_slot, out_slot, outputs, inputs, transposed=False):
@@ -261,12 +282,7 @@ class Elimination:
                 src = bk if scaled else yk
                 ri = rhs.setdefault(i, {})
                 for c, v in src.items():
-                    if c in ri:
-                        ops.append((SUBMUL, ri[c], slot, v))
-                    else:
-                        t = new_slot()
-                        ops.append((NEGMUL, t, slot, v))
-                        ri[c] = t
+                    add_product(ops, ri, c, slot, v, new_slot, sign=-1)
         return _back_substitute(self._order, ys, self._ws, ncols, ops, new_slot)
 
 

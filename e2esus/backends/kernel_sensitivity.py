@@ -33,9 +33,9 @@ import time
 
 import numpy as np
 
-from .kernel import (KernelEvaluator, compile_entries, entries_code, entry_functions, entry_pointers,
+from .kernel import (KernelEvaluator, cached_prep, compile_entries, entries_code, entry_functions, entry_pointers,
                      kernel_library, kernel_structure)
-from .kernel_program import ADDMUL, MUL, NEGMUL, SUBMUL, eliminate, finish_program
+from .kernel_program import add_product, eliminate, finish_program
 
 __all__ = ["SensitivityStructure", "KernelSensitivity", "build_sensitivity_program", "kernel_sensitivity",
            "SENSITIVITY_FLAGS"]
@@ -95,15 +95,7 @@ class SensitivityStructure:
 
     def prep(self, param_values):
         """``(c_fast, c_safe)``: the parameter-only values and their derivatives at ``param_values``."""
-        pv = np.ascontiguousarray(param_values, dtype=float)
-        key = pv.tobytes()
-        hit = self._prep_cache.get(key)
-        if hit is None:
-            hit = tuple(np.ascontiguousarray(np.asarray(prep(pv)).ravel(), dtype=float) for prep in self._preps)
-            if len(self._prep_cache) > 16:
-                self._prep_cache.clear()
-            self._prep_cache[key] = hit
-        return hit
+        return cached_prep(self._prep_cache, self._preps, param_values)
 
     def evaluator(self, outputs=None, inputs=None):
         """A :class:`KernelSensitivity` of the selection (indices; default all)."""
@@ -186,12 +178,7 @@ def build_sensitivity_program(pattern, derivatives, n_dir, outputs=None, inputs=
     X = elim.X
 
     def accumulate(acc, key, a, b):
-        if key in acc:
-            ops.append((ADDMUL, acc[key], a, b))
-        else:
-            t = new_slot()
-            ops.append((MUL, t, a, b))
-            acc[key] = t
+        add_product(ops, acc, key, a, b, new_slot)
 
     def times_X(L, acc):
         """``acc += L X`` for a sparse ``L`` ({(row, r): slot})."""
@@ -214,13 +201,7 @@ def build_sensitivity_program(pattern, derivatives, n_dir, outputs=None, inputs=
             by_row.setdefault(r, []).append((b, x))
         for (i, j), s in dM[d]["T"].items():
             for b, x in by_row.get(j, ()):
-                key = (i, d * k + b)
-                if key in rhs:
-                    ops.append((SUBMUL, rhs[key], s, x))
-                else:
-                    t = new_slot()
-                    ops.append((NEGMUL, t, s, x))
-                    rhs[key] = t
+                add_product(ops, rhs, (i, d * k + b), s, x, new_slot, sign=-1)
     dX = elim.solve(rhs, k * n_dir) if rhs else {}
     dH = []
     for d in range(n_dir):
