@@ -3,10 +3,12 @@
 import subprocess
 import sys
 
+import mpmath
 import numpy as np
 import pytest
 
 import e2esus
+import pendref
 from e2esus.analysis.statespace import fit_statespace, seismic_demo
 
 SIMPLE = "models/simple_pendulum.toml"
@@ -148,6 +150,26 @@ def _band_error(m, fit, modes, fmin, fmax, seed, inputs=None, n=2000):
     return float(np.max(np.abs(Hss - H)[~zero] / np.abs(H)[~zero]))
 
 
+def _pendulum_exact(m, f):
+    """The simple pendulum's eq. (21) in 30-digit mpmath (tests/pendref.py), ``(n, 1, 2)``.
+
+    The double-precision response is off by up to ~1e-6 at the peaks of a mode of Q ~ 1e5 (its own rounding);
+    this reference is not, so an error measured against it is the fit's.
+    """
+    v = {n: mpmath.mpf(m.parameter_values[n])
+         for n in ("mass", "length", "wire_radius", "wire_density", "gamma_over_rho", "g")}
+    with mpmath.workdps(30):
+        H = [[complex(r) for r in pendref.eq21(2j * mpmath.pi * mpmath.mpf(float(x)), **v, lib=mpmath)] for x in f]
+    return np.array(H)[:, None, :]
+
+
+def _exact_error(m, fit, modes, fmin, fmax, seed, n=2000):
+    """Largest relative error of any entry of the delivered matrices against :func:`_pendulum_exact`."""
+    f = _check_grid(modes, fmin, fmax, seed=seed, n=n)
+    H = _pendulum_exact(m, f)
+    return float(np.max(np.abs(_realised_response(fit, f) - H) / np.abs(H)))
+
+
 def _decision(m, fmin, fmax, tol, inputs=None):
     from e2esus.analysis.modalfit import fit_modal
 
@@ -164,11 +186,11 @@ def test_order_decided_with_margin():
     m = e2esus.load_model(SIMPLE)
     r = _decision(m, 0.05, 400, 1e-6)
     assert r.pairs == 3 and r.met and r.hidden == 0
-    assert r.scores[2] > 1.3 and r.scores[3] < 0.1, r.scores          # measured 1.47, 0.017
+    assert r.scores[2] > 1.3 and r.scores[3] < 0.1, r.scores          # measured 1.46, 0.017
     m = e2esus.load_model(SIMPLE, params={"gamma_over_rho": 0.01})
     r = _decision(m, 0.05, 400, 1e-6)
     assert r.pairs == 3 and r.met
-    assert r.scores[2] > 1.3 and r.scores[3] < 0.8, r.scores          # measured 1.57, 0.64 (Q up to 2e6)
+    assert r.scores[2] > 1.3 and r.scores[3] < 0.8, r.scores          # measured 1.52, 0.61 (Q up to 2e6)
 
 
 def test_user_case_high_q_pendulum():
@@ -180,20 +202,28 @@ def test_user_case_high_q_pendulum():
     lam = _in_band_poles(fit.matrices()[0], 0.05, 400)
     ms = np.array([md.s for md in modes])
     assert len(lam) == len(modes) and np.all((np.abs(lam[:, None] - ms[None, :]) / np.abs(ms)).min(axis=1) < 1e-9)
-    # the exact response itself moves by ~1e-6 at these peaks when f moves by one ulp (measured 9.2e-7)
+    # the exact response itself moves by ~1e-6 at these peaks when f moves by one ulp (measured 1.39e-6, at
+    # 73.758 Hz, the flank of the 74 Hz mode, in the force channel) ...
     assert _band_error(m, fit, modes, 0.05, 400, seed=7) <= 1.5e-6
+    # ... and the excess over 1e-6 is that reference's rounding: against eq. (21) in 30 digits
+    assert _exact_error(m, fit, modes, 0.05, 400, seed=7) <= 1e-6     # measured 5.5e-7
 
 
-def test_two_pairs_above_the_band_give_sixteen_states():
-    """2 states per mode plus 2 pole pairs: 16 states, 1.5e-6 (the floor of two pairs: not 1e-6)."""
-    m = e2esus.load_model(SIMPLE)
+@pytest.mark.parametrize("gamma", [1.0, 0.01])
+def test_two_pairs_above_the_band_give_sixteen_states(gamma):
+    """2 states per mode plus 2 pole pairs: 16 states, 1.5e-6 (the floor of two pairs, at either damping: not 1e-6).
+
+    Measured against eq. (21) in 30 digits, so that the floor is the fit's and not the reference's rounding
+    (see the module docstring of e2esus.analysis.modalfit for what was tried).
+    """
+    m = e2esus.load_model(SIMPLE, params={"gamma_over_rho": gamma})
     modes = m.modes(0.05, 400)
     fixed = fit_statespace(m, 0.05, 400, pairs=2)
     chosen = fit_statespace(m, 0.05, 400, tol=2e-6)                    # the search stops there too
     for fit in (fixed, chosen):
         assert fit.order == 2 * len(modes) + 4 == 16 and fit.pairs == 2, fit
-        assert _band_error(m, fit, modes, 0.05, 400, seed=8) <= 2e-6  # measured 1.5e-6
-    assert _band_error(m, fixed, modes, 0.05, 400, seed=8) > 1e-6
+        assert _exact_error(m, fit, modes, 0.05, 400, seed=8) <= 2e-6  # measured 1.47-1.54e-6
+    assert _exact_error(m, fixed, modes, 0.05, 400, seed=8) > 1.2e-6   # measured 1.47e-6 (1), 1.54e-6 (0.01)
 
 
 @pytest.mark.parametrize("path, params, fmax, inputs, vector_order, order", [

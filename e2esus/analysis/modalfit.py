@@ -24,12 +24,33 @@ rational functions approximate with an error falling geometrically with
 the number of pole pairs.  For that pendulum (largest relative error of
 any entry, ``gamma/rho = 1``) ``D`` alone leaves 0.2, one pair 4e-4, two
 pairs 1.5e-6, three 2e-8: at ``tol = 1e-6`` the order is ``2 x 6 + 2 x 3 =
-18`` states.  Two pairs cannot do better than 1.5e-6 (the fit from many
-different starting poles ends at 1.45-1.9e-6; the error then spreads over
-the whole band of the suspension-point channel, whose response between
-the violin modes is ~1e-5 of its static value): 16 states at ``tol = 2e-6``
-or with ``pairs = 2``.  At ``gamma/rho = 0.01`` (Q up to 2e6) three pairs
-reach the exact response's own rounding, ~1e-6 at the peaks.
+18`` states.  At ``gamma/rho = 0.01`` (Q up to 2e6) three pairs are within
+5.5e-7 of the pendulum's closed form (eq. (21) in 30-digit arithmetic);
+the double-precision response the fit is measured against is itself off
+by up to 1.2e-6 at the peaks there, at most half of what the tolerance
+allows (below).
+
+**Sixteen states (two pairs) are not within 1e-6.**  Two pairs give 1.5e-6
+at either damping (against the closed form: 1.47e-6 at ``gamma/rho = 1``,
+1.54e-6 at 0.01; 16 states at ``tol = 2e-6`` or with ``pairs = 2``).  The
+error is that of a best approximation, not of the search: it sits in the
+real part of the suspension-point channel (its imaginary part is below 1% of
+it, so the damping plays no role: the two pairs end at 443.08 and 489.33 Hz
+for both dampings) and equioscillates at more than 15 points across the
+whole band, from the static response at 0.05 Hz (``|H| = 1``) to between the
+violin modes (``|H|`` down to 3e-5).  Measured at ``gamma/rho = 0.01`` on
+the fit grid, in units of ``tol`` plus twice the rounding: the fit as made
+1.52-1.65 (by its start); 300 Lawson rounds for its poles 1.467; the poles
+then moved by a direct search on the minimax error 1.44 (1.44 at
+``gamma/rho = 1`` too); some 200 starting pairs, also below the band's top
+(from 0.02 of it) and heavily damped, 1.46-1.48 or worse local minima
+(105, 145); a pair and two real poles (44 starts) 105 or worse, four real
+poles 2e4; the two pairs at the physical modes 442.5 and 516 Hz 69.  The
+in-band residues are refitted with the remainder already, and letting the
+in-band poles move (to first order: a double-pole column for every mode)
+gives nothing (1.50, moves of 2e-6 of a bandwidth).  No error allowance is
+at stake: where the two-pair error is largest the response's relative
+rounding is below 1e-9.
 
 **Fit.**  Variable projection: for given out-of-band poles the residues
 and direct terms of every channel follow by weighted linear least squares
