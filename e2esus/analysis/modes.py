@@ -68,6 +68,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
+from .mode_clusters import refine_groups
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
@@ -304,7 +305,9 @@ def _undamped(prob, w_lo, w_hi, n_grid, pole_grid=4000):
     prob.pole_list = [p for p, _ in poles]
     edges = [(w_lo, None)]
     for p, k in poles:
-        edges += [(p * (1 - _GUARD), k), (p * (1 + _GUARD), k)]
+        # (the cut covers every pole merged into it: four identical wires' poles differ by 1.6e-11 in the
+        # 3-D tapered quad, the rounding of their tensions, and a count between them is a count at a pole)
+        edges += [(p * (1 - _GUARD), k), ((p + spread.get(p, 0.0)) * (1 + _GUARD), k)]
     edges.append((w_hi, None))
     segments = [(edges[i][0], edges[i + 1][0]) for i in range(0, len(edges), 2)]
     # pole ranks (the jump of the negative count across each cut)
@@ -660,8 +663,12 @@ def _follow(prob, p_from, p_to, s0, taken, max_move=0.1, h_min=1e-3, depth=0, mu
                 h *= 2.0
             else:
                 h *= 0.5
+                # the smallest step is relative to how far the path has come: from zero gain a loop of large
+                # gain moves its roots at 1e-4 of the path as far as the rest does (the active platform's
+                # seismometer loops), so the path starts in steps of 1e-6 of h_min and grows
+                h_lo = h_min * min(1.0, max(100.0 * alpha, 1e-6))
                 # near the real axis a shrinking step means a pair about to meet there: split it now
-                if h < h_min or (h < 30 * h_min and abs(s.imag) < 0.1 * abs(s) and depth < 3):
+                if h < h_lo or (h < 30 * h_lo and abs(s.imag) < 0.1 * abs(s) and depth < 3):
                     break
         if alpha >= 1.0 and distinct(s):
             return complex(s)
@@ -838,6 +845,30 @@ def _damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi):
                 roots.append((s_, mult))
                 meta[s_] = (err, method, None, 0)
     return roots, meta
+
+
+def _refine_groups(prob, roots, meta, origin):
+    """The damped roots closer than :data:`~e2esus.analysis.mode_clusters.GROUP` solved together on the
+    final ``D`` (:func:`~e2esus.analysis.mode_clusters.refine_groups`); ``meta`` and ``origin`` follow."""
+    skip = [s for s, _ in roots if meta.get(s, (0.0, ""))[1] == "damped pole"]
+
+    def secant(z, m, rest):
+        prob.deflate_roots = rest
+        steps = []
+        try:
+            s, ok = _secant(prob, z, steps=steps, mult=m, tol=1e-13, maxit=200)
+        finally:
+            prob.deflate_roots = []
+        return s, ok, steps[-1] if steps else abs(z)
+
+    errors = {s: meta.get(s, (0.0,))[0] for s, _ in roots}
+    new, changed = refine_groups(roots, errors, lambda s: _logD(prob, s), secant, skip)
+    for s_new, (old, err) in changed.items():
+        _, method, at, k = meta.get(old, (0.0, "double", None, 0))
+        meta[s_new] = (err, method, at, k)
+        if old in origin:
+            origin[s_new] = origin[old]
+    return sorted(new, key=lambda t: abs(t[0]))
 
 
 def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
@@ -1215,10 +1246,12 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
     _check_mode_count(model, prob, fmin, fmax, int(max_modes))
     asm = model.assembly if shapes else None
     origin, meta = {}, {}
+    refine = True       # the damped roots: their near-degenerate groups solved together
     if model.control is not None and model.control.loops:
         roots, origin, meta = _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid)
     elif _is_real(prob, w_lo, w_hi):
         roots = [(1j * w, m) for w, m in _undamped_search(prob, w_lo, w_hi, n_grid)]
+        refine = False
         meta = {s: (prob.root_info[s.imag].error, prob.root_info[s.imag].method, None, 0) for s, _ in roots}
     else:
         names = _damping_parameters(model, damping)
@@ -1248,6 +1281,8 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             seeds = _undamped(prob0, w_lo * 0.98, w_hi * 1.02, n_grid)
             prob.ranks, prob.pole_orders = prob0.ranks, prob0.pole_orders
             roots, meta = _damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi)
+    if refine:
+        roots = _refine_groups(prob, roots, meta, origin)
     table = []
     sh = Shapes(model, pvec, lambda name: numeric_stamps(model, pvec, {name})[name][0]) if shapes else None
     for s, mult in roots:
