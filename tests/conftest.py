@@ -25,7 +25,9 @@ def models_dir():
 
 @pytest.fixture(autouse=True)
 def _isolated_cache(tmp_path_factory, monkeypatch):
-    # compiled evaluators go to a per-session cache, never the user's
-    cache = tmp_path_factory.getbasetemp() / "xdg-cache"
+    # compiled evaluators go to a per-session cache, never the user's; under pytest-xdist the workers share
+    # one (the session's base directory's parent; every library and index is written atomically)
+    base = tmp_path_factory.getbasetemp()
+    cache = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "xdg-cache"
     monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
     monkeypatch.setenv("MPLBACKEND", "Agg")

@@ -289,5 +289,7 @@ def _solve_group(g, n, flat, errors, logd, secant):
             return None
         again, ok2, _ = secant(s * (1 + 1e-9), m, rest)
         noise_s = abs(again - s) if ok2 else near
-        res.append((s, m, max(last, noise_s, np.finfo(float).eps * abs(s))))
+        # (a root of multiplicity m is no better known than the rounding of D allows: R noise^(1/m))
+        floor = R * max(noise, 1e-16) ** (1.0 / m) if m > 1 else 0.0
+        res.append((s, m, max(last, noise_s, floor, np.finfo(float).eps * abs(s))))
     return res
