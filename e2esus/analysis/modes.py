@@ -69,6 +69,7 @@ import sympy as sp
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
 from .mode_clusters import refine_groups
+from .mode_pencil import pencil_roots
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
@@ -216,7 +217,7 @@ class ModeTable(list):
         if len(self) == 0:
             lines.append("  (no resonance in the band)")
         used = {m.method for m in self}
-        for method in ("30-digit", "pole", "damped pole"):
+        for method in ("30-digit", "pole", "damped pole", "pencil"):
             if method in used:
                 lines.append(f"  {_HOW[method]}: {_HOW_NOTE[method]}")
         return "\n".join(lines)
@@ -229,8 +230,10 @@ def _q_text(m):
     return f"{m.q:.4g}" if m.damped else "inf"
 
 
-_HOW = {"double": "dbl", "30-digit": "30d", "pole": "pole", "damped pole": "dpol"}
+_HOW = {"double": "dbl", "30-digit": "30d", "pole": "pole", "damped pole": "dpol", "pencil": "pen"}
 _HOW_NOTE = {
+    "pencil": "the continuation from the open loop failed: every root at once from the eigenvalues of the "
+              "linearised (rational) numeric form, polished by the secant on D (docs/modes.md)",
     "30-digit": "next to a pole of T's entries, where double precision cannot resolve it: counted and refined "
                 "in 30-digit arithmetic",
     "pole": "exactly at a pole of T's entries (wires vibrating between motionless ends): counted across it "
@@ -1034,12 +1037,73 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                              f"{abs(s0) / (2 * math.pi):.6g} Hz did not converge")
         paths = staged(0 if loop is None else order.index(loop), s_open, mult, tol)
         if paths is None:
-            raise ModelError(model.source, "modes", f"closed-loop search from the open-loop mode at "
-                             f"{abs(s_open) / (2 * math.pi):.6g} Hz did not converge")
+            message = (f"closed-loop search from the open-loop mode at {abs(s_open) / (2 * math.pi):.6g} Hz "
+                       f"did not converge")
+            if not prob.args:
+                # a rational model (no wires): every root at once from the linearised numeric form
+                found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
+                if found is not None:
+                    return found
+            raise ModelError(model.source, "modes", message)
         for s, m in paths:
             _closed_root(prob, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
                          seed_error)
     return roots, origin, meta
+
+
+def _pencil_closed_loop_roots(prob, w_lo, w_hi):
+    """The closed-loop roots of a rational model, all at once (:mod:`~e2esus.analysis.mode_pencil`).
+
+    Used when the continuation of :func:`_closed_loop_roots` fails on a model without hyperbolic arguments
+    (its docstring and :mod:`~e2esus.analysis.mode_pencil` say why it fails on the active platform).  The
+    finite eigenvalues of the linearised numeric form (band widened by 1.3) are polished by the complex
+    secant on ``D`` in order of ``|s|``, each with the roots found already within 1e-2 of it divided out
+    (so two eigenvalues cannot end on the same root); a root is kept once, in the upper half plane (of a
+    pair ``s``, ``conj(s)`` of the real form; with a loss angle the lower member of a pair is the upper's
+    image to ``O(phi)`` and is dropped, a root near the real axis without such an image is kept).
+
+    Returns
+    -------
+    (list of (complex, int), dict, dict) or None
+        As :func:`_closed_loop_roots` (no open-loop origins), or ``None`` when the numeric form is not a
+        matrix polynomial or a seed's secant does not converge.
+    """
+    seeds = pencil_roots(lambda x: prob.numeric_matrices(x)["T"], w_lo, w_hi)
+    if seeds is None:
+        return None
+    seeds = sorted((complex(x) for x in seeds), key=lambda x: (abs(x), x.imag))
+    found = []
+    for x in seeds:
+        prob.deflate_roots = [(r, 1) for r in found if abs(r - x) <= 1e-2 * abs(x)]
+        try:
+            r, ok = _secant(prob, x, tol=1e-13, maxit=400)
+        finally:
+            prob.deflate_roots = []
+        if not ok or not np.isfinite(r) or abs(r - x) > 0.5 * abs(x):
+            return None
+        if any(abs(r - q) <= 1e-9 * abs(r) for q in found):
+            return None
+        found.append(complex(r))
+    upper = [r for r in found if r.imag > 0]
+    keep = list(upper)
+    for r in found:
+        if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
+            keep.append(r)
+    roots, meta = [], {}
+    for r in sorted(keep, key=abs):
+        s = r.conjugate() if r.imag < 0 else r
+        if not (w_lo <= abs(s) <= w_hi):
+            continue
+        prob.deflate_roots = [(q, 1) for q in found if q != r and abs(q - r) <= 1e-2 * abs(r)]
+        steps = []
+        try:
+            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
+        finally:
+            prob.deflate_roots = []
+        noise = abs(again - r) if ok2 else 1e-9 * abs(r)
+        roots.append((s, 1))
+        meta[s] = (max(steps[0] if steps else abs(s) * 1e-13, noise), "pencil", None, 0)
+    return roots, {}, meta
 
 
 def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta, seed_error):
