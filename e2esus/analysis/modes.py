@@ -890,6 +890,13 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     between motionless ends) are invisible to ``D`` and to the loops: they
     are placed at the damped wires' pole (:func:`_damped_pole_root`).
 
+    Where a path does not get through (the active platform: loops of gain
+    2e10 that share their denominators in pairs, so that dozens of roots
+    crowd the blend's 0.07-0.2 Hz and meet at branch points; docs/modes.md)
+    and the numeric form is a matrix polynomial, every root is found at
+    once instead (:func:`_pencil_closed_loop_roots`, without open-loop
+    origins); otherwise the failure is a :class:`~e2esus.errors.ModelError`.
+
     Returns
     -------
     (list of (complex, int), dict, dict)
