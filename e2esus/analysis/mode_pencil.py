@@ -43,10 +43,19 @@ polynomial, and its roots are the finite eigenvalues of a linear pencil:
    package's own ``log D`` with the roots found before nearby divided out,
    so two eigenvalues cannot end on the same root.
 
+A model with wires is not rational, but well below the wires' first
+violin pole their entries are analytic in a disc reaching past the band:
+their Laurent coefficients on a circle inside it fall off geometrically
+(``(r/R)^k``, ``R`` the nearest pole) and are below the rounding after a
+dozen orders (the quad on the platform up to 25 Hz: orders -2 ... 12).
+The truncated series is then a matrix polynomial to rounding on the
+circle, and the same steps apply; a circle near a pole fails the check of
+the middle orders, and the method is not used.
+
 Nothing is followed, so there is no path to lose; the price is that a
 root's open-loop origin is not known (the table's ``open_frequency`` is
 empty).  :func:`~e2esus.analysis.modes.find_modes` uses it when the
-continuation fails on a model without hyperbolic arguments.
+closed-loop continuation fails.
 """
 
 from __future__ import annotations

@@ -1046,11 +1046,11 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         if paths is None:
             message = (f"closed-loop search from the open-loop mode at {abs(s_open) / (2 * math.pi):.6g} Hz "
                        f"did not converge")
-            if not prob.args:
-                # a rational model (no wires): every root at once from the linearised numeric form
-                found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
-                if found is not None:
-                    return found
+            # every root at once from the linearised numeric form, where it is a matrix polynomial on the band's
+            # circles (a rational model; wires far below their first violin pole, to rounding): else None
+            found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
+            if found is not None:
+                return found
             raise ModelError(model.source, "modes", message)
         for s, m in paths:
             _closed_root(prob, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
