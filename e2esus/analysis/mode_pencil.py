@@ -175,13 +175,14 @@ def _pencil_eigenvalues(T_of_s, r):
     return r * alpha[finite] / beta[finite]
 
 
-def pencil_roots(T_of_s, w_lo, w_hi, margin=1.3, ratio=4.0):
+def pencil_roots(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
     """The roots of ``det T(s)`` with ``w_lo / margin <= |s| <= w_hi * margin``, for a matrix Laurent polynomial.
 
     The coefficients are exact only to the rounding of ``T`` on the circle they are taken on, so a root far
-    inside or outside it is placed poorly (at 1/30 of the radius, to ~1e-3 on the platform): the band is
-    cut into annuli at most ``ratio`` wide, and each annulus's roots are those of the pencil from the
-    circle through its middle.
+    inside or outside it is placed poorly (at 1/30 of the radius, to ~1e-3 on the platform; on the quad on
+    the platform, annuli 4 wide missed 7 of the 48 roots near 0.1 Hz that the argument principle counts,
+    annuli 2 wide find all 48): the band is cut into annuli at most ``ratio`` wide, and each annulus's roots
+    are those of the pencil from the circle through its middle.
 
     Parameters
     ----------

@@ -68,7 +68,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
-from .mode_clusters import refine_groups
+from .mode_clusters import contour_roots, refine_groups, winding
 from .mode_pencil import pencil_roots
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import undamped_on_inertia
@@ -1063,9 +1063,10 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
 
     Used when the continuation of :func:`_closed_loop_roots` fails on a model without hyperbolic arguments
     (its docstring and :mod:`~e2esus.analysis.mode_pencil` say why it fails on the active platform).  The
-    finite eigenvalues of the linearised numeric form (band widened by 1.3) are polished by the complex
-    secant on ``D`` in order of ``|s|``, each with the roots found already within 1e-2 of it divided out
-    (so two eigenvalues cannot end on the same root); a root is kept once, in the upper half plane (of a
+    finite eigenvalues of the linearised numeric form (band widened by 1.3) are polished on ``D`` in order
+    of ``|s|``, each with the roots found already divided out, so that two eigenvalues cannot end on the
+    same root (:func:`_pencil_polish`; those it cannot place, last, checked by the count of the argument
+    principle in a circle around them); a root is kept once, in the upper half plane (of a
     pair ``s``, ``conj(s)`` of the real form; with a loss angle the lower member of a pair is the upper's
     image to ``O(phi)`` and is dropped, a root near the real axis without such an image is kept).
 
@@ -1079,18 +1080,43 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
     if seeds is None:
         return None
     seeds = sorted((complex(x) for x in seeds), key=lambda x: (abs(x), x.imag))
-    found = []
-    for x in seeds:
-        prob.deflate_roots = [(r, 1) for r in found if abs(r - x) <= 1e-2 * abs(x)]
-        try:
-            r, ok = _secant(prob, x, tol=1e-13, maxit=400)
-        finally:
-            prob.deflate_roots = []
-        if not ok or not np.isfinite(r) or abs(r - x) > 0.5 * abs(x):
+    found, later = [], []
+    for k, x in enumerate(seeds):
+        gap = min([abs(x - y) for j, y in enumerate(seeds) if j != k] + [abs(x)])
+        r = _pencil_polish(prob, x, found, gap)
+        if r is None:
+            later.append(x)
+        else:
+            found.append(r)
+    if later:
+        # eigenvalues placed worse than their spacing (a crowd of real roots at the blend's poles, on the
+        # larger pencil of the quad on the platform): the secant with every other root divided out, then the
+        # count of the whole region by the argument principle must equal the roots found in it
+        new = []
+        for x in later:
+            prob.deflate_roots = [(r, 1) for r in found + new]
+            try:
+                r, ok = _secant(prob, x, tol=1e-13, maxit=400)
+            finally:
+                prob.deflate_roots = []
+            if not ok or not np.isfinite(r) or abs(r - x) > 0.1 * abs(x) \
+                    or any(abs(r - q) <= 1e-9 * abs(r) for q in found + new):
+                return None
+            new.append(complex(r))
+        pts = np.array(later + new)
+        centre = complex(np.mean(pts))
+        radius = 1.5 * float(np.max(np.abs(pts - centre))) + 1e-3 * abs(centre)
+        found += new
+        count = None
+        for grow in (1.0, 1.1, 1.25):
+            inside = sum(abs(r - centre) < radius * grow for r in found)
+            if any(abs(abs(r - centre) - radius * grow) < 1e-3 * radius for r in found):
+                continue
+            count = winding(lambda z: _logD(prob, z), centre, radius * grow)
+            if count is not None:
+                break
+        if count is None or count != inside:
             return None
-        if any(abs(r - q) <= 1e-9 * abs(r) for q in found):
-            return None
-        found.append(complex(r))
     upper = [r for r in found if r.imag > 0]
     keep = list(upper)
     for r in found:
@@ -1101,7 +1127,7 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
         s = r.conjugate() if r.imag < 0 else r
         if not (w_lo <= abs(s) <= w_hi):
             continue
-        prob.deflate_roots = [(q, 1) for q in found if q != r and abs(q - r) <= 1e-2 * abs(r)]
+        prob.deflate_roots = [(q, 1) for q in found if q != r]
         steps = []
         try:
             again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
@@ -1111,6 +1137,33 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
         roots.append((s, 1))
         meta[s] = (max(steps[0] if steps else abs(s) * 1e-13, noise), "pencil", None, 0)
     return roots, {}, meta
+
+
+def _pencil_polish(prob, x, found, gap):
+    """The root of ``D`` at the pencil's eigenvalue ``x`` (rad/s), the roots ``found`` divided out, or ``None``.
+
+    The complex secant from ``x``; kept if it converges within half the distance ``gap`` to the nearest
+    other eigenvalue (or 1e-3 of ``|x|``, whichever is larger).  Otherwise (a secant that wanders off in a
+    crowd of roots) the argument principle on the circle of radius ``gap/2`` about ``x``
+    (:func:`~e2esus.analysis.mode_clusters.contour_roots`): one zero there, polished by the secant.
+    """
+    reach = max(0.5 * gap, 1e-3 * abs(x))
+    prob.deflate_roots = [(r, 1) for r in found]
+    try:
+        r, ok = _secant(prob, x, tol=1e-13, maxit=400)
+        if ok and np.isfinite(r) and abs(r - x) <= reach and all(abs(r - q) > 1e-9 * abs(r) for q in found):
+            return complex(r)
+        radius = 0.5 * gap
+        got = contour_roots(lambda z: _logD(prob, z), x, radius, 1)
+        if got is None:
+            return None
+        z = complex(got[0][0])
+        r, ok = _secant(prob, z, tol=1e-13, maxit=400)
+        if ok and np.isfinite(r) and abs(r - x) < radius and all(abs(r - q) > 1e-9 * abs(r) for q in found):
+            return complex(r)
+        return None
+    finally:
+        prob.deflate_roots = []
 
 
 def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta, seed_error):
