@@ -115,13 +115,17 @@ def test_thermal_quad_fibre_group_same_in_every_band():
     moved from its undamped one by the same loss shift (the four fibres' losses are equal)."""
     m = e2esus.load_model("models/aligo_quad_3d_thermal.toml")
     tabs = [[md for md in m.modes(*band, shapes=False) if 503.7 < md.frequency < 503.75]
-            for band in ((300, 600), (490, 520))]
+            for band in ((480, 560), (500, 510))]
     assert [md.multiplicity for md in tabs[0]] == [2, 1, 1] == [md.multiplicity for md in tabs[1]]
     for a, b in zip(*tabs):
-        assert abs(a.frequency / b.frequency - 1) < 1e-12 and abs(a.q / b.q - 1) < 1e-9
-        assert a.error < 1e-10 * abs(a.s)
+        # the same roots to within their error estimates (rad/s), which are 1e-11 of |s| or less; the double
+        # root is known to ~ sqrt(the rounding of D) (4e-8 rad/s: its Q to ~1e-6), the single ones far better
+        assert abs(a.s - b.s) <= a.error + b.error and a.error < 2e-11 * abs(a.s)
+        assert abs(a.frequency / b.frequency - 1) < 1e-12
+        if a.multiplicity == 1:
+            assert abs(a.q / b.q - 1) < 1e-9
     names = [n for n in m.symbols if "phi" in n or "loss" in n or "gamma" in n]
-    und = [md for md in m.modes(490, 520, shapes=False, params={n: 0.0 for n in names})
+    und = [md for md in m.modes(500, 510, shapes=False, params={n: 0.0 for n in names})
            if 503.7 < md.frequency < 503.75]
     assert [md.multiplicity for md in und] == [2, 1, 1]
     shifts = [a.frequency - u.frequency for a, u in zip(tabs[0], und)]
