@@ -1076,7 +1076,8 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
         As :func:`_closed_loop_roots` (no open-loop origins), or ``None`` when the numeric form is not a
         matrix polynomial or a seed's secant does not converge.
     """
-    seeds = pencil_roots(lambda x: prob.numeric_matrices(x)["T"], w_lo, w_hi)
+    margin = 1.3
+    seeds = pencil_roots(lambda x: prob.numeric_matrices(x)["T"], w_lo, w_hi, margin=margin)
     if seeds is None:
         return None
     seeds = sorted((complex(x) for x in seeds), key=lambda x: (abs(x), x.imag))
@@ -1112,6 +1113,8 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
             inside = sum(abs(r - centre) < radius * grow for r in found)
             if any(abs(abs(r - centre) - radius * grow) < 1e-3 * radius for r in found):
                 continue
+            if abs(centre) - radius * grow < w_lo / margin or abs(centre) + radius * grow > w_hi * margin:
+                continue        # (the circle must lie where the pencil's eigenvalues were taken)
             count = winding(lambda z: _logD(prob, z), centre, radius * grow)
             if count is not None:
                 break
