@@ -8,14 +8,14 @@ gains reach 2e10, unity-gain frequencies near 40 Hz, plant modes at
 
 * a loop of large gain moves the roots of its own degree of freedom by
   as much in the first 1e-4 of the straight path from zero gain as over
-  the rest (the root moves like ``g^(1/k)`` near a pole-zero pair of the
-  loop), so the steps have to shrink by six orders of magnitude at the
+  the rest, so the steps have to shrink by six orders of magnitude at the
   start and grow again;
-* the seismometer loops' filters have zeros 0.3 % from the seismometer's
-  own resonance (the inverse of its response) and poles at the blend's
-  0.07-0.14 Hz, so near-cancelling pole-zero pairs put several roots
-  within 1e-3 of one another, where the paths meet at branch points (a
-  pair meeting on the real axis, two real roots leaving it) and a step
+* the two loops of a degree of freedom (seismometer and displacement
+  sensor, blended into one actuator) share their denominators, so every
+  shared pole is a double root at zero gain of which one copy never moves;
+  with the seismometer loops' zeros 0.3 % from the seismometer's own
+  resonance, dozens of roots crowd the blend's 0.07-0.2 Hz, where the
+  paths meet at branch points (a pair meeting on the real axis, two real roots leaving it) and a step
   may land on the neighbouring path: the reversibility test then rejects
   it and the step falls below its minimum (the failure reported, at
   1.176 Hz and then at the blend's 0.1 Hz pole).
@@ -23,14 +23,14 @@ gains reach 2e10, unity-gain frequencies near 40 Hz, plant modes at
 The platform has no wires: its numeric form ``T_n(s)`` (the bodies'
 coordinates bordered, the loops as polynomial rows) is a matrix Laurent
 polynomial, row by row: the mechanical rows of degree 0-2, a loop's row
-of degree 6 (its filter's denominator and numerator).  So ``D(s) = det T_n(s)`` is, up to a power of ``s``, a
-polynomial, and its roots are the finite eigenvalues of a linear pencil:
+of degree 6 (its filter's denominator and numerator).  So
+``D(s) = det T_n(s)`` is, up to a power of ``s``, a polynomial, and its roots are the finite eigenvalues of a linear pencil:
 
-1. ``T_n`` is sampled at ``N`` points of a circle ``|s| = r`` (``r`` the
-   geometric mean of the band) and its Laurent coefficients in
+1. ``T_n`` is sampled at ``N`` points of a circle ``|s| = r`` (one circle
+   per annulus of the band, at most 2 wide) and its Laurent coefficients in
    ``t = s / r`` are the discrete Fourier transform of the samples; the
-   orders beyond a row's span must vanish to rounding (else the form is
-   not rational and the method is not used);
+   orders beyond 16 must vanish to 1e-9 of each entry's largest (else the
+   form is not a polynomial and the method is not used);
 2. each row is shifted to non-negative powers (``s^k`` times a row: extra
    roots at ``s = 0`` only, below any band), and the matrix polynomial
    ``P(t) = sum_k B_k t^k`` is linearised column by column: a column of
