@@ -167,11 +167,12 @@ def _merge(points, tol):
     return [(complex(np.mean(g)), len(g)) for g in groups]
 
 
-def _groups(roots, skip):
+def _groups(roots, skip, rel=GROUP):
+    """The roots not in ``skip`` in runs of neighbours closer than ``rel |s|`` (single linkage, by ``|s|``)."""
     order = sorted((r for r in roots if r[0] not in skip), key=lambda t: abs(t[0]))
     out = []
     for s, m in order:
-        if out and abs(s - out[-1][-1][0]) <= GROUP * abs(s):
+        if out and abs(s - out[-1][-1][0]) <= rel * abs(s):
             out[-1].append((s, m))
         else:
             out.append([(s, m)])
@@ -225,14 +226,7 @@ def _resolve(roots, skip, errors, changed):
     """Roots closer than :data:`RESOLVE` merged into one of the summed multiplicity (single linkage, in order
     of ``|s|``); its error estimate holds the spread."""
     keep = [r for r in roots if r[0] in skip]
-    order = sorted((r for r in roots if r[0] not in skip), key=lambda t: abs(t[0]))
-    runs = []
-    for s, m in order:
-        if runs and abs(s - runs[-1][-1][0]) <= RESOLVE * abs(s):
-            runs[-1].append((s, m))
-        else:
-            runs.append([(s, m)])
-    for run in runs:
+    for run in _groups(roots, skip, RESOLVE):
         if len(run) == 1:
             keep.append(run[0])
             continue
