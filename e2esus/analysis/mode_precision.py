@@ -276,6 +276,20 @@ def merge_degenerate(found, infos):
     mode (at their mean; at the pole when one of them is a pole's), whose
     error estimate includes the group's spread.
 
+    The modes exactly at a pole of the wires' entries are merged with a
+    root beside them only within ``MERGE_MAX``, never by the error
+    estimates.  Their place is the pole itself and their number is
+    structural (the combinations of the wires' fixed-end modes whose end
+    forces cancel on every body: the null space of the bordered residue, or
+    the jump of the 30-digit count across the pole); the estimate such a
+    line carries is the resolution with which the window told its modes
+    from the ones beside it (the unfolded pencil's rounding, 1e-11 of
+    ``p``), not an uncertainty of where they are.  ``MERGE_FACTOR`` times
+    that reached 2e-9 of the pole and took in, or not, depending on the
+    last bits of the pencil, the mode 2.3e-9 above the steel wires' pole
+    at 493.73 Hz of the 3-D quad (one of the six of eight violin modes
+    that move the bodies; docs/modes.md).
+
     Returns
     -------
     (list of (float, int), list of RootInfo)
@@ -287,7 +301,9 @@ def merge_degenerate(found, infos):
             prev = errs[-1]
             # (the members' own estimates: a group's error includes its spread, which would let the next root
             # join because the group is wide, and the next after it, step by step)
-            by_error = w - w0 <= MERGE_FACTOR * (inf.error + own) and w - first <= MERGE_CAP * w
+            # (a pole's modes: by the finder's resolution alone, see above)
+            by_error = (not prev.at_pole and not inf.at_pole and w - w0 <= MERGE_FACTOR * (inf.error + own)
+                        and w - first <= MERGE_CAP * w)
             if by_error or w - first <= MERGE_MAX * w:
                 pole = prev.pole if prev.pole is not None else inf.pole
                 w_new = pole if pole is not None else (w0 * m0 + w * m) / (m0 + m)
