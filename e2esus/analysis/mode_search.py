@@ -43,7 +43,7 @@ import numpy as np
 from .mode_precision import RootInfo, conditioning_error, merge_degenerate
 from .mode_problem import rational_poles
 
-__all__ = ["undamped_on_inertia", "WINDOW"]
+__all__ = ["damped_window_roots", "undamped_on_inertia", "WINDOW"]
 
 #: relative half-width of the window around a pole of the wires' entries within which nothing is counted
 WINDOW = 1e-7
@@ -187,6 +187,123 @@ def _window_modes(prob, p, gap):
         if abs(e) > POLE_RESOLUTION:
             out.append((p * (1 + e), 1, max(0.5 * abs(e - e2), POLE_FLOOR) * p, [v]))
     return r1, out, True
+
+
+def _equilibration(A, sweeps=8):
+    """Row and column scalings ``(dr, dc)`` that bring the largest entry of every row and column of
+    ``dr A dc`` near one (Ruiz's iteration)."""
+    n = A.shape[0]
+    dr, dc = np.ones(n), np.ones(n)
+    for _ in range(sweeps):
+        X = np.abs(A * dr[:, None] * dc[None, :])
+        rn, cn = X.max(axis=1), X.max(axis=0)
+        dr /= np.sqrt(np.where(rn > 0, rn, 1.0))
+        dc /= np.sqrt(np.where(cn > 0, cn, 1.0))
+    return dr, dc
+
+
+def _unfolded_complex(prob, center, d):
+    r"""The roots of ``det T_n`` within ``WINDOW`` of a pole at ``center`` (rad/s, complex) at ``prob``'s
+    parameters: the unfolded pencil of :func:`_unfolded` on the complex (lossy, closed-loop) ``T_n``.
+
+    With ``e = s / center - 1``, ``T_n = K_0 + e K_1 - B / e + O(e^2)`` (``center`` the pole of the wires'
+    entries at these parameters: the undamped pole for lossless wires, the damped one otherwise); the same
+    four samples ``e = +-d, +-2 d`` give ``K_0``, ``K_1`` and ``B``.  ``B = L R`` from its singular values
+    (the rank at the gap, as in :func:`_unfolded`), and ``T_n(e) x = 0`` is the pencil
+
+    .. math::
+
+        \left(\begin{pmatrix} K_0 & -\alpha L\\ \alpha R & 0\end{pmatrix}
+        + e \begin{pmatrix} K_1 & 0\\ 0 & -\alpha^2 I\end{pmatrix}\right)
+        \begin{pmatrix} x\\ q\end{pmatrix} = 0,\quad q = R x / (\alpha e).
+
+    Nothing is evaluated closer to the pole than ``d``: ``det T_n`` there, which the secant would need, is
+    ``e^{-r}`` times the roots' factor, and in double precision the cancellation leaves nothing of that
+    factor within about 1e-8 of the pole (its relative rounding ``eps / e^2``).
+
+    Returns ``(r, [e], ok)``: the rank, the eigenvalues within ``WINDOW`` (complex), and whether ``B`` had a
+    clear gap.
+    """
+    import scipy.linalg as sl
+
+    e = np.array([-2 * d, -d, d, 2 * d])
+    K = prob.numeric_matrices(center * (1 + e))["T"]
+    S1, S2 = K[2] + K[1], K[3] + K[0]
+    D1, D2 = K[2] - K[1], K[3] - K[0]
+    K0 = (4 * S1 - S2) / 6
+    K1 = (2 * D2 - D1) / (6 * d)
+    B = (D2 - 2 * D1) * d / 3
+    # rows and columns equilibrated on K_0 (a closed loop's rows hold gains of 1e3 and more beside entries of
+    # 1e-4: unbalanced, the pencil places the roots 1e-9 off); a constant scaling moves no root
+    dr, dc = _equilibration(K0)
+    K0, K1, B = (dr[:, None] * X * dc[None, :] for X in (K0, K1, B))
+    U, sv, Vh = np.linalg.svd(B)
+    if sv.size == 0 or sv[0] == 0:
+        return 0, [], True
+    r = int(np.count_nonzero(sv > RANK_CUT * sv[0]))
+    ok = r == sv.size or sv[r] < RANK_GAP * sv[0]
+    L = U[:, :r] * np.sqrt(sv[:r])
+    R = np.sqrt(sv[:r])[:, None] * Vh[:r]
+    alpha = np.linalg.norm(K0, 2) / max(float(np.sqrt(sv[0])), 1e-300)
+    n = K0.shape[0]
+    N0 = np.block([[K0, -alpha * L], [alpha * R, np.zeros((r, r))]])
+    N1 = np.block([[K1, np.zeros((n, r))], [np.zeros((r, n)), -alpha**2 * np.eye(r)]])
+    vals = sl.eig(N0, -N1, right=False)
+    with np.errstate(invalid="ignore"):
+        keep = np.isfinite(vals) & (np.abs(vals) <= WINDOW)
+    return r, sorted((complex(v) for v in vals[keep]), key=lambda z: (z.real, z.imag)), ok
+
+
+def damped_window_roots(prob, p, center, gap):
+    """The roots beside a pole of the wires' entries at ``prob``'s (damped, closed-loop) parameters.
+
+    Within ``WINDOW`` of a pole the secant on ``det T_n`` is rounding (:func:`_unfolded_complex`), so the
+    roots there are the unfolded pencil's eigenvalues, from two steps ``d`` and ``d / 2`` that must agree to
+    ``POLE_RESOLUTION``.  The modes exactly at the pole (the wires vibrating between motionless ends) are its
+    eigenvalues within ``POLE_RESOLUTION`` of zero: the bodies do not move in them, so neither the bodies'
+    losses nor the loops move them from ``center``.
+
+    Parameters
+    ----------
+    prob : Problem
+        At the damped (or closed-loop) parameters.
+    p : float
+        The undamped pole, rad/s.
+    center : complex
+        The pole at these parameters, rad/s (``1j * p`` for lossless wires).
+    gap : float
+        Distance to the nearest other pole, rad/s.
+
+    Returns
+    -------
+    (int, list of (complex, float)) or None
+        The number of modes at the pole and the roots beside it with their error estimates (rad/s: half the
+        two steps' difference, at least the rounding scale ``eps / d`` of ``|s|``, 7e-11 at ``d = 3e-6``);
+        ``None`` when the two steps disagree in rank, in number or by more than ``POLE_RESOLUTION``, or the
+        residue's rank is unclear.
+    """
+    d = min(RESIDUE_STEP, gap / p / 100)
+    r1, m1, ok1 = _unfolded_complex(prob, center, d)
+    r2, m2, ok2 = _unfolded_complex(prob, center, d / 2)
+    if not (ok1 and ok2) or r1 != r2 or len(m1) != len(m2):
+        return None
+    at1 = [e for e in m1 if abs(e) <= POLE_RESOLUTION]
+    at2 = [e for e in m2 if abs(e) <= POLE_RESOLUTION]
+    off1 = [e for e in m1 if abs(e) > POLE_RESOLUTION]
+    off2 = [e for e in m2 if abs(e) > POLE_RESOLUTION]
+    if len(at1) != len(at2) or len(off1) != len(off2):
+        return None
+    out, left = [], list(off2)
+    for e in off1:
+        j = int(np.argmin([abs(e - x) for x in left]))
+        e2 = left.pop(j)
+        if abs(e - e2) > POLE_RESOLUTION:
+            return None
+        s = center * (1 + e)
+        # (the two steps can agree by chance: over last-bit changes of the pole the roots beside the 3-D
+        # quad's w2 pole move by up to 1.6e-11, five times less than the rounding scale eps / d)
+        out.append((complex(s), max(0.5 * abs(e - e2), np.finfo(float).eps / d) * abs(s)))
+    return len(at1), out
 
 
 def _root(prob, a, b):

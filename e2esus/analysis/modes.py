@@ -71,7 +71,7 @@ from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge
 from .mode_clusters import contour_roots, refine_groups, winding
 from .mode_pencil import pencil_roots
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
-from .mode_search import undamped_on_inertia
+from .mode_search import WINDOW, damped_window_roots, undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
 
 __all__ = ["Mode", "ModeTable", "RootInfo", "find_modes", "plant_resonances"]
@@ -217,7 +217,7 @@ class ModeTable(list):
         if len(self) == 0:
             lines.append("  (no resonance in the band)")
         used = {m.method for m in self}
-        for method in ("30-digit", "pole", "damped pole", "pencil"):
+        for method in ("30-digit", "pole", "damped pole", "pencil", "window"):
             if method in used:
                 lines.append(f"  {_HOW[method]}: {_HOW_NOTE[method]}")
         return "\n".join(lines)
@@ -230,8 +230,10 @@ def _q_text(m):
     return f"{m.q:.4g}" if m.damped else "inf"
 
 
-_HOW = {"double": "dbl", "30-digit": "30d", "pole": "pole", "damped pole": "dpol", "pencil": "pen"}
+_HOW = {"double": "dbl", "30-digit": "30d", "pole": "pole", "damped pole": "dpol", "pencil": "pen", "window": "wndw"}
 _HOW_NOTE = {
+    "window": "within 1e-7 of a pole of T's entries, where the secant on det T is rounding: the damped root "
+              "from the unfolded pencil of T_n about the pole (docs/modes.md)",
     "pencil": "the continuation from the open loop failed: every root at once from the eigenvalues of the "
               "linearised (rational) numeric form, polished by the secant on D (docs/modes.md)",
     "30-digit": "next to a pole of T's entries, where double precision cannot resolve it: counted and refined "
@@ -770,6 +772,74 @@ def _damped_from(prob, p0, pvec, w0, mult, tol, group, taken, max_move=0.5):
     return None
 
 
+def _window_seeds(prob, stages, seeds, info, poles):
+    """The damped roots of the undamped modes beside a pole of the wires' entries, without following them.
+
+    Within ``WINDOW`` of a pole ``q`` (rad/s; the wires' violin modes that move the bodies a little: the
+    3-D quad's 2.3e-9 and 2.1e-8 above its steel wires' pole at 493.73 Hz) ``log D`` in double precision is
+    rounding: ``det T_n`` there is ``e^{-r}`` times the roots' factor, and the cancellation leaves nothing of
+    it at ``e < 1e-8``.  A secant followed on it from such a root converged to the root's start or to its
+    neighbour, on one path or the other.  So these roots are taken at each parameter vector of ``stages``
+    (the open loop, then the closed one) from the unfolded pencil of ``T_n`` about the pole there
+    (:func:`~e2esus.analysis.mode_search.damped_window_roots`), which evaluates nothing closer to it than
+    ``3e-6``, and matched stage to stage to the nearest (the losses and loops move them by far less than
+    their spacing).  A window whose pencil does not find, at every stage, as many modes at the pole and
+    beside it as the undamped search (the two steps of the pencil disagreeing, a merged line) is left to
+    the secant.
+
+    Parameters
+    ----------
+    prob : Problem
+    stages : list of ndarray
+        Parameter vectors, in order.
+    seeds : list of (float, int)
+        The undamped roots (rad/s) and their multiplicities.
+    info : dict
+        ``{omega: RootInfo}`` of the undamped roots.
+    poles : list of float
+        The undamped poles of the wires' entries (rad/s) whose orders are known (``pole_orders``).
+
+    Returns
+    -------
+    dict
+        ``{omega: ([root at each stage], error rad/s)}`` for the seeds taken here.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    out = {}
+    for q in sorted(set(poles)):
+        beside = [(w, m) for w, m in seeds if not info[w].at_pole and 0 < abs(w / q - 1) <= WINDOW]
+        if not beside or any(m != 1 for _, m in beside):
+            continue
+        mine = [(w, m) for w, m in seeds if info[w].at_pole and abs(info[w].pole / q - 1) <= 4 * _GUARD]
+        if any(m != info[w].at_pole for w, m in mine):
+            continue        # (a root merged with the pole's modes goes with them)
+        at = sum(m for _, m in mine)
+        others = [abs(x - q) for x in poles if abs(x / q - 1) > 4 * _GUARD]
+        gap = min(others) if others else q
+        prev = [1j * w for w, _ in beside]
+        paths, errs = [[x] for x in prev], [0.0] * len(prev)
+        for pv in stages:
+            pr = prob.with_pvec(pv)
+            hit = _damped_pole_root(pr, prob.pole_orders, q)
+            if hit is None:
+                break
+            center = hit[0].conjugate() if hit[0].imag < 0 else hit[0]
+            res = damped_window_roots(pr, q, center, gap)
+            if res is None or res[0] != at or len(res[1]) != len(prev):
+                break
+            cost = np.abs(np.subtract.outer(np.array(prev), np.array([r for r, _ in res[1]])))
+            _, cols = linear_sum_assignment(cost)
+            prev = [res[1][j][0] for j in cols]
+            for i, j in enumerate(cols):
+                paths[i].append(res[1][j][0])
+                errs[i] = max(errs[i], res[1][j][1])
+        else:
+            for (w, _), path, err in zip(beside, paths, errs):
+                out[w] = (path[1:], max(err, info[w].error))
+    return out
+
+
 def _damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi):
     """The damped roots of a model without loops, from the undamped ``seeds`` (``(omega, multiplicity)``).
 
@@ -806,6 +876,13 @@ def _damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi):
             mult = 0
         if mult > 0:
             rest.append((w0, mult, inf))
+    window = _window_seeds(prob, [pvec], seeds, prob0.root_info, [q for q, *_ in prob.pole_orders])
+    for w0, (path, err) in window.items():
+        s_ = path[-1]
+        if w_lo <= abs(s_) <= w_hi:
+            roots.append((s_, 1))
+            meta[s_] = (err, "window", None, 0)
+    rest = [t for t in rest if t[0] not in window]
     rest.sort(key=lambda t: t[0])
     clusters = []
     for item in rest:
@@ -853,7 +930,8 @@ def _damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi):
 def _refine_groups(prob, roots, meta, origin):
     """The damped roots closer than :data:`~e2esus.analysis.mode_clusters.GROUP` solved together on the
     final ``D`` (:func:`~e2esus.analysis.mode_clusters.refine_groups`); ``meta`` and ``origin`` follow."""
-    skip = [s for s, _ in roots if meta.get(s, (0.0, ""))[1] == "damped pole"]
+    # (the modes at a wire's pole are no zeros of D; beside it, D is rounding: the pencil's roots stay)
+    skip = [s for s, _ in roots if meta.get(s, (0.0, ""))[1] in ("damped pole", "window")]
 
     def secant(z, m, rest):
         prob.deflate_roots = rest
@@ -1028,10 +1106,19 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         return [(s, mult)]
 
 
+    window = _window_seeds(prob, [p_open, pvec], [(w, m) for w, m in undamped], info,
+                           [q for q, *_ in prob.pole_orders])
+    for w0, ((s_open, s_closed), err) in window.items():
+        if w_lo <= abs(s_closed) <= w_hi:
+            roots.append((s_closed, 1))
+            origin[s_closed] = (s_open, None)
+            meta[s_closed] = (err, "window", None, 0)
     for s0, mult, loop in seeds:
         if loop == "pole":
             roots.append((s0, mult))
             origin[s0] = (s0, None)
+            continue
+        if loop is None and s0.imag in window:
             continue
         tol = max(1e-13, 2 * seed_error.get(s0, 0.0) / abs(s0))
         s_open = s0 if loop is not None else _follow(prob, p_lossless, p_open, s0, [], mult=mult, tol=tol)
