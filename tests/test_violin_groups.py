@@ -290,7 +290,7 @@ def check_groups(path, table):
     assert all(b - a > 1e-9 * b for a, b in zip(f, f[1:]))
     for m in table:
         assert math.isfinite(m.error) and 0 < m.error < 1e-6 * abs(m.s), (m.label, m.error)
-        assert m.method in ("double", "30-digit", "pole", "damped pole")
+        assert m.method in ("double", "30-digit", "pole", "damped pole", "window")
     return counts, per
 
 
