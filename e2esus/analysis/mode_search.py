@@ -22,6 +22,10 @@ instead:
   bordered ``[[K_reg, A], [A^T, 0]]``) are measured from ``T_n`` at ``p (1 +- 1e-6)``.  When all ``c`` modes
   are at ``p`` the window is done; otherwise (modes within ``1e-7`` of the pole, or an unclear null space)
   that window alone is searched by the reference path, in 30-digit arithmetic, and its modes say so.
+* **Damped roots beside a pole.**  :func:`damped_window_roots` takes the same pencil on the complex ``T_n``
+  (losses, closed loops) about the pole at those parameters: the mode finder's damped and closed-loop
+  roots within ``WINDOW`` of a pole of a wire's hyperbolic functions, on either path, where the secant on
+  ``log det T_n`` is rounding.
 * **Roots.**  A bracket whose count drops by one holds one simple root, where ``det T_n`` changes sign
   (no pole of the entries inside): Brent's method on the sign and scaled modulus of ``det T_n`` refines it
   to 1e-15.  A bracket whose count drops by more is bisected until its members separate or it is
