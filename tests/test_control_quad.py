@@ -58,29 +58,41 @@ def _filter(loop, f):
     return loop["gain"] * shape(s) / abs(shape(s1))
 
 
-def test_sensor_noise_reaches_the_test_mass_below_1e_9(quad):
-    """The design's bound: each longitudinal-pitch sensor's noise reaches tm.x below 1e-9 m/m (m/rad) at 10 Hz.
-
-    Checked against the two loops closed by hand on the open-loop plant: u = K (P u + n), so
-    tm.x = P_tm (I - K P)^-1 K n, with K from the model file's zpk tables (docs/control.md's convention).
-    """
+def _tables():
     import tomllib
 
     from e2esus.modelfile import resolve_model_path
 
-    tables = {lp["name"]: lp for lp in tomllib.loads(open(resolve_model_path("aligo_quad_3d_damped")).read())["loops"]}
-    f = np.array([10.0, 12.0, 15.0, 20.0])
-    names = ["damp_x", "damp_pitch"]
-    sens, acts = ["sensor.top_x", "sensor.top_pitch"], ["actuator_noise.top_x", "actuator_noise.top_pitch"]
-    op = quad.frequency_response(f, sens + ["tm.x"], acts, backend="numpy", params=quad.open_loop_params())
-    closed = quad.frequency_response(f, ["tm.x"], ["sensor_noise.top_x", "sensor_noise.top_pitch"],
-                                     backend="numpy")[:, 0, :]
+    with open(resolve_model_path("aligo_quad_3d_damped"), "rb") as fh:
+        return {lp["name"]: lp for lp in tomllib.load(fh)["loops"]}
+
+
+LOOPS = ["damp_x", "damp_y", "damp_z", "damp_roll", "damp_pitch", "damp_yaw"]
+SENSORS = [f"top_{n[5:]}" for n in LOOPS]
+BAND = np.array([10.0, 10.5, 11.0, 12.0, 13.0, 15.0, 17.0, 20.0])
+
+
+def test_sensor_noise_reaches_the_test_mass_below_1e_9(quad):
+    """The design's bound: every sensor's noise reaches tm.x below 1e-9 m/m (m/rad) from 10 to 20 Hz.
+
+    Checked against the six loops closed by hand on the open-loop plant: u = K (P u + n), so
+    tm.x = P_tm (I - K P)^-1 K n, with K from the model file's zpk tables (docs/control.md's convention).
+    """
+    tables = _tables()
+    f = BAND
+    sens, acts = [f"sensor.{s}" for s in SENSORS], [f"actuator_noise.{s}" for s in SENSORS]
+    op = quad.frequency_response(f, sens + ["tm.x", "tm.z"], acts, backend="numpy", params=quad.open_loop_params())
+    closed = quad.frequency_response(f, ["tm.x", "tm.z"], [f"sensor_noise.{s}" for s in SENSORS], backend="numpy")
     for k in range(len(f)):
-        K = np.diag([_filter(tables[n], f[k]) for n in names])
-        P, P_tm = op[k, :2, :], op[k, 2:, :]
-        by_hand = (P_tm @ np.linalg.solve(np.eye(2) - K @ P, K))[0]
-        assert np.allclose(closed[k], by_hand, rtol=1e-7, atol=0), f[k]
-    assert np.all(np.abs(closed) <= 1e-9)
+        K = np.diag([_filter(tables[n], f[k]) for n in LOOPS])
+        P, P_tm = op[k, :6, :], op[k, 6:, :]
+        by_hand = P_tm @ np.linalg.solve(np.eye(6) - K @ P, K)
+        # the symmetric chain leaves y, z, roll, yaw out of tm.x: there both sides are rounding (< 1e-20)
+        big = np.abs(by_hand) > 1e-18
+        assert np.allclose(closed[k][big], by_hand[big], rtol=1e-7, atol=0), f[k]
+    assert np.all(np.abs(closed[:, 0, :]) <= 1e-9)
+    # the vertical sensor's own channel: 1e-4 of it at 10 Hz (docs/control.md: why not 1e-9 there too)
+    assert 1e-5 < np.abs(closed[0, 1, 2]) < 1e-3
     # and the loop does damp: the top mass's response to ground at its 2 Hz pendulum mode drops
     f = np.linspace(1.9, 2.1, 41)
     closed = np.abs(quad.drive_response(f, "ground_x", ["top.x"], backend="numpy")[:, 0])
@@ -89,13 +101,18 @@ def test_sensor_noise_reaches_the_test_mass_below_1e_9(quad):
     assert closed.max() < 0.2 * opened.max()
 
 
-def test_isolation_at_10_hz_within_2x_of_the_open_loop(quad):
-    """Closing the loops puts the sensors' view of the ground back on the chain: at 10 Hz at most 2x."""
-    closed = quad.drive_response([10.0], "ground_x", ["tm.x"], backend="numpy")[0, 0]
-    opened = quad.drive_response([10.0], "ground_x", ["tm.x"], backend="numpy", params=quad.open_loop_params())[0, 0]
-    assert abs(closed) <= 2 * abs(opened)
-    # a structure pitch moves no wire top (open loop: exactly 0); closed, it reaches tm.x only through the sensors
-    # that read it, top_x with weight -z_top and top_pitch with -1, as their noise does
+@pytest.mark.parametrize("dof", ["x", "y", "z", "roll", "yaw"])
+def test_isolation_from_10_to_20_hz_within_2x_of_the_open_loop(quad, dof):
+    """Closing the loops puts the sensors' view of the ground back on the chain: at most 2x, 10-20 Hz."""
+    closed = quad.drive_response(BAND, f"ground_{dof}", [f"tm.{dof}"], backend="numpy")[:, 0]
+    opened = quad.drive_response(BAND, f"ground_{dof}", [f"tm.{dof}"], backend="numpy",
+                                 params=quad.open_loop_params())[:, 0]
+    assert np.all(np.abs(closed) <= 2 * np.abs(opened)), np.abs(closed / opened)
+
+
+def test_structure_pitch_reaches_the_chain_only_through_the_sensors(quad):
+    """A structure pitch moves no wire top (open loop: exactly 0); closed, it reaches tm.x only through the
+    sensors that read it, top_x with weight -z_top and top_pitch with -1, as their noise does."""
     z_top = quad.derived()["z_top"]
     pitch = quad.drive_response([10.0], "ground_pitch", ["tm.x"], backend="numpy")[0, 0]
     noise = quad.frequency_response([10.0], ["tm.x"], ["sensor_noise.top_x", "sensor_noise.top_pitch"],
@@ -103,6 +120,41 @@ def test_isolation_at_10_hz_within_2x_of_the_open_loop(quad):
     assert pitch == pytest.approx(-z_top * noise[0] - noise[1], rel=1e-8)
     assert quad.drive_response([10.0], "ground_pitch", ["tm.x"], backend="numpy",
                                params=quad.open_loop_params())[0, 0] == 0
+
+
+def test_every_loop_keeps_30_degrees_of_phase_margin(quad):
+    """Each loop's gain ``-K P`` (the others open) built by hand, its unity-gain crossings found on a log grid
+    and, inside every lightly damped peak of the plant, on grids of 1e-6 relative spacing around it."""
+    from e2esus.analysis.modes import plant_resonances
+
+    tables = _tables()
+    peaks = plant_resonances(quad, 0.01, 100.0)       # where to sample densely, nothing more
+    f = np.unique(np.concatenate([np.geomspace(0.01, 100.0, 20001)]
+                                 + [p * (1 + np.linspace(-5e-4, 5e-4, 1001)) for p in peaks]))
+    opened = quad.open_loop_params()
+    P = quad.frequency_response(f, [f"sensor.{s}" for s in SENSORS], [f"actuator_noise.{s}" for s in SENSORS],
+                                backend="compiled", params=opened)
+    for j, name in enumerate(LOOPS):
+        def gain(x, j=j, name=name):
+            x = np.atleast_1d(x)
+            h = quad.frequency_response(x, [f"sensor.{SENSORS[j]}"], [f"actuator_noise.{SENSORS[j]}"],
+                                        backend="compiled", params=opened)[:, 0, 0]
+            return -_filter(tables[name], x) * h
+
+        lg = np.log(np.abs(-_filter(tables[name], f) * P[:, j, j]))
+        cross = np.flatnonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))
+        assert len(cross) > 0, name
+        # each crossing bisected on log|g| (|g| is continuous between samples but for poles, where it is
+        # infinite on both sides, so the bisection ends on a crossing), its phase taken there
+        lo, hi, up = f[cross], f[cross + 1], lg[cross] < 0
+        for _ in range(50):
+            mid = np.sqrt(lo * hi)
+            below = np.log(np.abs(gain(mid))) < 0
+            lo, hi = np.where(below == up, mid, lo), np.where(below == up, hi, mid)
+        g = gain(np.sqrt(lo * hi))
+        assert np.allclose(np.abs(g), 1.0, rtol=1e-3), name
+        pm = 180.0 - np.degrees(np.abs(np.angle(g)))
+        assert pm.min() >= 30.0, (name, lo[np.argmin(pm)], pm.min())
 
 
 def test_info_json_of_the_damped_quad(tmp_path):

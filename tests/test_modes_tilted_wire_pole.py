@@ -41,8 +41,8 @@ MODEL_FILE = pathlib.Path(e2esus.__file__).resolve().parent / "models" / "aligo_
 POLE_HZ = 493.72853814241781794
 #: roots of det T beside it, Hz, of the lossless plant and of the damped quad's closed loop (50 digits)
 UNDAMPED_HZ = (493.72853929828751028, 493.72854871003455739)
-CLOSED_HZ = (493.72853929828751465, 493.72854871003470586)
-CLOSED_RE_S = (8.1176746e-13, 3.2223911e-11)      # rad/s
+CLOSED_HZ = (493.72853929830282149, 493.72854871003470586)
+CLOSED_RE_S = (-6.7529216e-12, 3.2223911e-11)     # rad/s
 FREQ_TOL = 3e-11          # relative
 RE_S_TOL = 3e-12          # rad/s
 WINDOW = 1e-7             # relative: the lines within this of the pole
@@ -99,9 +99,12 @@ def test_damped_quad_compiled_table_at_the_w2_pole():
     for m, f, re_s in zip(beside, CLOSED_HZ, CLOSED_RE_S):
         assert abs(m.frequency / f - 1) <= FREQ_TOL, (m.frequency, f)
         assert abs(m.s.real - re_s) <= RE_S_TOL, (m.s, re_s)
-    # the eight w2 modes, and the fibres' five at their own pole 0.19 Hz above
-    w2 = [m for m in table if "w2_" in m.label and 493.0 < m.frequency < 494.0]
+    # the eight w2 modes (within 0.5 Hz below their pole: the labels of lines 1e-9 apart name the dominant
+    # wires of a nearly degenerate group, which a change of the loops reorders), and the fibres' five at
+    # their own pole 0.19 Hz above
+    w2 = [m for m in table if POLE_HZ - 0.5 < m.frequency < POLE_HZ + 0.1]
     assert sum(m.multiplicity for m in w2) == 8
+    assert all("w2_" in m.label for m in w2)
     fibres = [m for m in table if abs(m.frequency - 493.9177) < 1e-3 and m.method == "damped pole"]
     assert [m.multiplicity for m in fibres] == [_modes_at_pole(4, blades=False)]
 

@@ -382,7 +382,8 @@ def evaluate(model, params, loops, phase_margin=30.0, noise=(), isolation=(), fm
     stab = min((-m.s.real / abs(m.s) for m in table), default=1.0)
     out.append(ConstraintValue("stability: min -Re s/|s|", stab, 0.0, ">=", stab))
     out += _response_constraints(model, params, noise, isolation)
-    return max(qs, default=0.0), chosen, out, table
+    # no chosen mode (none sensed, or none traced to its open-loop mode): no finite largest Q to report
+    return max(qs, default=math.inf), chosen, out, table
 
 
 def _response_constraints(model, params, noise, isolation):
@@ -486,6 +487,10 @@ class _Problem:
                 # log Q = log|s| - log(-2 Re s)
                 dlogq.append((np.conj(m.s) * ds).real / a ** 2 - ds.real / m.s.real)
                 logq.append(math.log(a / (-2 * m.s.real)))
+        if not logq:
+            # no chosen mode identified (a closed-loop root without its open-loop origin): not a Q of 1, but a
+            # point to step away from, as a search that failed
+            logq, dlogq = [30.0], [np.zeros(n)]
         order = np.argsort(logq)[::-1]
         if self.ranks is None:
             self.ranks = max(1, min(RANKS, len(order)))
