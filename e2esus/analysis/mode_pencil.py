@@ -65,7 +65,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["laurent_coefficients", "pencil_roots"]
+__all__ = ["laurent_coefficients", "pencil_eigenpairs", "pencil_roots"]
 
 #: samples on the circle (the Laurent span of the platform's rows is 9; the rest checks the form is rational)
 SAMPLES = 64
@@ -118,7 +118,8 @@ def laurent_coefficients(T_of_s, radius, samples=SAMPLES):
 
 
 def _column_pencil(P):
-    """The pencil ``(A, B)`` with ``det(A - t B) ~ det P(t)`` for ``P = [P_0, P_1, ...]`` (powers of ``t``)."""
+    """The pencil ``(A, B)`` with ``det(A - t B) ~ det P(t)`` for ``P = [P_0, P_1, ...]`` (powers of ``t``),
+    and the index of each column's ``x`` among the pencil's unknowns."""
     d, n, _ = P.shape
     scale = np.max(np.abs(P), axis=(0, 1))
     nz = np.abs(P) > 1e-14 * np.where(scale > 0, scale, 1.0)[None, None, :]
@@ -128,7 +129,6 @@ def _column_pencil(P):
     N = int(start[-1])
     A = np.zeros((N, N), dtype=complex)
     B = np.zeros((N, N), dtype=complex)
-    A[:n, :] = 0
     row = n
     for j in range(n):
         c, o = int(deg[j]), int(start[j])
@@ -142,11 +142,12 @@ def _column_pencil(P):
             B[row, o + m] = -1.0
             A[row, o + m + 1] = -1.0
             row += 1
-    return A, B
+    return A, B, start[:-1]
 
 
-def _pencil_eigenvalues(T_of_s, r):
-    """The finite eigenvalues (rad/s) of the linearised pencil from the coefficients on ``|s| = r``, or ``None``."""
+def _pencil_eigenpairs(T_of_s, r):
+    """The finite eigenvalues (rad/s) of the linearised pencil from the coefficients on ``|s| = r``, with their
+    null vectors of ``T`` (or of ``T^T``, when the smaller pencil is that of the transpose), or ``None``."""
     got = laurent_coefficients(T_of_s, r)
     if got is None:
         return None
@@ -164,15 +165,55 @@ def _pencil_eigenvalues(T_of_s, r):
                 P[k - lo[i], i, :] = a[j, i, :]
     # rows and columns balanced (the gains reach 1e10 against the sensors' unit rows)
     rs = np.max(np.abs(P), axis=(0, 2))
-    P /= np.where(rs > 0, rs, 1.0)[None, :, None]
+    rs = np.where(rs > 0, rs, 1.0)
+    P /= rs[None, :, None]
     cs = np.max(np.abs(P), axis=(0, 1))
-    P /= np.where(cs > 0, cs, 1.0)[None, None, :]
-    Pt = np.transpose(P, (0, 2, 1))
-    A, B = min((_column_pencil(P), _column_pencil(Pt)), key=lambda ab: ab[0].shape[0])
-    ab = scipy.linalg.eigvals(A, B, homogeneous_eigvals=True)
+    cs = np.where(cs > 0, cs, 1.0)
+    P /= cs[None, None, :]
+    plain, transposed = _column_pencil(P), _column_pencil(np.transpose(P, (0, 2, 1)))
+    use_t = transposed[0].shape[0] < plain[0].shape[0]
+    A, B, start = transposed if use_t else plain
+    ab, vr = scipy.linalg.eig(A, B, homogeneous_eigvals=True)
     alpha, beta = ab[0], ab[1]
     finite = np.abs(beta) > 1e-12 * np.abs(alpha)
-    return r * alpha[finite] / beta[finite]
+    # the first unknown of each column's chain is that column's x; the balancing undone
+    X = vr[start][:, finite] / (rs if use_t else cs)[:, None]
+    return r * alpha[finite] / beta[finite], X.T, use_t
+
+
+def _pencil_eigenvalues(T_of_s, r):
+    """The finite eigenvalues (rad/s) of the linearised pencil from the coefficients on ``|s| = r``, or ``None``."""
+    got = _pencil_eigenpairs(T_of_s, r)
+    return None if got is None else got[0]
+
+
+def pencil_eigenpairs(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
+    """The eigenvalues of :func:`pencil_roots` with their approximate null vectors.
+
+    Parameters
+    ----------
+    T_of_s, w_lo, w_hi, margin, ratio
+        As :func:`pencil_roots` (``w_lo``, ``w_hi`` in rad/s).
+
+    Returns
+    -------
+    list of (complex, ndarray, bool) or None
+        ``(s, x, transposed)``: the eigenvalue (rad/s), a vector ``x`` with ``T(s) x ~ 0`` (``T(s)^T x ~ 0``
+        when ``transposed``), of the pencil of the annulus holding ``s``; ``None`` when ``T`` is not a matrix
+        Laurent polynomial.
+    """
+    lo, hi = w_lo / margin, w_hi * margin
+    k = max(1, int(math.ceil(math.log(hi / lo) / math.log(ratio))))
+    edges = np.geomspace(lo, hi, k + 1)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        got = _pencil_eigenpairs(T_of_s, math.sqrt(a * b))
+        if got is None:
+            return None
+        s, X, use_t = got
+        keep = (np.abs(s) >= a) & (np.abs(s) < b)
+        out += [(complex(x), v, use_t) for x, v in zip(s[keep], X[keep])]
+    return out
 
 
 def pencil_roots(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
@@ -201,13 +242,5 @@ def pencil_roots(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
         The eigenvalues of the linearised pencils in the widened band (rad/s), approximate (to be polished
         on ``D`` itself), or ``None`` when ``T`` is not a matrix Laurent polynomial.
     """
-    lo, hi = w_lo / margin, w_hi * margin
-    k = max(1, int(math.ceil(math.log(hi / lo) / math.log(ratio))))
-    edges = np.geomspace(lo, hi, k + 1)
-    out = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        s = _pencil_eigenvalues(T_of_s, math.sqrt(a * b))
-        if s is None:
-            return None
-        out.append(s[(np.abs(s) >= a) & (np.abs(s) < b)])
-    return np.concatenate(out)
+    got = pencil_eigenpairs(T_of_s, w_lo, w_hi, margin, ratio)
+    return None if got is None else np.array([s for s, _, _ in got], dtype=complex)

@@ -68,8 +68,8 @@ import sympy as sp
 
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
-from .mode_clusters import contour_roots, refine_groups, winding
-from .mode_pencil import pencil_roots
+from .mode_clusters import refine_groups
+from .closed_loop_pencil import closed_loop_roots, in_band
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
@@ -953,7 +953,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             sp_, err = hit
             if sp_.imag < 0:
                 sp_ = sp_.conjugate()
-            if w_lo <= abs(sp_) <= w_hi:
+            if in_band(sp_, w_lo, w_hi):
                 # (roots merged with the pole, within the finder's resolution of it, go with it)
                 meta[sp_] = (max(err, inf.error), "damped pole", inf.pole, m)
                 seeds.append((sp_, m, "pole"))
@@ -1059,114 +1059,58 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
 
 
 def _pencil_closed_loop_roots(prob, w_lo, w_hi):
-    """The closed-loop roots of a rational model, all at once (:mod:`~e2esus.analysis.mode_pencil`).
+    """The closed-loop roots of a model whose numeric form is a matrix polynomial on the band, all at once.
 
-    Used when the continuation of :func:`_closed_loop_roots` fails on a model without hyperbolic arguments
-    (its docstring and :mod:`~e2esus.analysis.mode_pencil` say why it fails on the active platform).  The
-    finite eigenvalues of the linearised numeric form (band widened by 1.3) are polished on ``D`` in order
-    of ``|s|``, each with the roots found already divided out, so that two eigenvalues cannot end on the
-    same root (:func:`_pencil_polish`; those it cannot place, last, checked by the count of the argument
-    principle in a circle around them); a root is kept once, in the upper half plane (of a
-    pair ``s``, ``conj(s)`` of the real form; with a loss angle the lower member of a pair is the upper's
-    image to ``O(phi)`` and is dropped, a root near the real axis without such an image is kept).
+    Used when the continuation of :func:`_closed_loop_roots` fails (its docstring says why on the active
+    platform): :func:`~e2esus.analysis.closed_loop_pencil.closed_loop_roots` on ``D`` (this model's
+    :func:`_logD`, polished by :func:`_secant`).  A root is kept once, in the upper half plane (of a pair
+    ``s``, ``conj(s)`` of the real form; with a loss angle the lower member of a pair is the upper's image to
+    ``O(phi)`` and is dropped, a root near the real axis without such an image is kept), if it is in the band
+    (:func:`~e2esus.analysis.closed_loop_pencil.in_band`).
 
     Returns
     -------
     (list of (complex, int), dict, dict) or None
         As :func:`_closed_loop_roots` (no open-loop origins), or ``None`` when the numeric form is not a
-        matrix polynomial or a seed's secant does not converge.
+        matrix polynomial or the roots found are not those the argument principle counts.
     """
-    margin = 1.3
-    seeds = pencil_roots(lambda x: prob.numeric_matrices(x)["T"], w_lo, w_hi, margin=margin)
-    if seeds is None:
-        return None
-    seeds = sorted((complex(x) for x in seeds), key=lambda x: (abs(x), x.imag))
-    found, later = [], []
-    for k, x in enumerate(seeds):
-        gap = min([abs(x - y) for j, y in enumerate(seeds) if j != k] + [abs(x)])
-        r = _pencil_polish(prob, x, found, gap)
-        if r is None:
-            later.append(x)
-        else:
-            found.append(r)
-    if later:
-        # eigenvalues placed worse than their spacing (a crowd of real roots at the blend's poles, on the
-        # larger pencil of the quad on the platform): the secant with every other root divided out, then the
-        # count of the whole region by the argument principle must equal the roots found in it
-        new = []
-        for x in later:
-            prob.deflate_roots = [(r, 1) for r in found + new]
-            try:
-                r, ok = _secant(prob, x, tol=1e-13, maxit=400)
-            finally:
-                prob.deflate_roots = []
-            if not ok or not np.isfinite(r) or abs(r - x) > 0.1 * abs(x) \
-                    or any(abs(r - q) <= 1e-9 * abs(r) for q in found + new):
+    def logd(z, divided):
+        prob.deflate_roots = [(r, 1) for r in divided]
+        try:
+            return _logD(prob, z)
+        finally:
+            prob.deflate_roots = []
+
+    def polish(s0, divided):
+        prob.deflate_roots = [(r, 1) for r in divided]
+        try:
+            r, ok = _secant(prob, s0, tol=1e-13, maxit=400)
+            if not ok or not np.isfinite(r):
                 return None
-            new.append(complex(r))
-        pts = np.array(later + new)
-        centre = complex(np.mean(pts))
-        radius = 1.5 * float(np.max(np.abs(pts - centre))) + 1e-3 * abs(centre)
-        found += new
-        count = None
-        for grow in (1.0, 1.1, 1.25):
-            inside = sum(abs(r - centre) < radius * grow for r in found)
-            if any(abs(abs(r - centre) - radius * grow) < 1e-3 * radius for r in found):
-                continue
-            if abs(centre) - radius * grow < w_lo / margin or abs(centre) + radius * grow > w_hi * margin:
-                continue        # (the circle must lie where the pencil's eigenvalues were taken)
-            count = winding(lambda z: _logD(prob, z), centre, radius * grow)
-            if count is not None:
-                break
-        if count is None or count != inside:
-            return None
-    upper = [r for r in found if r.imag > 0]
+            # the last step, and the rounding of D near the root: the secant once more from beside it
+            steps = []
+            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
+        finally:
+            prob.deflate_roots = []
+        noise = abs(again - r) if ok2 else 1e-9 * abs(r)
+        return complex(r), max(steps[0] if steps else abs(r) * 1e-13, noise)
+
+    found = closed_loop_roots(lambda x: prob.numeric_matrices(x)["T"], logd, polish, w_lo, w_hi)
+    if found is None:
+        return None
+    error = dict(found)
+    upper = [r for r in error if r.imag > 0]
     keep = list(upper)
-    for r in found:
+    for r in error:
         if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
             keep.append(r)
     roots, meta = [], {}
     for r in sorted(keep, key=abs):
         s = r.conjugate() if r.imag < 0 else r
-        if not (w_lo <= abs(s) <= w_hi):
-            continue
-        prob.deflate_roots = [(q, 1) for q in found if q != r]
-        steps = []
-        try:
-            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
-        finally:
-            prob.deflate_roots = []
-        noise = abs(again - r) if ok2 else 1e-9 * abs(r)
-        roots.append((s, 1))
-        meta[s] = (max(steps[0] if steps else abs(s) * 1e-13, noise), "pencil", None, 0)
+        if in_band(s, w_lo, w_hi):
+            roots.append((s, 1))
+            meta[s] = (error[r], "pencil", None, 0)
     return roots, {}, meta
-
-
-def _pencil_polish(prob, x, found, gap):
-    """The root of ``D`` at the pencil's eigenvalue ``x`` (rad/s), the roots ``found`` divided out, or ``None``.
-
-    The complex secant from ``x``; kept if it converges within half the distance ``gap`` to the nearest
-    other eigenvalue (or 1e-3 of ``|x|``, whichever is larger).  Otherwise (a secant that wanders off in a
-    crowd of roots) the argument principle on the circle of radius ``gap/2`` about ``x``
-    (:func:`~e2esus.analysis.mode_clusters.contour_roots`): one zero there, polished by the secant.
-    """
-    reach = max(0.5 * gap, 1e-3 * abs(x))
-    prob.deflate_roots = [(r, 1) for r in found]
-    try:
-        r, ok = _secant(prob, x, tol=1e-13, maxit=400)
-        if ok and np.isfinite(r) and abs(r - x) <= reach and all(abs(r - q) > 1e-9 * abs(r) for q in found):
-            return complex(r)
-        radius = 0.5 * gap
-        got = contour_roots(lambda z: _logD(prob, z), x, radius, 1)
-        if got is None:
-            return None
-        z = complex(got[0][0])
-        r, ok = _secant(prob, z, tol=1e-13, maxit=400)
-        if ok and np.isfinite(r) and abs(r - x) < radius and all(abs(r - q) > 1e-9 * abs(r) for q in found):
-            return complex(r)
-        return None
-    finally:
-        prob.deflate_roots = []
 
 
 def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta, seed_error):
@@ -1181,7 +1125,7 @@ def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi,
         if other is not None and abs(other.imag) <= 1e-9 * abs(other):
             found.append(complex(other.real, 0.0))
     for s in found:
-        if w_lo <= abs(s) <= w_hi:
+        if in_band(s, w_lo, w_hi):
             roots.append((s, mult))
             origin[s] = (s_open if loop is None else None, loop)
             steps = []
