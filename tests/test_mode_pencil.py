@@ -253,3 +253,15 @@ def test_the_pencil_alone_against_the_state_space(model):
     # roots, rounding elsewhere)
     for r in ref:
         assert min(np.min(np.abs(seeds - r)), np.min(np.abs(seeds - r.conjugate()))) < 1e-3 * abs(r)
+
+
+def test_a_root_on_a_band_edge_belongs_to_the_band_above_it(model):
+    """The shared filter pole at exactly 0.1 Hz (a root no gain moves) on the edge between two bands."""
+    below = find_modes(model, 0.05, 0.1, shapes=False)
+    above = find_modes(model, 0.1, 50.0, shapes=False)
+    whole = find_modes(model, 0.05, 50.0, shapes=False)
+    assert len(below) + len(above) == len(whole)
+    on_edge = [m for m in whole if abs(m.frequency / 0.1 - 1) < 1e-12]
+    assert len(on_edge) == 1
+    assert any(abs(m.frequency / 0.1 - 1) < 1e-12 for m in above)
+    assert not any(abs(m.frequency / 0.1 - 1) < 1e-6 for m in below)
