@@ -118,5 +118,7 @@ def test_every_root_of_a_crowd_of_real_roots_counted():
     assert len(found) == len(want)
     nearest = [int(np.argmin(np.abs(found - w))) for w in want]
     assert len(set(nearest)) == len(want)
-    # (D places the close pairs to its rounding over their spacing: ~1e-10 here)
+    # (D places the close pairs to its rounding over their spacing: ~1e-10 here), and the error estimates say so
     assert max(abs(found[k] - w) / abs(w) for k, w in zip(nearest, want)) < 1e-8
+    err = np.array([e for _, e in got])
+    assert all(abs(found[k] - w) <= 3 * err[k] + 1e-14 * abs(w) for k, w in zip(nearest, want))

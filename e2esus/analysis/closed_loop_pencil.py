@@ -27,9 +27,14 @@ at once.  Three steps:
    not the fixed point), which converges to the root whose null vector
    ``x_0`` approximates, however close another root of ``det T_n`` is.
    Each root is then polished by the complex secant on ``D`` with the roots
-   found within 5 % of it divided out (its error estimate: the last step
-   and the spread of a restart beside it); a root within
-   :data:`DISTINCT` of one found before is the same root.
+   found within 5 % of it divided out; a root within :data:`DISTINCT` of one
+   found before is the same root.  Its error estimate is the larger of the
+   secant's (the last step, the spread of a restart beside it) and the
+   rounding of ``D`` beside it (:func:`rounding_error`): next to the blend
+   poles ``D`` holds five digits or fewer (the compiled and the reference
+   ``log |D|`` differ by 1e-5 at 2e-7 of ``|s|`` from a root of the
+   platform), and restarts of the secant converge to the same rounded
+   point, 7e-10 from where the other path puts it.
 3. **The count.**  The number of zeros of ``D`` between two circles
    ``|s| = R_1`` and ``|s| = R_2`` about the origin (the band widened by
    :data:`MARGIN`, each radius moved into the widest gap of the roots' moduli
@@ -59,7 +64,8 @@ import numpy as np
 from .mode_clusters import contour_roots
 from .mode_pencil import pencil_eigenpairs
 
-__all__ = ["DISTINCT", "EDGE", "MARGIN", "closed_loop_roots", "in_band", "newton_eigenpair", "winding_adaptive"]
+__all__ = ["DISTINCT", "EDGE", "MARGIN", "closed_loop_roots", "in_band", "newton_eigenpair", "rounding_error",
+           "winding_adaptive"]
 
 #: the band of the pencils and of the count, widened by this factor at both ends
 MARGIN = 1.3
@@ -205,6 +211,42 @@ def winding_adaptive(logd, centre, radius, samples=512, max_samples=1 << 17, max
         vals = list(np.concatenate([vals, new_v])[order])
 
 
+def rounding_error(logd, r, rel=1e-7, samples=16):
+    """The error of a simple root ``r`` (rad/s) of ``D`` from the rounding of ``log D`` beside it, rad/s.
+
+    On the circle ``|s - r| = rho`` (``rho = rel |r|``, no other root nearby) ``log D(s) - log(s - r)`` is
+    analytic, so its Fourier coefficients of negative order vanish; what they hold is the rounding ``delta``
+    of ``log D`` (relative, of ``D``).  An absolute rounding ``delta |D| = delta |D'| rho`` of ``D`` moves its
+    root by ``delta rho``: the estimate, independent of ``rho`` while ``delta`` is above the transform's own
+    rounding.
+
+    Parameters
+    ----------
+    logd : callable
+        ``s -> log D(s)`` (complex, rad/s).
+    r : complex
+        The root, rad/s.
+    rel : float
+        ``rho / |r|``.
+    samples : int
+        Points on the circle.
+
+    Returns
+    -------
+    float
+        ``delta rho`` (rad/s); ``inf`` where ``log D`` is not finite on the circle.
+    """
+    rho = rel * abs(r)
+    theta = 2 * math.pi * np.arange(samples) / samples
+    e = np.exp(1j * theta)
+    g = np.array([complex(logd(complex(r + rho * x))) for x in e]) - np.log(rho * e)
+    if not np.all(np.isfinite(g)):
+        return math.inf
+    g = g.real + 1j * np.unwrap(g.imag)
+    c = np.fft.fft(g) / samples
+    return float(np.max(np.abs(c[samples // 2:]))) * rho
+
+
 def _gap_radius(mods, lo, hi):
     """A radius in the middle of the widest gap (in ``log``) of the moduli ``mods`` between ``lo`` and ``hi``."""
     inner = sorted([lo] + [m for m in mods if lo < m < hi] + [hi])
@@ -279,7 +321,8 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
             return None
         inside = [r for r, _ in found if r1 < abs(r) < r2]
         if n2 - n1 == len(inside):
-            return [(r, e) for r, e in found if r1 < abs(r) < r2]
+            # the secant's own estimate, or the rounding of D beside the root, whichever is larger
+            return [(r, max(e, rounding_error(lambda z: logd(z, ()), r))) for r, e in found if r1 < abs(r) < r2]
         if n2 - n1 < len(inside):
             return None
         # missing roots: the groups whose count exceeds the roots found in them
