@@ -968,6 +968,13 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                 seeds.append((complex(r.real, max(r.imag, 1e-6 * abs(r))), 1, ln))
     prob.ranks = ranks
     prob.det_numeric = True
+    if _shared_denominators(model, sub):
+        # two loops into one actuator through the same poles: at zero gain a double root at each, which the
+        # continuation cannot follow through the branch points (docs/modes.md); every root at once, where
+        # the numeric form is a matrix polynomial on the band (else the continuation, as for any model)
+        found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
+        if found is not None:
+            return found
     roots, origin = [], {}
 
     order = list(model.control.loops)
@@ -1056,6 +1063,30 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             _closed_root(prob, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
                          seed_error)
     return roots, origin, meta
+
+
+def _shared_denominators(model, values):
+    """Whether two of ``model``'s loops drive one actuator through filters with the same poles (to 1e-12).
+
+    Their pair's ``det`` holds one copy of those poles that no gain moves, next to the one that moves (a
+    blended seismometer and displacement sensor: the active platform, docs/modes.md).
+    """
+    def same(p, q):
+        rest = list(q)
+        for z in p:
+            k = next((i for i, y in enumerate(rest) if abs(z - y) <= 1e-12 * max(abs(z), 1e-300)), None)
+            if k is None:
+                return False
+            rest.pop(k)
+        return not rest
+
+    by_actuator = {}
+    for lp in model.control.loops.values():
+        poles = lp.filter.pole_values(values)
+        if poles and any(same(poles, other) for other in by_actuator.get(lp.actuator, [])):
+            return True
+        by_actuator.setdefault(lp.actuator, []).append(poles)
+    return False
 
 
 def _pencil_closed_loop_roots(prob, w_lo, w_hi):
