@@ -215,10 +215,13 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
     """The error of a simple root ``r`` (rad/s) of ``D`` from the rounding of ``log D`` beside it, rad/s.
 
     On the circle ``|s - r| = rho`` (``rho = rel |r|``, no other root nearby) ``log D(s) - log(s - r)`` is
-    analytic, so its Fourier coefficients of negative order vanish; what they hold is the rounding ``delta``
-    of ``log D`` (relative, of ``D``).  An absolute rounding ``delta |D| = delta |D'| rho`` of ``D`` moves its
-    root by ``delta rho``: the estimate, independent of ``rho`` while ``delta`` is above the transform's own
-    rounding.
+    analytic, so its Fourier coefficients of negative order vanish; what they hold is the rounding of
+    ``log D`` (relative, of ``D``).  A rounding of ``delta`` at each of the ``N`` samples, uncorrelated, gives
+    each coefficient a variance ``delta^2 / N``, so ``delta = sqrt(N mean |c_k|^2)`` over the negative
+    orders.  An absolute rounding ``delta |D| = delta |D'| rho`` of ``D`` moves its root by ``delta rho``: the
+    estimate, independent of ``rho`` while ``delta`` is above the transform's own rounding.  (On the
+    platform.s root at 0.15765 Hz: 1.9e-12 relative on the compiled kernel, 1.0e-9 on the numpy
+    evaluators, whose roots differ by 7.1e-10.)
 
     Parameters
     ----------
@@ -244,7 +247,8 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
         return math.inf
     g = g.real + 1j * np.unwrap(g.imag)
     c = np.fft.fft(g) / samples
-    return float(np.max(np.abs(c[samples // 2:]))) * rho
+    neg = c[samples // 2 + 1:]                       # orders -(N/2 - 1) ... -1
+    return math.sqrt(samples * float(np.mean(np.abs(neg) ** 2))) * rho
 
 
 def _gap_radius(mods, lo, hi):
