@@ -38,10 +38,14 @@ of degree 6 (its filter's denominator and numerator).  So
    the ``c - 1`` chain equations between them (or the rows, on ``P^T``,
    when that is smaller), a pencil whose determinant is ``det P`` up to a
    constant;
-3. its finite generalised eigenvalues (QZ) are the roots of ``D``; those
-   in the band (with a margin) are polished by the complex secant on the
-   package's own ``log D`` with the roots found before nearby divided out,
-   so two eigenvalues cannot end on the same root.
+3. its finite generalised eigenvalues (QZ) are the roots of ``D``, each with
+   its null vector (the first unknown of each column's chain): the starting
+   points that :mod:`e2esus.analysis.closed_loop_pencil` refines by Newton's
+   method on the eigenpair, polishes on ``D`` and counts by the argument
+   principle.  The eigenvalues are accurate to the rounding of ``T_n`` on the
+   whole circle, not at the root: in the crowd of real roots at the blend
+   poles of the quad on the platform (0.077-0.1 Hz) up to 1e-2 off, as far
+   as the roots are apart.
 
 A model with wires is not rational, but well below the wires' first
 violin pole their entries are analytic in a disc reaching past the band:
@@ -221,9 +225,10 @@ def pencil_roots(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
 
     The coefficients are exact only to the rounding of ``T`` on the circle they are taken on, so a root far
     inside or outside it is placed poorly (at 1/30 of the radius, to ~1e-3 on the platform; on the quad on
-    the platform, annuli 4 wide missed 7 of the 48 roots near 0.1 Hz that the argument principle counts,
-    annuli 2 wide find all 48): the band is cut into annuli at most ``ratio`` wide, and each annulus's roots
-    are those of the pencil from the circle through its middle.
+    the platform, annuli 4 wide missed 7 of the 48 roots near 0.1 Hz that the argument principle counts):
+    the band is cut into annuli at most ``ratio`` wide, and each annulus's roots are those of the pencil
+    from the circle through its middle.  Even so a crowd of close roots may give fewer eigenvalues than it
+    holds, or two next to one root: :func:`~e2esus.analysis.closed_loop_pencil.closed_loop_roots` counts.
 
     Parameters
     ----------
