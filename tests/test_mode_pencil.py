@@ -265,3 +265,17 @@ def test_a_root_on_a_band_edge_belongs_to_the_band_above_it(model):
     assert len(on_edge) == 1
     assert any(abs(m.frequency / 0.1 - 1) < 1e-12 for m in above)
     assert not any(abs(m.frequency / 0.1 - 1) < 1e-6 for m in below)
+
+
+def test_blended_loops_share_their_denominators(model, tmp_path):
+    """The x blend's two loops drive one actuator through the same poles; with one pole moved they do not."""
+    def values(m):
+        return {sym: float(v) for sym, v in zip(problem_data(m).parameters, m.parameter_vector({}))}
+
+    assert modes_mod._shared_denominators(model, values(model))
+    path = tmp_path / "moved.toml"
+    path.write_text(MODEL.replace("poles = [0.07, 0.1, 0.14, 120.0, { f = 300.0, q = 0.7 }]\ngain = " + str(G_CPS),
+                                  "poles = [0.07, 0.1, 0.15, 120.0, { f = 300.0, q = 0.7 }]\ngain = " + str(G_CPS)))
+    moved = load_model(str(path))
+    assert "0.15, 120.0" in path.read_text()
+    assert not modes_mod._shared_denominators(moved, values(moved))
