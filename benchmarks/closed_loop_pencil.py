@@ -3,8 +3,8 @@
 For each model and band: the compiled and the reference path's mode tables (lines, the largest relative
 difference of the frequencies and of 1/Q over the lines matched in order), the largest ``Re s`` (stability),
 the largest error estimate relative to ``|s|``, the number of closed-loop poles in the right half-plane by
-the Nyquist criterion (:func:`e2esus.analysis.nyquist.nyquist_count`, independent of the mode finder), and
-the times.
+the Nyquist criterion (:func:`e2esus.analysis.nyquist.nyquist_count` from 600 and from 1200 starting
+points, independent of the mode finder), and the times.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/closed_loop_pencil.py [--cases NAME:FMAX ...]``.
 """
@@ -46,7 +46,11 @@ def main(argv=None):
         b, tb, eb = table(name, fmax, "numpy")
         nyq = ""
         if args.nyquist:
-            nyq = f"{nyquist_count(e2esus.load_model(name), fmin=1e-6, fmax=1e4)['unstable']:.3f}"
+            # at two starting grids: a grid too coarse can miss a whole turn that no step shows
+            # (the platform at 400 points: -2.004)
+            nm = e2esus.load_model(name)
+            nyq = " / ".join(f"{nyquist_count(nm, fmin=1e-6, fmax=1e4, points=p)['unstable']:.3f}"
+                             for p in (600, 1200))
         if a is None or b is None:
             print(f"| {name} | 0.1-{fmax:g} | compiled: {ea or len(a)}; reference: {eb or len(b)} | | | | | {nyq} "
                   f"| {ta:.1f} | {tb:.1f} |", flush=True)
