@@ -209,6 +209,8 @@ def pencil_eigenpairs(T_of_s, w_lo, w_hi, margin=1.3, ratio=2.0):
     lo, hi = w_lo / margin, w_hi * margin
     k = max(1, int(math.ceil(math.log(hi / lo) / math.log(ratio))))
     edges = np.geomspace(lo, hi, k + 1)
+    if laurent_coefficients(T_of_s, math.sqrt(edges[-2] * edges[-1])) is None:
+        return None         # (the outermost circle first: a wire's pole below it fails there, before any QZ)
     out = []
     for a, b in zip(edges[:-1], edges[1:]):
         got = _pencil_eigenpairs(T_of_s, math.sqrt(a * b))
