@@ -896,6 +896,9 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     and the numeric form is a matrix polynomial, every root is found at
     once instead (:func:`_pencil_closed_loop_roots`, without open-loop
     origins); otherwise the failure is a :class:`~e2esus.errors.ModelError`.
+    Two loops into one actuator through the same poles
+    (:func:`_shared_denominators`) make such double roots by construction:
+    that model tries every root at once first.
 
     Returns
     -------
