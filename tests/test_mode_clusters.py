@@ -106,7 +106,12 @@ def test_contour_roots_of_random_clusters(pts, radius):
     zs, noise = got
     for a, m in roots:
         close = sorted(abs(zs - a))[:m]
-        assert max(close) <= (1e-8 if m == 1 else 1e-6) * radius
+        # a double root of the polynomial whose coefficients carry the power sums' noise e moves by
+        # sqrt(e / prod |a - b|^m_b) (in units of the radius, the other roots b): 1.0e-6 for two doubles at 0.45
+        # and 0.6 of the radius beside two single roots, 5.4e-6 for three doubles; a single root by e / prod
+        prod = np.prod([abs(a - b) ** mb / radius ** mb for b, mb in roots if b != a])
+        bound = 1e-8 if m == 1 else max(1e-6, 3 * np.sqrt(noise / prod))
+        assert max(close) <= bound * radius
 
 
 @pytest.mark.compiler
