@@ -279,3 +279,51 @@ def test_blended_loops_share_their_denominators(model, tmp_path):
     moved = load_model(str(path))
     assert "0.15, 120.0" in path.read_text()
     assert not modes_mod._shared_denominators(moved, values(moved))
+
+
+def test_above_a_pretended_wire_pole_the_continuation_with_the_shared_poles_divided_out(model, monkeypatch):
+    """The route of a model whose numeric form is a polynomial only well below its wires' first pole.
+
+    The every-root-at-once path is made to refuse every band reaching above 100 Hz (as a wire's violin pole
+    at 400 Hz would make it), so 0.05-500 Hz is split: that path below about 100 Hz, and above it the
+    continuation, through the blend loops' shared poles at 120 and 300 Hz (the copies no gain moves divided
+    out and placed at the poles), checked by the argument principle on its band.  Against the state space.
+    """
+    fmin, fmax = 0.05, 500.0
+    ref = _in_band(_reference_poles(), fmin, fmax)
+    pencil = modes_mod._pencil_closed_loop_roots
+    below = modes_mod._pencil_below_poles
+    calls = []
+
+    def polynomial_below_100_hz(prob, w_lo, w_hi, split=False):
+        calls.append(w_hi / (2 * math.pi))
+        return None if w_hi > 2 * math.pi * 100.0 else pencil(prob, w_lo, w_hi, split=split)
+
+    monkeypatch.setattr(modes_mod, "_pencil_closed_loop_roots", polynomial_below_100_hz)
+    monkeypatch.setattr(modes_mod, "_pencil_below_poles",
+                        lambda prob, w_lo, w_hi, poles: below(prob, w_lo, w_hi, [2 * math.pi * 400.0]))
+    table = find_modes(model, fmin, fmax, shapes=False)
+    assert calls[0] == pytest.approx(fmax) and min(calls) == pytest.approx(100.0)
+    methods = {m.method for m in table}
+    assert "pencil" in methods and "double" in methods
+    # the split lies in the top 15 % of the band the pencil took
+    assert max(m.frequency for m in table if m.method == "pencil") < 100.0
+    assert min(m.frequency for m in table if m.method != "pencil") > 100.0 / 1.15
+    df, dq = _compare([m.s for m in table], ref)
+    assert df < 1e-10 and dq < 1e-10, (df, dq)
+    # the shared poles above the split, each once more than the loops move: at the filter's values
+    for f in (120.0, 300.0):
+        assert any(abs(m.frequency / f - 1) < 1e-12 for m in table)
+
+
+def test_the_band_count_rejects_a_missing_root(model):
+    """The argument-principle check of the continuation's band fails when a root found is left out."""
+    pvec = model.parameter_vector({})
+    prob = Problem(model, pvec, data=problem_data(model))
+    prob.det_numeric = True
+    ref = _in_band(_reference_poles(), 5.0, 500.0)
+    roots = [(complex(r), 1) for r in ref]
+    w_lo, w_hi = 2 * math.pi * 5.0, 2 * math.pi * 500.0
+    modes_mod._check_band_count(model, prob, roots, {}, w_lo, w_hi)
+    with pytest.raises(modes_mod.ModelError):
+        modes_mod._check_band_count(model, prob, roots[1:], {}, w_lo, w_hi)

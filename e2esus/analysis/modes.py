@@ -69,7 +69,7 @@ import sympy as sp
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
 from .mode_clusters import refine_groups
-from .closed_loop_pencil import closed_loop_roots, in_band
+from .closed_loop_pencil import EDGE, _gap_radius, closed_loop_roots, in_band, winding_adaptive
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import WINDOW, damped_window_roots, undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
@@ -976,7 +976,14 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
     origins); otherwise the failure is a :class:`~e2esus.errors.ModelError`.
     Two loops into one actuator through the same poles
     (:func:`_shared_denominators`) make such double roots by construction:
-    that model tries every root at once first.
+    that model tries every root at once first.  Where that does not apply
+    on the whole band (the wires' violin poles), every root at once below
+    the first pole (:func:`_pencil_below_poles`) and the continuation above
+    the split; the continuation of such a model divides the later loop's
+    denominator of each shared pair out of ``D`` at every stage (an exact
+    factor at every gain: the copy of the poles that no gain moves), places
+    those copies at the poles' values, and its roots are checked against the
+    argument principle on its band (:func:`_check_band_count`).
 
     Returns
     -------
@@ -1049,19 +1056,33 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                 seeds.append((complex(r.real, max(r.imag, 1e-6 * abs(r))), 1, ln))
     prob.ranks = ranks
     prob.det_numeric = True
-    if _shared_denominators(model, sub):
+    order = list(model.control.loops)
+    shared = _shared_loops(model, sub)
+    low = None
+    if shared:
         # two loops into one actuator through the same poles: at zero gain a double root at each, which the
         # continuation cannot follow through the branch points (docs/modes.md); every root at once, where
         # the numeric form is a matrix polynomial on the band (else the continuation, as for any model)
         found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
         if found is not None:
             return found
+        # not on the whole band (the wires' violin poles): every root at once below the first pole, where it
+        # applies, and the continuation above, with the shared denominators divided out
+        low = _pencil_below_poles(prob.with_pvec(pvec), w_lo, w_hi, [q for q, *_ in prob.pole_orders])
+        if low is not None:
+            w_lo = low[3]
+            seeds = [sd for sd in seeds if abs(sd[0]) >= 0.98 * w_lo]
     roots, origin = [], {}
 
-    order = list(model.control.loops)
     pnames = [str(x) for x in prob.parameters]
     gidx = [pnames.index(g) for g in gains]
     dens = [model.control.loops[ln].filter.den_function(sub) for ln in order]
+    later = {order.index(ln) for ln in shared}
+    # the copies of the shared poles that no gain moves: exact factors of D at every stage, divided out
+    fixed = prob
+    if later:
+        fixed = prob.with_pvec(pvec)
+        fixed.deflate = [dens[k] for k in sorted(later)]
 
     at_stage = [[] for _ in order]       # the roots found at the end of each stage, for distinctness
 
@@ -1083,7 +1104,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             p_next = p_cur.copy()
             p_next[gidx[j]] = pvec[gidx[j]]
             stage = prob.with_pvec(p_cur)
-            stage.deflate = [dens[k] for k in range(j + 1, len(order))]
+            stage.deflate = [dens[k] for k in range(len(order)) if k > j or k in later]
             if mult > 1:
                 # a degenerate root: the loop may split it (its members found a little along the path, each
                 # followed on through the later loops), or move it whole
@@ -1123,7 +1144,18 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             roots.append((s_closed, 1))
             origin[s_closed] = (s_open, None)
             meta[s_closed] = (err, "window", None, 0)
+    for ln in shared:
+        # a pole of a loop whose denominator an earlier loop into the same actuator repeats: a root of D at
+        # every gain (the copy the sum of the two filters does not need), at the pole's value
+        for r in model.control.loops[ln].filter.pole_values(sub):
+            r = complex(r)
+            if r.imag >= 0 and in_band(r, w_lo, w_hi):
+                roots.append((r, 1))
+                origin[r] = (None, ln)
+                meta[r] = (4 * np.finfo(float).eps * abs(r), "double", None, 0)
     for s0, mult, loop in seeds:
+        if loop in shared:
+            continue
         if loop == "pole":
             roots.append((s0, mult))
             origin[s0] = (s0, None)
@@ -1142,7 +1174,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         paths = staged(0 if loop is None else order.index(loop), s_open, mult, tol)
         if paths is None:
             message = (f"closed-loop search from the open-loop mode at {abs(s_open) / (2 * math.pi):.6g} Hz "
-                       f"did not converge")
+                       + ("" if loop is None else f"(a pole of loop {loop}'s filter) ") + "did not converge")
             # every root at once from the linearised numeric form, where it is a matrix polynomial on the band's
             # circles (a rational model; wires far below their first violin pole, to rounding): else None
             found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
@@ -1150,8 +1182,14 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                 return found
             raise ModelError(model.source, "modes", message)
         for s, m in paths:
-            _closed_root(prob, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
+            _closed_root(fixed, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
                          seed_error)
+    if shared:
+        # no eigenpairs to count against here: the argument principle on the band the continuation covered
+        _check_band_count(model, prob.with_pvec(pvec), roots, meta, w_lo, w_hi)
+    if low is not None:
+        roots = low[0] + roots
+        meta.update(low[2])
     return roots, origin, meta
 
 
@@ -1161,6 +1199,12 @@ def _shared_denominators(model, values):
     Their pair's ``det`` holds one copy of those poles that no gain moves, next to the one that moves (a
     blended seismometer and displacement sensor: the active platform, docs/modes.md).
     """
+    return bool(_shared_loops(model, values))
+
+
+def _shared_loops(model, values):
+    """The loops (in ``model.control.loops``' order) whose filter has the poles (to 1e-12) of an earlier loop
+    into the same actuator: ``D`` holds their denominators as exact factors at every gain (docs/modes.md)."""
     def same(p, q):
         rest = list(q)
         for z in p:
@@ -1170,16 +1214,17 @@ def _shared_denominators(model, values):
             rest.pop(k)
         return not rest
 
-    by_actuator = {}
-    for lp in model.control.loops.values():
+    by_actuator, out = {}, []
+    for ln, lp in model.control.loops.items():
         poles = lp.filter.pole_values(values)
         if poles and any(same(poles, other) for other in by_actuator.get(lp.actuator, [])):
-            return True
+            out.append(ln)
+            continue
         by_actuator.setdefault(lp.actuator, []).append(poles)
-    return False
+    return out
 
 
-def _pencil_closed_loop_roots(prob, w_lo, w_hi):
+def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
     """The closed-loop roots of a model whose numeric form is a matrix polynomial on the band, all at once.
 
     Used when the continuation of :func:`_closed_loop_roots` fails (its docstring says why on the active
@@ -1189,11 +1234,15 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
     ``O(phi)`` and is dropped, a root near the real axis without such an image is kept), if it is in the band
     (:func:`~e2esus.analysis.closed_loop_pencil.in_band`).
 
+    With ``split``, the band's top is moved down into the widest gap (in ``log``) of the moduli of the roots
+    found within 15 % below ``w_hi``, and returned with the roots.
+
     Returns
     -------
     (list of (complex, int), dict, dict) or None
         As :func:`_closed_loop_roots` (no open-loop origins), or ``None`` when the numeric form is not a
-        matrix polynomial or the roots found are not those the argument principle counts.
+        matrix polynomial or the roots found are not those the argument principle counts; with ``split``,
+        the band's new top (rad/s) as a fourth member.
     """
     def logd(z, divided):
         prob.deflate_roots = [(r, 1) for r in divided]
@@ -1225,13 +1274,78 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi):
     for r in error:
         if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
             keep.append(r)
+    if split:
+        w_hi = _gap_radius([abs(r) for r in error], w_hi / 1.15, w_hi)
     roots, meta = [], {}
     for r in sorted(keep, key=abs):
         s = r.conjugate() if r.imag < 0 else r
         if in_band(s, w_lo, w_hi):
             roots.append((s, 1))
             meta[s] = (error[r], "pencil", None, 0)
-    return roots, {}, meta
+    return (roots, {}, meta, w_hi) if split else (roots, {}, meta)
+
+
+def _pencil_below_poles(prob, w_lo, w_hi, poles):
+    """Every closed-loop root at once below a band's first pole of the wires' entries, and where to split.
+
+    The numeric form is a matrix polynomial to rounding on circles well inside the first pole ``w_p``
+    (:mod:`~e2esus.analysis.mode_pencil`): :func:`_pencil_closed_loop_roots` is tried on ``[w_lo, w_p / 2^k)``,
+    ``k = 2, 3, 4, 5``, the first that applies and counts.  The split is then moved into the widest gap
+    (in ``log``) of the roots' moduli in the top 15 % of that band (every root there is found and counted,
+    the count's circles lying outside it), so that no root lies near it.
+
+    Parameters
+    ----------
+    prob : Problem
+        The closed loop at its parameters.
+    w_lo, w_hi : float
+        The band, rad/s.
+    poles : list of float
+        The poles of the wires' entries in the band, rad/s.
+
+    Returns
+    -------
+    (list of (complex, int), dict, dict, float) or None
+        The roots below the split as :func:`_pencil_closed_loop_roots` and the split (rad/s); ``None`` when
+        the band has no pole or no such band applies.
+    """
+    if not poles:
+        return None
+    first = min(poles)
+    for k in (2, 3, 4, 5):
+        top = first / 2 ** k
+        if not 4 * w_lo < top < w_hi:
+            continue
+        got = _pencil_closed_loop_roots(prob, w_lo, top, split=True)
+        if got is not None:
+            return got
+    return None
+
+
+def _check_band_count(model, prob, roots, meta, w_lo, w_hi):
+    """Check the continuation's roots in ``[w_lo, w_hi)`` (rad/s) against the argument principle.
+
+    The zeros of ``D`` (:func:`_logD`) between the circles ``|s| = w_lo (1 - EDGE)`` and ``w_hi (1 - EDGE)``
+    are the windings of ``log D`` along them
+    (:func:`~e2esus.analysis.closed_loop_pencil.winding_adaptive`); a root off the real axis (relative
+    imaginary part above 1e-9) stands for itself and its lower image, a real one for itself, each with its
+    multiplicity; the modes at a pole of the wires' entries are not zeros of ``D``.  A difference is a
+    :class:`~e2esus.errors.ModelError`.
+    """
+    def logd(z):
+        return _logD(prob, z)
+
+    counts = [winding_adaptive(logd, 0.0, w * (1 - EDGE)) for w in (w_lo, w_hi)]
+    if None in counts:
+        raise ModelError(model.source, "modes", f"the count of closed-loop roots between "
+                         f"{w_lo / (2 * math.pi):.6g} and {w_hi / (2 * math.pi):.6g} Hz did not converge")
+    want = counts[1] - counts[0]
+    have = sum(m * (1 if abs(s.imag) <= 1e-9 * abs(s) else 2) for s, m in roots
+               if meta.get(s, (0.0, "double"))[1] != "damped pole")
+    if want != have:
+        raise ModelError(model.source, "modes", f"{have} closed-loop roots found between "
+                         f"{w_lo / (2 * math.pi):.6g} and {w_hi / (2 * math.pi):.6g} Hz (with their images "
+                         f"below the real axis), where the argument principle counts {want}")
 
 
 def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta, seed_error):
