@@ -68,7 +68,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
-from .mode_clusters import refine_groups
+from .mode_clusters import contour_roots, refine_groups
 from .closed_loop_pencil import EDGE, _gap_radius, closed_loop_roots, in_band, winding_adaptive
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import WINDOW, damped_window_roots, undamped_on_inertia
@@ -1085,6 +1085,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         fixed.deflate = [dens[k] for k in sorted(later)]
 
     at_stage = [[] for _ in order]       # the roots found at the end of each stage, for distinctness
+    lost = []                            # where a path stopped
 
     def staged(i, s, mult=1, tol=1e-13, p_start=None):
         """Follow a root while the loops switch on one after the other, from loop ``i``.
@@ -1131,6 +1132,7 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                 hit = _damped_from(stage, p_cur, p_next, s, mult, tol, [], at_stage[j], max_move=1e-6)
                 nxt = None if hit is None else hit[0]
             if nxt is None:
+                lost.append(s)
                 return None
             at_stage[j].append(nxt)
             s, p_cur = nxt, p_next
@@ -1144,13 +1146,14 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             roots.append((s_closed, 1))
             origin[s_closed] = (s_open, None)
             meta[s_closed] = (err, "window", None, 0)
+    copies = []
     for ln in shared:
         # a pole of a loop whose denominator an earlier loop into the same actuator repeats: a root of D at
         # every gain (the copy the sum of the two filters does not need), at the pole's value
         for r in model.control.loops[ln].filter.pole_values(sub):
             r = complex(r)
             if r.imag >= 0 and in_band(r, w_lo, w_hi):
-                roots.append((r, 1))
+                copies.append((r, 1))
                 origin[r] = (None, ln)
                 meta[r] = (4 * np.finfo(float).eps * abs(r), "double", None, 0)
     for s0, mult, loop in seeds:
@@ -1180,10 +1183,15 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             found = _pencil_closed_loop_roots(prob.with_pvec(pvec), w_lo, w_hi)
             if found is not None:
                 return found
+            if shared:
+                continue        # the root is sought where its path stopped, by the argument principle (below)
             raise ModelError(model.source, "modes", message)
         for s, m in paths:
             _closed_root(fixed, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
                          seed_error)
+    if lost:
+        roots += [(s, m) for s, m in _lost_roots(model, fixed, roots, meta, lost) if in_band(s, w_lo, w_hi)]
+    roots += copies
     if shared:
         # no eigenpairs to count against here: the argument principle on the band the continuation covered
         _check_band_count(model, prob.with_pvec(pvec), roots, meta, w_lo, w_hi)
@@ -1320,6 +1328,64 @@ def _pencil_below_poles(prob, w_lo, w_hi, poles):
         if got is not None:
             return got
     return None
+
+
+def _lost_roots(model, prob, roots, meta, lost):
+    """The roots whose continuation stopped, by the argument principle about where each path stopped.
+
+    On the quad on the platform each seismometer loop's lead pole (120-146 Hz) moves to the negative real
+    axis near 23-25 Hz, next to the others'; while another loop closes, a path there can meet a root of
+    another degree of freedom passing along the axis, and stops.  About each point ``c`` where a path
+    stopped (``lost``), on a circle of radius ``0.1 |c|`` (moved to 0.08 or 0.12 when a root found lies
+    nearer to it), the zeros of ``D`` of ``prob`` (the shared denominators divided out: the roots followed,
+    and their images below the real axis, each polished by the secant from the conjugate) are counted
+    (:func:`~e2esus.analysis.closed_loop_pencil.winding_adaptive`); the ones missing are those of ``D`` with
+    every root found inside divided out (:func:`~e2esus.analysis.mode_clusters.contour_roots`), polished
+    by the secant.  The band's count (:func:`_check_band_count`) then checks the whole.
+
+    Returns
+    -------
+    list of (complex, int)
+        The new roots (upper half plane), recorded in ``meta`` with their error estimates (rad/s).
+    """
+    known = []
+    for r, m in roots:
+        known += [r] * m
+        if abs(r.imag) > 1e-9 * abs(r):
+            img, ok = _secant(prob, r.conjugate(), tol=1e-13, maxit=200)
+            known += [img if ok and abs(img - r.conjugate()) < 1e-6 * abs(r) else r.conjugate()] * m
+    new = []
+    for c in lost:
+        c = complex(c.real, 0.0) if abs(c.imag) < 0.1 * abs(c) else complex(c)
+        rad = max((0.1 * abs(c), 0.08 * abs(c), 0.12 * abs(c)),
+                  key=lambda q: min((abs(abs(z - c) - q) for z in known), default=math.inf))
+        count = winding_adaptive(lambda z: _logD(prob, z), c, rad)
+        inside = [z for z in known if abs(z - c) < rad]
+        if count is None or count <= len(inside):
+            continue
+        prob.deflate_roots = [(z, 1) for z in inside]
+        try:
+            got = contour_roots(lambda z: _logD(prob, z), c, rad, count - len(inside))
+            if got is None:
+                continue
+            for z in sorted(got[0], key=lambda x: -x.imag):
+                r, ok = _secant(prob, complex(z), tol=1e-13, maxit=400)
+                if not ok or not np.isfinite(r) or abs(r - z) > 0.5 * rad:
+                    continue
+                steps = []
+                again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
+                err = max(steps[0] if steps else 1e-13 * abs(r), abs(again - r) if ok2 else 1e-9 * abs(r))
+                prob.deflate_roots.append((complex(r), 1))
+                inside.append(complex(r))
+                known.append(complex(r))
+                if r.imag < -1e-9 * abs(r) and any(abs(r.conjugate() - q) < 0.5 * abs(r.imag) for q in new):
+                    continue
+                s = complex(r.real, abs(r.imag)) if abs(r.imag) > 1e-9 * abs(r) else complex(r)
+                new.append(s)
+                meta[s] = (err, "double", None, 0)
+        finally:
+            prob.deflate_roots = []
+    return [(s, 1) for s in new]
 
 
 def _check_band_count(model, prob, roots, meta, w_lo, w_hi):
