@@ -1189,8 +1189,8 @@ def _closed_loop_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
         for s, m in paths:
             _closed_root(fixed, s, m, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta,
                          seed_error)
-    if lost:
-        roots += [(s, m) for s, m in _lost_roots(model, fixed, roots, meta, lost) if in_band(s, w_lo, w_hi)]
+    if shared:
+        roots += [(s, m) for s, m in _missing_roots(fixed, roots, meta, w_lo, w_hi) if in_band(s, w_lo, w_hi)]
     roots += copies
     if shared:
         # no eigenpairs to count against here: the argument principle on the band the continuation covered
@@ -1242,8 +1242,8 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
     ``O(phi)`` and is dropped, a root near the real axis without such an image is kept), if it is in the band
     (:func:`~e2esus.analysis.closed_loop_pencil.in_band`).
 
-    With ``split``, the band's top is moved down into the widest gap (in ``log``) of the moduli of the roots
-    found within 15 % below ``w_hi``, and returned with the roots.
+    With ``split``, the band's top is moved to the widest gap (in ``log``) of the moduli of the roots found
+    within 15 % below the largest (above ``w_hi``, in the widened band), and returned with the roots.
 
     Returns
     -------
@@ -1283,7 +1283,11 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
         if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
             keep.append(r)
     if split:
-        w_hi = _gap_radius([abs(r) for r in error], w_hi / 1.15, w_hi)
+        # every root between the counting circles is found: the split as high as they reach (the roots the
+        # loops carry up from below, out of the continuation's reach: the platform's closed-loop rigid-body
+        # modes, near the loops' unity-gain frequencies)
+        mods = [abs(r) for r in error]
+        w_hi = _gap_radius(mods, max(mods) / 1.15, max(mods))
     roots, meta = [], {}
     for r in sorted(keep, key=abs):
         s = r.conjugate() if r.imag < 0 else r
@@ -1299,8 +1303,8 @@ def _pencil_below_poles(prob, w_lo, w_hi, poles):
     The numeric form is a matrix polynomial to rounding on circles well inside the first pole ``w_p``
     (:mod:`~e2esus.analysis.mode_pencil`): :func:`_pencil_closed_loop_roots` is tried on ``[w_lo, w_p / 2^k)``,
     ``k = 2, 3, 4, 5``, the first that applies and counts.  The split is then moved into the widest gap
-    (in ``log``) of the roots' moduli in the top 15 % of that band (every root there is found and counted,
-    the count's circles lying outside it), so that no root lies near it.
+    (in ``log``) of the roots' moduli within 15 % below the largest found (every root between the counting
+    circles of the widened band is found), so that no root lies near it.
 
     Parameters
     ----------
@@ -1330,61 +1334,90 @@ def _pencil_below_poles(prob, w_lo, w_hi, poles):
     return None
 
 
-def _lost_roots(model, prob, roots, meta, lost):
-    """The roots whose continuation stopped, by the argument principle about where each path stopped.
+def _missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
+    """The roots of ``D`` in ``[w_lo, w_hi)`` (rad/s) that the continuation did not reach, by the argument principle.
 
-    On the quad on the platform each seismometer loop's lead pole (120-146 Hz) moves to the negative real
-    axis near 23-25 Hz, next to the others'; while another loop closes, a path there can meet a root of
-    another degree of freedom passing along the axis, and stops.  About each point ``c`` where a path
-    stopped (``lost``), on a circle of radius ``0.1 |c|`` (moved to 0.08 or 0.12 when a root found lies
-    nearer to it), the zeros of ``D`` of ``prob`` (the shared denominators divided out: the roots followed,
-    and their images below the real axis, each polished by the secant from the conjugate) are counted
-    (:func:`~e2esus.analysis.closed_loop_pencil.winding_adaptive`); the ones missing are those of ``D`` with
-    every root found inside divided out (:func:`~e2esus.analysis.mode_clusters.contour_roots`), polished
-    by the secant.  The band's count (:func:`_check_band_count`) then checks the whole.
+    A path may stop (on the quad on the platform each seismometer loop's lead pole, 120-146 Hz, moves to the
+    negative real axis at 23-25 Hz, next to the others'), and roots carried into the band from below the
+    seeds are never followed (the platform's closed-loop rigid-body modes).  With the roots found divided
+    out of ``D`` of ``prob`` (the shared denominators divided out: the roots followed, and their images
+    below the real axis, each polished by the secant from the conjugate; not the modes at the wires' poles,
+    which are no zeros of ``D``), the winding of the quotient along a circle ``|s| = R`` is the number of
+    roots missing inside it (:func:`~e2esus.analysis.closed_loop_pencil.winding_adaptive`).  The band is cut
+    into rings of ratio ``ratio``; a ring that misses roots is covered by discs (radius ``0.75`` of its width,
+    centres on its middle circle ``1.1`` widths apart), each disc's missing roots found from the quotient
+    (:func:`~e2esus.analysis.mode_clusters.contour_roots`) and polished by the secant.  The band's count
+    (:func:`_check_band_count`) then checks the whole.
 
     Returns
     -------
     list of (complex, int)
-        The new roots (upper half plane), recorded in ``meta`` with their error estimates (rad/s).
+        The new roots (upper half plane and real axis), recorded in ``meta`` with their error estimates
+        (rad/s).
     """
     known = []
     for r, m in roots:
+        if meta.get(r, (0.0, "double"))[1] == "damped pole":
+            continue
         known += [r] * m
         if abs(r.imag) > 1e-9 * abs(r):
             img, ok = _secant(prob, r.conjugate(), tol=1e-13, maxit=200)
             known += [img if ok and abs(img - r.conjugate()) < 1e-6 * abs(r) else r.conjugate()] * m
-    new = []
-    for c in lost:
-        c = complex(c.real, 0.0) if abs(c.imag) < 0.1 * abs(c) else complex(c)
-        rad = max((0.1 * abs(c), 0.08 * abs(c), 0.12 * abs(c)),
-                  key=lambda q: min((abs(abs(z - c) - q) for z in known), default=math.inf))
-        count = winding_adaptive(lambda z: _logD(prob, z), c, rad)
-        inside = [z for z in known if abs(z - c) < rad]
-        if count is None or count <= len(inside):
-            continue
-        prob.deflate_roots = [(z, 1) for z in inside]
+
+    def logq(z):
+        prob.deflate_roots = [(q, 1) for q in known]
         try:
-            got = contour_roots(lambda z: _logD(prob, z), c, rad, count - len(inside))
-            if got is None:
-                continue
-            for z in sorted(got[0], key=lambda x: -x.imag):
-                r, ok = _secant(prob, complex(z), tol=1e-13, maxit=400)
-                if not ok or not np.isfinite(r) or abs(r - z) > 0.5 * rad:
-                    continue
-                steps = []
-                again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
-                err = max(steps[0] if steps else 1e-13 * abs(r), abs(again - r) if ok2 else 1e-9 * abs(r))
-                prob.deflate_roots.append((complex(r), 1))
-                inside.append(complex(r))
-                known.append(complex(r))
-                if r.imag < -1e-9 * abs(r) and any(abs(r.conjugate() - q) < 0.5 * abs(r.imag) for q in new):
-                    continue
-                s = complex(r.real, abs(r.imag)) if abs(r.imag) > 1e-9 * abs(r) else complex(r)
-                new.append(s)
-                meta[s] = (err, "double", None, 0)
+            return _logD(prob, z)
         finally:
             prob.deflate_roots = []
+
+    def polish(z):
+        prob.deflate_roots = [(q, 1) for q in known]
+        try:
+            r, ok = _secant(prob, complex(z), tol=1e-13, maxit=400)
+            if not ok or not np.isfinite(r):
+                return None
+            steps = []
+            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
+        finally:
+            prob.deflate_roots = []
+        return complex(r), max(steps[0] if steps else 1e-13 * abs(r), abs(again - r) if ok2 else 1e-9 * abs(r))
+
+    new = []
+    k = max(1, int(math.ceil(math.log(w_hi / w_lo) / math.log(ratio))))
+    edges = np.geomspace(w_lo * (1 - EDGE), w_hi * (1 - EDGE), k + 1)
+    inner = winding_adaptive(logq, 0.0, edges[0])
+    for a, b in zip(edges[:-1], edges[1:]):
+        outer = winding_adaptive(logq, 0.0, b)
+        if inner is None or outer is None:
+            return [(s, 1) for s in new]
+        if outer - inner > 0:
+            mid, width = math.sqrt(a * b), b - a
+            rho, step = 0.75 * width, 1.1 * width
+            n_disc = int(math.ceil(2 * math.pi * mid / step))
+            for j in range(n_disc):
+                c = mid * np.exp(1j * 2 * math.pi * j / n_disc)
+                count = winding_adaptive(logq, c, rho)
+                if not count or count < 0:
+                    continue
+                got = contour_roots(logq, c, rho, count)
+                if got is None:
+                    continue
+                for z in got[0]:
+                    hit = polish(z)
+                    if hit is None or abs(hit[0] - z) > 0.5 * rho \
+                            or any(abs(hit[0] - q) <= 1e-9 * abs(hit[0]) for q in known):
+                        continue
+                    r, err = hit
+                    known.append(r)
+                    if r.imag < -1e-9 * abs(r):
+                        continue        # a lower member: its upper image is found (or was) on its own
+                    s = complex(r.real, 0.0) if abs(r.imag) <= 1e-9 * abs(r) else r
+                    new.append(s)
+                    meta[s] = (err, "double", None, 0)
+            # the ring again, with what was found divided out
+            outer = winding_adaptive(logq, 0.0, b)
+        inner = outer
     return [(s, 1) for s in new]
 
 
@@ -1409,9 +1442,11 @@ def _check_band_count(model, prob, roots, meta, w_lo, w_hi):
     have = sum(m * (1 if abs(s.imag) <= 1e-9 * abs(s) else 2) for s, m in roots
                if meta.get(s, (0.0, "double"))[1] != "damped pole")
     if want != have:
+        at_poles = sum(m for s, m in roots if meta.get(s, (0.0, "double"))[1] == "damped pole")
         raise ModelError(model.source, "modes", f"{have} closed-loop roots found between "
                          f"{w_lo / (2 * math.pi):.6g} and {w_hi / (2 * math.pi):.6g} Hz (with their images "
-                         f"below the real axis), where the argument principle counts {want}")
+                         f"below the real axis; {at_poles} modes at the wires' poles left out), where the "
+                         f"argument principle counts {want}")
 
 
 def _closed_root(prob, s, mult, s0, s_open, loop, pvec, p_open, tol, w_lo, w_hi, roots, origin, meta, seed_error):
