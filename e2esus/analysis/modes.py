@@ -1242,8 +1242,8 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
     ``O(phi)`` and is dropped, a root near the real axis without such an image is kept), if it is in the band
     (:func:`~e2esus.analysis.closed_loop_pencil.in_band`).
 
-    With ``split``, the band's top is moved to the widest gap (in ``log``) of the moduli of the roots found
-    within 15 % below the largest (above ``w_hi``, in the widened band), and returned with the roots.
+    With ``split``, the band's top is moved down into the widest gap (in ``log``) of the moduli of the roots
+    found within 15 % below ``w_hi``, and returned with the roots.
 
     Returns
     -------
@@ -1283,11 +1283,7 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
         if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
             keep.append(r)
     if split:
-        # every root between the counting circles is found: the split as high as they reach (the roots the
-        # loops carry up from below, out of the continuation's reach: the platform's closed-loop rigid-body
-        # modes, near the loops' unity-gain frequencies)
-        mods = [abs(r) for r in error]
-        w_hi = _gap_radius(mods, max(mods) / 1.15, max(mods))
+        w_hi = _gap_radius([abs(r) for r in error], w_hi / 1.15, w_hi)
     roots, meta = [], {}
     for r in sorted(keep, key=abs):
         s = r.conjugate() if r.imag < 0 else r
@@ -1303,8 +1299,8 @@ def _pencil_below_poles(prob, w_lo, w_hi, poles):
     The numeric form is a matrix polynomial to rounding on circles well inside the first pole ``w_p``
     (:mod:`~e2esus.analysis.mode_pencil`): :func:`_pencil_closed_loop_roots` is tried on ``[w_lo, w_p / 2^k)``,
     ``k = 2, 3, 4, 5``, the first that applies and counts.  The split is then moved into the widest gap
-    (in ``log``) of the roots' moduli within 15 % below the largest found (every root between the counting
-    circles of the widened band is found), so that no root lies near it.
+    (in ``log``) of the roots' moduli in the top 15 % of that band (every root there is found and counted,
+    the count's circles lying outside it), so that no root lies near it.
 
     Parameters
     ----------
