@@ -251,8 +251,21 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
     return math.sqrt(samples * float(np.mean(np.abs(neg) ** 2))) * rho
 
 
-def _gap_radius(mods, lo, hi):
-    """A radius in the middle of the widest gap (in ``log``) of the moduli ``mods`` between ``lo`` and ``hi``."""
+def gap_radius(mods, lo, hi):
+    """A radius in the middle of the widest gap (in ``log``) of the moduli ``mods`` between ``lo`` and ``hi``.
+
+    Parameters
+    ----------
+    mods : iterable of float
+        Moduli of roots, rad/s.
+    lo, hi : float
+        The interval searched, rad/s.
+
+    Returns
+    -------
+    float
+        The geometric mean of the two moduli (or interval ends) around the widest gap, rad/s.
+    """
     inner = sorted([lo] + [m for m in mods if lo < m < hi] + [hi])
     k = int(np.argmax(np.diff(np.log(inner))))
     return math.sqrt(inner[k] * inner[k + 1])
@@ -318,7 +331,7 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
     lo, hi = w_lo / margin, w_hi * margin
     for _ in range(3):
         mods = [abs(r) for r, _ in found]
-        r1, r2 = _gap_radius(mods, lo, lo * 1.15), _gap_radius(mods, hi / 1.15, hi)
+        r1, r2 = gap_radius(mods, lo, lo * 1.15), gap_radius(mods, hi / 1.15, hi)
         n1 = winding_adaptive(lambda z: logd(z, ()), 0.0, r1)
         n2 = winding_adaptive(lambda z: logd(z, ()), 0.0, r2)
         if n1 is None or n2 is None:

@@ -69,7 +69,7 @@ import sympy as sp
 from ..errors import ModelError
 from .mode_precision import METHOD_RANK, RootInfo, damped_pole, det_error, merge_degenerate, pole_factor, root_error
 from .mode_clusters import contour_roots, refine_groups
-from .closed_loop_pencil import EDGE, _gap_radius, closed_loop_roots, in_band, winding_adaptive
+from .closed_loop_pencil import EDGE, gap_radius, closed_loop_roots, in_band, winding_adaptive
 from .mode_problem import Problem, numeric_stamps, problem_data, rational_poles
 from .mode_search import WINDOW, damped_window_roots, undamped_on_inertia
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
@@ -1283,7 +1283,7 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
         if r.imag <= 0 and not any(abs(r.conjugate() - u) < 0.5 * abs(r.imag) for u in upper):
             keep.append(r)
     if split:
-        w_hi = _gap_radius([abs(r) for r in error], w_hi / 1.15, w_hi)
+        w_hi = gap_radius([abs(r) for r in error], w_hi / 1.15, w_hi)
     roots, meta = [], {}
     for r in sorted(keep, key=abs):
         s = r.conjugate() if r.imag < 0 else r
