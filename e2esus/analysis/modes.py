@@ -1232,6 +1232,34 @@ def _shared_loops(model, values):
     return out
 
 
+def _deflated_logD(prob, z, divided):
+    """``log D(z)`` with the simple roots ``divided`` (rad/s) divided out."""
+    prob.deflate_roots = [(r, 1) for r in divided]
+    try:
+        return _logD(prob, z)
+    finally:
+        prob.deflate_roots = []
+
+
+def _deflated_secant(prob, s0, divided):
+    """The secant on ``D`` from ``s0`` (rad/s) with the roots ``divided`` divided out: ``(root, error)`` or ``None``.
+
+    The error is the last step, or the rounding of ``D`` near the root (the secant once more from beside it),
+    whichever is larger.
+    """
+    prob.deflate_roots = [(r, 1) for r in divided]
+    try:
+        r, ok = _secant(prob, s0, tol=1e-13, maxit=400)
+        if not ok or not np.isfinite(r):
+            return None
+        steps = []
+        again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
+    finally:
+        prob.deflate_roots = []
+    noise = abs(again - r) if ok2 else 1e-9 * abs(r)
+    return complex(r), max(steps[0] if steps else abs(r) * 1e-13, noise)
+
+
 def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
     """The closed-loop roots of a model whose numeric form is a matrix polynomial on the band, all at once.
 
@@ -1253,25 +1281,10 @@ def _pencil_closed_loop_roots(prob, w_lo, w_hi, split=False):
         the band's new top (rad/s) as a fourth member.
     """
     def logd(z, divided):
-        prob.deflate_roots = [(r, 1) for r in divided]
-        try:
-            return _logD(prob, z)
-        finally:
-            prob.deflate_roots = []
+        return _deflated_logD(prob, z, divided)
 
     def polish(s0, divided):
-        prob.deflate_roots = [(r, 1) for r in divided]
-        try:
-            r, ok = _secant(prob, s0, tol=1e-13, maxit=400)
-            if not ok or not np.isfinite(r):
-                return None
-            # the last step, and the rounding of D near the root: the secant once more from beside it
-            steps = []
-            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
-        finally:
-            prob.deflate_roots = []
-        noise = abs(again - r) if ok2 else 1e-9 * abs(r)
-        return complex(r), max(steps[0] if steps else abs(r) * 1e-13, noise)
+        return _deflated_secant(prob, s0, divided)
 
     found = closed_loop_roots(lambda x: prob.numeric_matrices(x)["T"], logd, polish, w_lo, w_hi)
     if found is None:
@@ -1361,23 +1374,10 @@ def _missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
             known += [img if ok and abs(img - r.conjugate()) < 1e-6 * abs(r) else r.conjugate()] * m
 
     def logq(z):
-        prob.deflate_roots = [(q, 1) for q in known]
-        try:
-            return _logD(prob, z)
-        finally:
-            prob.deflate_roots = []
+        return _deflated_logD(prob, z, known)
 
     def polish(z):
-        prob.deflate_roots = [(q, 1) for q in known]
-        try:
-            r, ok = _secant(prob, complex(z), tol=1e-13, maxit=400)
-            if not ok or not np.isfinite(r):
-                return None
-            steps = []
-            again, ok2 = _secant(prob, r * (1 + 1e-9), steps=steps, tol=1e-13, maxit=400)
-        finally:
-            prob.deflate_roots = []
-        return complex(r), max(steps[0] if steps else 1e-13 * abs(r), abs(again - r) if ok2 else 1e-9 * abs(r))
+        return _deflated_secant(prob, complex(z), known)
 
     new = []
     k = max(1, int(math.ceil(math.log(w_hi / w_lo) / math.log(ratio))))
