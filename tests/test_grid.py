@@ -1,11 +1,13 @@
 """Sweeps resolve every resonance: points are added around the modes in the band (``--grid exact`` keeps the grid)."""
 
 import csv
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import e2esus
+from e2esus.analysis import grid as grid_mod
 from e2esus.cli import main
 
 
@@ -52,3 +54,20 @@ def test_cli_marks_the_added_rows(tmp_path, models_dir):
     with open(exact / "simple_pendulum_response.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert all(r["added"] == "0" for r in rows) and len(rows) == 100 * len({(r["output"], r["input"]) for r in rows})
+
+
+def test_a_peak_double_precision_resolves_is_sampled_at_its_frequency():
+    f0 = 493.72853929830282
+    f = grid_mod.resonance_grid(100.0, 1000.0, 50, [SimpleNamespace(frequency=f0, q=1e9)])
+    assert np.any(f == f0)
+    # half width 2.5e-10 of f0: the linear cluster over +-3/Q is resolved
+    assert np.sum(np.abs(f / f0 - 1) <= 3e-9) > 10
+
+
+def test_a_peak_narrower_than_double_precision_is_sampled_as_an_undamped_one():
+    """Q 2e14 (the damped quad's w2 mode beside its pole): at f0 the response is a rounding from infinite, so
+    the grid keeps 1e-6 of f0 away from it, as for Q = inf."""
+    f0 = 493.72853929830282
+    for q in (2.3e14, np.inf):
+        f = grid_mod.resonance_grid(100.0, 1000.0, 50, [SimpleNamespace(frequency=f0, q=q)])
+        assert np.min(np.abs(f / f0 - 1)) >= 1e-6 * (1 - 1e-9)

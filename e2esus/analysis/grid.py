@@ -24,6 +24,10 @@ from ..errors import ModelError
 __all__ = ["resonance_grid", "refine_around_resonances"]
 
 
+#: modes of larger Q are sampled as undamped ones (their half width is below 1e3 ulp of their frequency)
+MAX_RESOLVED_Q = 1e12
+
+
 def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6, base=None):
     """Log-spaced frequencies refined around resonances.
 
@@ -55,14 +59,17 @@ def resonance_grid(fmin, fmax, n, modes=(), n_local=120, rel_min=1e-6, base=None
         f0 = m.frequency
         if not (fmin < f0 < fmax):
             continue
-        width = max(30.0 / m.q, 3e-4) if math.isfinite(m.q) else 3e-4
-        inner = max(min(0.05 / m.q, width / 10), rel_min) if math.isfinite(m.q) else rel_min
+        # a peak narrower than double precision resolves (1/Q below 1e3 ulp of its frequency) is sampled as an
+        # undamped one: at its frequency the response is a rounding away from infinite
+        damped = math.isfinite(m.q) and m.q < MAX_RESOLVED_Q
+        width = max(30.0 / m.q, 3e-4) if damped else 3e-4
+        inner = max(min(0.05 / m.q, width / 10), rel_min) if damped else rel_min
         off = np.geomspace(inner, width, n_local // 2)
-        if math.isfinite(m.q):
+        if damped:
             parts.append(np.array([f0]))       # the peak itself (an undamped one would be infinite)
         parts.append(f0 * (1 + off))
         parts.append(f0 * (1 - off))
-        if math.isfinite(m.q):
+        if damped:
             parts.append(f0 * (1 + np.linspace(-3 / m.q, 3 / m.q, n_local // 2)))
     f = np.unique(np.concatenate(parts))
     return f[(f >= fmin) & (f <= fmax)]
