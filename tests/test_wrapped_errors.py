@@ -67,7 +67,11 @@ def test_a_band_with_millions_of_violin_modes_is_refused_before_the_search(capsy
     """A unit slip (a 1000 km wire) used to run the mode finder for hours and allocate terabytes."""
     import time
 
-    model = load_model("double_pendulum", params={"l1": 1e6})
+    from e2esus.errors import PlausibilityWarning
+
+    # the slip is flagged when the model is loaded, and refused when modes are sought
+    with pytest.warns(PlausibilityWarning, match=r"elements\.wire1\.length: .*1e\+06 m is outside"):
+        model = load_model("double_pendulum", params={"l1": 1e6})
     t0 = time.perf_counter()
     with pytest.raises(ModelError, match=r"about [0-9,]+ modes .*wire1: [0-9,]+.*--fmax.*--max-modes"):
         model.modes(0.1, 1000.0)
