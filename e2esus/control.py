@@ -214,6 +214,14 @@ class Filter:
             for c in self.converters:
                 out += c.pole_values(values)
             return out
+        if self.roots:
+            # from the roots as given: exact (a real pole exactly real), not the rounding of the expanded
+            # polynomial's roots
+            # (and those of the hardware joined after it: ``den`` is their product)
+            out = [r for root in self.roots[1] for r in _root_values(root, values)]
+            for c in self.converters:
+                out += c.pole_values(values)
+            return out
         d = sp.Poly(self.den.xreplace({k: sp.Float(float(v)) for k, v in values.items()}), S)
         return [complex(r) for r in np.roots([complex(c) for c in d.all_coeffs()])] if d.degree() > 0 else []
 
@@ -260,6 +268,30 @@ class Filter:
             scale = sp.Float(1.0 / mag)
             return cls(N, D, g, scale, {g: mag}, norm_hz=float(norm_hz))
         return cls(N, D, g, sp.Integer(1), {g: 1.0})
+
+
+def _root_values(root, values):
+    """The roots (rad/s) of one factor of :func:`_root_factor` for parameter values ``{Symbol: value}``.
+
+    ``("real", f)``: ``-2 pi f``; ``("pair", f, q)``: the roots of ``s^2 + (w/q) s + w^2``, ``w = 2 pi f``:
+    ``w (-1/(2q) +- i sqrt(1 - 1/(4q^2)))`` for ``q > 1/2``, two real ones below (the smaller from the
+    product ``w^2``, without cancellation); ``("origin",)``: ``0``.
+    """
+    if root[0] == "origin":
+        return [0j]
+
+    def num(x):
+        return float(sp.sympify(x).xreplace({k: sp.Float(float(v)) for k, v in values.items()}))
+
+    w = 2 * math.pi * num(root[1])
+    if root[0] == "real":
+        return [complex(-w, 0.0)]
+    q = num(root[2])
+    if 4 * q * q > 1:
+        re, im = -w / (2 * q), w * math.sqrt(1 - 1 / (4 * q * q))
+        return [complex(re, im), complex(re, -im)]
+    big = -w / (2 * q) - w * math.sqrt(max(1 / (4 * q * q) - 1, 0.0))
+    return [complex(big, 0.0), complex(w * w / big, 0.0)]
 
 
 def _root_factor(root, s):
