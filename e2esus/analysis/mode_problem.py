@@ -339,12 +339,21 @@ class Problem:
     #: points of a scan whose static-order counts are checked against ``eigvalsh`` (:meth:`counts_agree`)
     CHECKED_POINTS = 200
 
+    #: points whose matrices are evaluated at once by :meth:`eig_count` (each is ``n x n`` complex, with the
+    #: other matrices of the numeric form: 200 points of the 3-D quad at once made 100 MB of a study worker's
+    #: 300 MB peak)
+    EIG_CHUNK = 16
+
     def eig_count(self, w):
         """The count of :meth:`numeric_count` by ``eigvalsh`` of the compiled (or numpy) ``T_n(i w)``."""
-        T = self.numeric_matrices(1j * np.atleast_1d(np.asarray(w, dtype=float)))["T"].real
-        with np.errstate(all="ignore"):
-            lam = np.linalg.eigvalsh(0.5 * (T + np.swapaxes(T, 1, 2)))
-        return np.sum(lam > 0, axis=1)
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        out = np.zeros(len(w), dtype=int)
+        for k in range(0, len(w), self.EIG_CHUNK):
+            T = self.numeric_matrices(1j * w[k:k + self.EIG_CHUNK])["T"].real
+            with np.errstate(all="ignore"):
+                lam = np.linalg.eigvalsh(0.5 * (T + np.swapaxes(T, 1, 2)))
+            out[k:k + self.EIG_CHUNK] = np.sum(lam > 0, axis=1)
+        return out
 
     def counts_agree(self, w, counts):
         """Whether the static-order counts ``counts`` at ``w`` (rad/s) are ``eigvalsh``'s at up to
