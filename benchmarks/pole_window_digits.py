@@ -24,7 +24,7 @@ import sympy as sp
 import e2esus
 from e2esus import dag
 from e2esus.analysis.mode_problem import hyperbolic_arguments
-from e2esus.analysis.modes import _damping_parameters
+from e2esus.analysis.mode_damped import damping_parameters
 from e2esus.assembly import S
 
 
@@ -48,7 +48,7 @@ def main(argv=None):
     name, kind, arg = next(a for a in hyperbolic_arguments(model) if a[0].startswith(args.wire))
     z = dag.lambdify([S, *plain], dag.xreplace(arg, sub), modules=mods)
     gains = model.control.gain_names() if model.control is not None else []
-    losses = _damping_parameters(model.plant if gains else model, None)
+    losses = damping_parameters(model.plant if gains else model, None)
     cases = {"closed": {}, "open": {g: 0.0 for g in gains},
              "undamped": {**{g: 0.0 for g in gains}, **{n: 0.0 for n in losses}}}
     print(f"{args.model}: the first pole of {name} ({kind}); det T in {args.dps} digits")

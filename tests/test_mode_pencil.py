@@ -19,7 +19,9 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from e2esus.analysis import modes as modes_mod
+from e2esus.analysis import mode_closed_bands as bands
+from e2esus.analysis import mode_closed_loop as closed
+from e2esus.errors import ModelError
 from e2esus.analysis.mode_pencil import laurent_coefficients, pencil_roots
 from e2esus.analysis.mode_problem import Problem, problem_data
 from e2esus.analysis.modes import find_modes
@@ -245,7 +247,7 @@ def test_the_pencil_alone_against_the_state_space(model):
     prob.det_numeric = True
     w_lo, w_hi = 2 * math.pi * fmin, 2 * math.pi * fmax
     seeds = pencil_roots(lambda x: prob.numeric_matrices(x)["T"], w_lo, w_hi)
-    roots, origin, meta = modes_mod._pencil_closed_loop_roots(prob, w_lo, w_hi)
+    roots, origin, meta = bands.pencil_roots(prob, w_lo, w_hi)
     assert origin == {}
     df, dq = _compare([s for s, _ in roots], ref)
     assert df < 1e-10 and dq < 1e-10, (df, dq)
@@ -272,13 +274,13 @@ def test_blended_loops_share_their_denominators(model, tmp_path):
     def values(m):
         return {sym: float(v) for sym, v in zip(problem_data(m).parameters, m.parameter_vector({}))}
 
-    assert modes_mod._shared_denominators(model, values(model))
+    assert bands.shared_denominators(model, values(model))
     path = tmp_path / "moved.toml"
     path.write_text(MODEL.replace("poles = [0.07, 0.1, 0.14, 120.0, { f = 300.0, q = 0.7 }]\ngain = " + str(G_CPS),
                                   "poles = [0.07, 0.1, 0.15, 120.0, { f = 300.0, q = 0.7 }]\ngain = " + str(G_CPS)))
     moved = load_model(str(path))
     assert "0.15, 120.0" in path.read_text()
-    assert not modes_mod._shared_denominators(moved, values(moved))
+    assert not bands.shared_denominators(moved, values(moved))
 
 
 def test_above_a_pretended_wire_pole_the_continuation_with_the_shared_poles_divided_out(model, monkeypatch):
@@ -291,16 +293,18 @@ def test_above_a_pretended_wire_pole_the_continuation_with_the_shared_poles_divi
     """
     fmin, fmax = 0.05, 500.0
     ref = _in_band(_reference_poles(), fmin, fmax)
-    pencil = modes_mod._pencil_closed_loop_roots
-    below = modes_mod._pencil_below_poles
+    pencil = bands.pencil_roots
+    below = bands.pencil_below_poles
     calls = []
 
     def polynomial_below_100_hz(prob, w_lo, w_hi, split=False):
         calls.append(w_hi / (2 * math.pi))
         return None if w_hi > 2 * math.pi * 100.0 else pencil(prob, w_lo, w_hi, split=split)
 
-    monkeypatch.setattr(modes_mod, "_pencil_closed_loop_roots", polynomial_below_100_hz)
-    monkeypatch.setattr(modes_mod, "_pencil_below_poles",
+    # the driver's name and the one the split below the poles calls
+    monkeypatch.setattr(closed, "pencil_roots", polynomial_below_100_hz)
+    monkeypatch.setattr(bands, "pencil_roots", polynomial_below_100_hz)
+    monkeypatch.setattr(closed, "pencil_below_poles",
                         lambda prob, w_lo, w_hi, poles: below(prob, w_lo, w_hi, [2 * math.pi * 400.0]))
     table = find_modes(model, fmin, fmax, shapes=False)
     assert calls[0] == pytest.approx(fmax) and min(calls) == pytest.approx(100.0)
@@ -324,6 +328,29 @@ def test_the_band_count_rejects_a_missing_root(model):
     ref = _in_band(_reference_poles(), 5.0, 500.0)
     roots = [(complex(r), 1) for r in ref]
     w_lo, w_hi = 2 * math.pi * 5.0, 2 * math.pi * 500.0
-    modes_mod._check_band_count(model, prob, roots, {}, w_lo, w_hi)
-    with pytest.raises(modes_mod.ModelError):
-        modes_mod._check_band_count(model, prob, roots[1:], {}, w_lo, w_hi)
+    bands.check_band_count(model, prob, roots, {}, w_lo, w_hi)
+    with pytest.raises(ModelError):
+        bands.check_band_count(model, prob, roots[1:], {}, w_lo, w_hi)
+
+
+def test_the_rings_find_the_roots_a_continuation_missed(model):
+    """``missing_roots``: the roots of ``D`` that a search did not reach, found ring by ring by the argument
+    principle with the known roots divided out.  A third of the pencil's roots (complex pairs and real roots)
+    are withheld; the rings give them back, and the whole is the state space's set of poles."""
+    fmin, fmax = 0.05, 50.0
+    ref = _in_band(_reference_poles(), fmin, fmax)
+    prob = Problem(model, model.parameter_vector({}), data=problem_data(model))
+    prob.det_numeric = True
+    w_lo, w_hi = 2 * math.pi * fmin, 2 * math.pi * fmax
+    roots, _, meta = bands.pencil_roots(prob, w_lo, w_hi)
+    kept = [r for k, r in enumerate(roots) if k % 3]
+    withheld = [r for k, r in enumerate(roots) if not k % 3]
+    assert any(abs(s.imag) > 1e-9 * abs(s) for s, _ in withheld) and any(abs(s.imag) <= 1e-9 * abs(s) for s, _ in withheld)
+    meta_kept = {s: meta[s] for s, _ in kept}
+    new = bands.missing_roots(prob, kept, meta_kept, w_lo, w_hi)
+    assert sum(m for _, m in new) == sum(m for _, m in withheld)
+    for s, _ in new:
+        assert min(abs(s - r) for r, _ in withheld) < 1e-9 * abs(s)
+        assert meta_kept[s][0] < 1e-9 * abs(s)               # each with its error estimate
+    df, dq = _compare([s for s, m in kept + new for _ in range(m)], ref)
+    assert df < 1e-10 and dq < 1e-10, (df, dq)

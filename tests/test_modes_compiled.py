@@ -172,3 +172,32 @@ def test_a_loop_that_splits_a_degenerate_mode(tmp_path, gain):
     assert by_f[round(abs(real) / (2 * np.pi), 6)].q == pytest.approx(0.5, rel=1e-9)
     yz = by_f[round(math.sqrt(k / m) / (2 * np.pi), 6)]
     assert yz.multiplicity == 2 and yz.q == pytest.approx(math.sqrt(k * m) / c, rel=1e-9)
+
+
+@pytest.mark.parametrize("name, lo, hi", [("hlts_triple", 330.0, 340.0), ("mirror_two_loops", 985.0, 995.0)])
+def test_near_degenerate_groups_get_one_label_on_both_paths(name, lo, hi):
+    """Lines closer than LABEL_CLUSTER are one group of identical wires split by rounding: each line of the group
+    gets the group's label, whatever basis either path's null vectors happen to take.
+
+    Before: HLTS's w3 line 2.7e-9 above its x4 line was "violin 1 of w3_xm_yp (y')" on the reference path and
+    "violin 1, collective: w3_xm_ym, w3_xp_ym" on the compiled one; the two loops' violin-4 lines named three
+    loops on one path and four on the other.
+    """
+    from e2esus.analysis.modes import LABEL_CLUSTER
+
+    a = find_modes(e2esus.load_model(name), lo, hi)
+    b = find_modes(e2esus.load_model(name), lo, hi, backend="numpy")
+    _same_tables(a, b)
+    groups = [[0]]
+    for k in range(1, len(a)):
+        if abs(a[k].s - a[k - 1].s) <= LABEL_CLUSTER * abs(a[k].s):
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    groups = [g for g in groups if len(g) > 1]
+    assert groups, [m.frequency for m in a]
+    for g in groups:
+        assert len({a[k].label for k in g}) == 1, [a[k].label for k in g]
+        assert all(abs(a[k].s - a[g[0]].s) <= len(g) * LABEL_CLUSTER * abs(a[k].s) for k in g)
+    # identical wires related by the model's symmetry: every wire of the group is named
+    assert all(a[k].label.count(",") >= 3 for g in groups for k in g), [m.label for m in a]

@@ -188,7 +188,9 @@ def test_core_never_branches_on_element_type():
 
     classes = {n for n in dir(E) if isinstance(getattr(E, n), type) and issubclass(getattr(E, n), E.Element)}
     pkg = ROOT / "e2esus"
-    for rel in ("model.py", "modelfile.py", "statics.py", "assembly.py", "analysis/modes.py"):
+    for rel in ("model.py", "modelfile.py", "statics.py", "assembly.py", "analysis/modes.py",
+                "analysis/mode_undamped.py", "analysis/mode_damped.py", "analysis/mode_closed_bands.py",
+                "analysis/mode_closed_loop.py"):
         tree = ast.parse((pkg / rel).read_text())
         for node in ast.walk(tree):
             if isinstance(node, (ast.Import, ast.ImportFrom)):

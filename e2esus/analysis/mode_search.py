@@ -1,6 +1,6 @@
 r"""The undamped mode search on the numeric form's inertia: double precision away from the wires' poles.
 
-The reference search (:func:`e2esus.analysis.modes._undamped`) counts on the conditioned joint form,
+The reference search (:func:`e2esus.analysis.mode_undamped.undamped_roots`) counts on the conditioned joint form,
 whose entries have poles at the wires' fixed-end frequencies and at the rigid bodies' own frequencies
 (a body held by the tilted wires' gravity stiffness), and resolves every count near them in 30-digit
 arithmetic.  This search counts on the numeric form ``T_n`` (:meth:`~e2esus.assembly.Assembly.for_numerics`)

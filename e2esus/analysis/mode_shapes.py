@@ -14,6 +14,13 @@ __all__ = ["COLLECTIVE_SHARE", "Shapes", "dof_word", "family_of", "label_mode", 
 #: of mode, make a mode "collective" (its label lists them all)
 COLLECTIVE_SHARE = 0.25
 
+#: directions of an eigenspace whose total kinetic energy is below this fraction of the largest are dependent to
+#: rounding (:func:`eigenspace_energies`)
+RANK_FLOOR = 1e-12
+
+#: the most a row or column of ``T`` is raised against the largest when it is equilibrated (:func:`null_vectors`)
+EQUILIBRATION_FLOOR = 1e-6
+
 
 def dof_word(dof):
     """The word of a degree of freedom in labels (``"x"`` -> ``"pendulum/x"``, ``"roll"`` ...), else ``dof``."""
@@ -99,13 +106,15 @@ def eigenspace_energies(shapes, s, Rs, ys, outputs, first=None):
     ``a^H M b = (E(a + b) - E(a) - E(b)) / 2 - i (E(a + i b) - E(a) - E(b)) / 2``).  The share of element
     ``e`` is ``tr(M^{-1} M_e) / k`` with ``M = sum_e M_e``: the mean over any basis orthonormal in the
     total kinetic energy, so the same for every basis of the eigenspace (for identical wires related by a
-    symmetry of the model, equal shares).
+    symmetry of the model, equal shares).  Vectors that are dependent to rounding (``M``'s eigenvalues
+    below :data:`RANK_FLOOR` of its largest: the vectors of lines of a near-degenerate group found at
+    different points) add nothing: the trace is taken over the ``r`` directions ``M`` resolves,
+    ``tr((V^H M V)^{-1} V^H M_e V) / r``, again the same for every basis of what the vectors span.
 
     Returns
     -------
     dict
-        Element -> share (the shares sum to one), or the energies summed over the vectors, each normalised
-        to the first's total, where ``M`` is singular.
+        Element -> share (the shares sum to one).
     """
     k = len(Rs)
 
@@ -126,19 +135,15 @@ def eigenspace_energies(shapes, s, Rs, ys, outputs, first=None):
                 v = 0.5 * (ep.get(n, 0.0) - base) - 0.5j * (ei.get(n, 0.0) - base)
                 mats[n][i, j], mats[n][j, i] = v, np.conj(v)
     total = sum(mats.values())
-    try:
-        if np.linalg.cond(total) > 1e12:
-            raise np.linalg.LinAlgError
-        inv = np.linalg.inv(total)
-    except np.linalg.LinAlgError:
-        summed = dict(diag[0])
-        t0 = sum(diag[0].values()) or 1.0
-        for d in diag[1:]:
-            tk = sum(d.values()) or 1.0
-            for n, v in d.items():
-                summed[n] = summed.get(n, 0.0) + v * t0 / tk
-        return summed
-    return {n: max(0.0, float(np.trace(inv @ mats[n]).real) / k) for n in names}
+    total = 0.5 * (total + total.conj().T)
+    w, V = np.linalg.eigh(total)
+    keep = w > RANK_FLOOR * max(w.max(), 0.0)
+    if not np.any(keep):
+        return {n: 0.0 for n in names}
+    # whitened directions: an orthonormal basis of the resolved span in the total kinetic energy
+    W = V[:, keep] / np.sqrt(w[keep])
+    r = int(keep.sum())
+    return {n: max(0.0, float(np.trace(W.conj().T @ mats[n] @ W).real) / r) for n in names}
 
 
 def label_mode(model, mode_s, Rs, shapes, asm, CR, ys=None):
@@ -257,6 +262,35 @@ def numeric_null_vectors(prob, s, mult):
 
 
 def null_vectors(T, mult):
-    """The ``mult`` right singular vectors of the (nearly) singular square ``T`` with the smallest singular values."""
-    vh = np.linalg.svd(T)[2]
-    return [vh[-1 - j].conj() for j in range(mult)]
+    """The ``mult`` right singular vectors of the (nearly) singular square ``T`` with the smallest singular values.
+
+    ``T`` is equilibrated first, ``R T C`` with ``R`` scaling every row's largest entry to one and then ``C``
+    every column's (as LAPACK's ``geequ``): next to a pole of a wire's entries its rows and columns differ
+    in scale by the pole's ``1/(s - p)``, and the smallest singular vector of the unscaled matrix is the
+    rounding's where that scale, not the mode, sets it.  (A scaling from the rows alone, ``D T D``, makes a
+    column whose row is large but whose own entries are not vanishingly small: a direction the scaled matrix
+    maps to almost nothing that is no mode.)  No row or column is raised by more than
+    ``1 / EQUILIBRATION_FLOOR`` against the largest: at a root of an uncoupled ``T`` the mode's own row
+    vanishes to rounding, and raising it to one would make the rounding the matrix.  The vectors
+    returned are ``C v`` for the null vectors ``v`` of the scaled matrix: null vectors of ``T`` itself.
+    """
+    T = np.asarray(T)
+
+    def inverse_max(a, axis):
+        big = np.max(np.abs(a), axis=axis) if a.size else np.zeros(0)
+        top = np.max(big[np.isfinite(big)], initial=0.0)
+        # no row or column is raised by more than 1/EQUILIBRATION_FLOOR against the largest: at a root the
+        # mode's own row of an uncoupled T vanishes (to rounding), and raising it to one would make the
+        # rounding the matrix
+        big = np.maximum(big, EQUILIBRATION_FLOOR * top)
+        return np.where(np.isfinite(big) & (big > 0), 1.0 / np.where(big > 0, big, 1.0), 1.0)
+
+    r = inverse_max(T, 1)
+    A = r[:, None] * T
+    c = inverse_max(A, 0)
+    vh = np.linalg.svd(A * c[None, :])[2]
+    out = []
+    for j in range(mult):
+        v = c * vh[-1 - j].conj()
+        out.append(v / np.linalg.norm(v))
+    return out
