@@ -107,7 +107,6 @@ def main(argv=None):
         ref = ref[:, outs if outs is not None else slice(None)][:, :, ins if ins is not None else slice(None)]
         # old: the selection evaluator of today's compiled backend
         with tempfile.TemporaryDirectory() as cache:
-            rss0 = _maxrss_children()
             t0 = time.perf_counter()
             if C.whole_map_cost(num) > C.WHOLE_MAP_LIMIT:     # today a large model routes to the kernel
                 old = C.build_evaluator(num, "compiled", source=name, inputs=ins, outputs=outs, cache_dir=cache)

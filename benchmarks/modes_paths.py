@@ -43,7 +43,7 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", default=None)
     args = ap.parse_args(argv)
     names = args.only or sorted(shipped_models())
-    print(f"| model | lines | max df/f | max dQ/Q | labels differing | compiled [s] | reference [s] |")
+    print("| model | lines | max df/f | max dQ/Q | labels differing | compiled [s] | reference [s] |")
     print("|---|---|---|---|---|---|---|")
     for name in names:
         m = e2esus.load_model(name)

@@ -73,11 +73,6 @@ class Reporter:
         with self.console.status(text):
             yield
 
-    def note(self, text):
-        """Print one dim line to stderr (when enabled): what a step did and how long it took."""
-        if self.enabled:
-            self.console.print(text, style="dim", highlight=False)
-
     @contextlib.contextmanager
     def bar(self, description, total, unit=None):
         """Context manager yielding ``advance(n=1)`` for a progress bar of ``total`` steps.

@@ -60,7 +60,6 @@ def run_words(words, V0):
     """The encoding as the kernel runs it (header, pairs, padding; a run's shared value held from its start),
     written without the encoder's code."""
     V = [tuple(v) for v in V0]
-    w = 0
     with np.errstate(all="ignore"):
         _run_words(words, V)
     return V

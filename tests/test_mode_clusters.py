@@ -6,7 +6,6 @@ thermal quad's group of four fibre modes at 503.74 Hz, which the one-at-a-time s
 in different bands.
 """
 
-import math
 
 import numpy as np
 import pytest

@@ -5,7 +5,6 @@ complementary blend and the seismometer's response, the two-body motion of a pen
 stage (derived by hand below), and the quad alone for the combined model in its rigid limit.
 """
 
-import math
 
 import numpy as np
 import pytest

@@ -24,7 +24,6 @@ import e2esus
 import taperref
 from e2esus.backends.numpy_backend import shared_lambdify
 from e2esus.elements.mass import PointMass
-from e2esus.elements.sources import DisplacementSource
 from e2esus.elements.stiff_wire import Segment, SegmentedStiffWire, StiffWire
 from e2esus.errors import ModelError
 from e2esus.loss import Loss
