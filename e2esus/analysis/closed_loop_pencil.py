@@ -61,7 +61,7 @@ import math
 
 import numpy as np
 
-from .mode_clusters import contour_roots
+from .mode_clusters import contour_roots, log_at
 from .mode_pencil import pencil_eigenpairs
 
 __all__ = ["DISTINCT", "EDGE", "MARGIN", "closed_loop_roots", "in_band", "newton_eigenpair", "rounding_error",
@@ -183,9 +183,9 @@ def winding_adaptive(logd, centre, radius, samples=512, max_samples=1 << 17, max
     theta = list(2 * math.pi * np.arange(samples + 1) / samples)
 
     def at(t):
-        return complex(logd(complex(centre + radius * np.exp(1j * t))))
+        return log_at(logd, centre + radius * np.exp(1j * np.asarray(t, dtype=float)))
 
-    vals = [at(t) for t in theta[:-1]]
+    vals = list(at(theta[:-1]))
     vals.append(vals[0])
     if not all(np.isfinite(v) for v in vals):
         return None
@@ -199,12 +199,9 @@ def winding_adaptive(logd, centre, radius, samples=512, max_samples=1 << 17, max
             return int(round(wind)) if abs(wind - round(wind)) < 0.05 else None
         if len(theta) + len(bad) > max_samples:
             return None
-        new_t, new_v = [], []
-        for i in bad:
-            t = 0.5 * (theta[i] + theta[i + 1])
-            new_t.append(t)
-            new_v.append(at(t))
-        if not all(np.isfinite(v) for v in new_v):
+        new_t = [0.5 * (theta[i] + theta[i + 1]) for i in bad]
+        new_v = at(new_t)
+        if not np.all(np.isfinite(new_v)):
             return None
         order = np.argsort(np.concatenate([theta, new_t]), kind="stable")
         theta = list(np.concatenate([theta, new_t])[order])
@@ -242,7 +239,7 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
     rho = rel * abs(r)
     theta = 2 * math.pi * np.arange(samples) / samples
     e = np.exp(1j * theta)
-    g = np.array([complex(logd(complex(r + rho * x))) for x in e]) - np.log(rho * e)
+    g = log_at(logd, r + rho * e) - np.log(rho * e)
     if not np.all(np.isfinite(g)):
         return math.inf
     g = g.real + 1j * np.unwrap(g.imag)
@@ -282,6 +279,17 @@ def _groups(roots, link=0.1):
     return groups
 
 
+def _divided(logd, divided):
+    """``s -> logd(s, divided)``, with ``logd.many`` (arrays of points) carried over where ``logd`` has it."""
+    def one(z):
+        return logd(z, divided)
+
+    many = getattr(logd, "many", None)
+    if many is not None:
+        one.many = lambda z: many(z, divided)
+    return one
+
+
 def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
     """Every root of ``D`` with ``w_lo / margin <= |s| <= w_hi * margin``, counted, when ``T`` is a matrix polynomial.
 
@@ -290,7 +298,8 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
     T_of_s : callable
         ``s -> (len(s), n, n)`` complex array: the numeric form at the Laplace points ``s`` (rad/s).
     logd : callable
-        ``(s, divided) -> log D(s)`` with the roots ``divided`` (rad/s) divided out.
+        ``(s, divided) -> log D(s)`` with the roots ``divided`` (rad/s) divided out; its attribute ``many``,
+        where it has one, is the same on an array of points (the circles' samples evaluated at once).
     polish : callable
         ``(s0, divided) -> (s, error)`` or ``None``: the root of ``D`` (the roots ``divided`` divided out) that
         the secant from ``s0`` converges to, and its error estimate, rad/s.
@@ -332,14 +341,14 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
     for _ in range(3):
         mods = [abs(r) for r, _ in found]
         r1, r2 = gap_radius(mods, lo, lo * 1.15), gap_radius(mods, hi / 1.15, hi)
-        n1 = winding_adaptive(lambda z: logd(z, ()), 0.0, r1)
-        n2 = winding_adaptive(lambda z: logd(z, ()), 0.0, r2)
+        n1 = winding_adaptive(_divided(logd, ()), 0.0, r1)
+        n2 = winding_adaptive(_divided(logd, ()), 0.0, r2)
         if n1 is None or n2 is None:
             return None
         inside = [r for r, _ in found if r1 < abs(r) < r2]
         if n2 - n1 == len(inside):
             # the secant's own estimate, or the rounding of D beside the root, whichever is larger
-            return [(r, max(e, rounding_error(lambda z: logd(z, ()), r))) for r, e in found if r1 < abs(r) < r2]
+            return [(r, max(e, rounding_error(_divided(logd, ()), r))) for r, e in found if r1 < abs(r) < r2]
         if n2 - n1 < len(inside):
             return None
         # missing roots: the groups whose count exceeds the roots found in them
@@ -351,7 +360,7 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
             dist = sorted(abs(abs(r - c) - rad) for r, _ in found)
             if dist and dist[0] < 1e-3 * rad:
                 rad *= 1.01
-            count = winding_adaptive(lambda z: logd(z, ()), c, rad)
+            count = winding_adaptive(_divided(logd, ()), c, rad)
             if count is None:
                 continue
             have = [r for r, _ in found if abs(r - c) < rad]
@@ -359,7 +368,7 @@ def closed_loop_roots(T_of_s, logd, polish, w_lo, w_hi, margin=MARGIN):
             if k <= 0:
                 continue
             every = [r for r, _ in found]
-            got = contour_roots(lambda z: logd(z, every), c, rad, k)
+            got = contour_roots(_divided(logd, every), c, rad, k)
             if got is None:
                 continue
             for z in got[0]:

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import ModelError
 from .closed_loop_pencil import EDGE, closed_loop_roots, gap_radius, in_band, winding_adaptive
 from .mode_clusters import contour_roots
-from .mode_damped import log_det, secant
+from .mode_damped import log_det, log_det_many, secant
 
 __all__ = ["check_band_count", "missing_roots", "pencil_below_poles", "pencil_roots", "shared_denominators",
            "shared_loops"]
@@ -52,10 +52,11 @@ def shared_loops(model, values):
 
 
 def _deflated_logD(prob, z, divided):
-    """``log D(z)`` with the simple roots ``divided`` (rad/s) divided out."""
+    """``log D(z)`` with the simple roots ``divided`` (rad/s) divided out: at a point, or at each of an array of
+    points (:func:`~e2esus.analysis.mode_damped.log_det_many`)."""
     prob.deflate_roots = [(r, 1) for r in divided]
     try:
-        return log_det(prob, z)
+        return log_det(prob, z) if np.ndim(z) == 0 else log_det_many(prob, z)
     finally:
         prob.deflate_roots = []
 
@@ -101,6 +102,8 @@ def pencil_roots(prob, w_lo, w_hi, split=False):
     """
     def logd(z, divided):
         return _deflated_logD(prob, z, divided)
+
+    logd.many = logd
 
     def polish(s0, divided):
         return _deflated_secant(prob, s0, divided)
@@ -195,6 +198,8 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     def logq(z):
         return _deflated_logD(prob, z, known)
 
+    logq.many = logq
+
     def polish(z):
         return _deflated_secant(prob, complex(z), known)
 
@@ -249,6 +254,7 @@ def check_band_count(model, prob, roots, meta, w_lo, w_hi):
     def logd(z):
         return log_det(prob, z)
 
+    logd.many = lambda z: log_det_many(prob, z)
     counts = [winding_adaptive(logd, 0.0, w * (1 - EDGE)) for w in (w_lo, w_hi)]
     if None in counts:
         raise ModelError(model.source, "modes", f"the count of closed-loop roots between "

@@ -15,7 +15,8 @@ from .closed_loop_pencil import in_band, winding_adaptive
 from .mode_closed_bands import (check_band_count, missing_roots, pencil_below_poles, pencil_roots,
                                 shared_loops)
 from .mode_clusters import contour_roots
-from .mode_damped import (damped_from, damped_pole_root, damping_parameters, follow, is_real, log_det, secant,
+from .mode_damped import (damped_from, damped_pole_root, damping_parameters, follow, is_real, log_det, log_det_many,
+                          secant,
                           window_seeds)
 from .mode_problem import Problem
 from .mode_undamped import undamped_search
@@ -354,6 +355,7 @@ def _split_by_contour(prob, s0, mult, tol):
     def logq(z):
         return log_det(prob, z)
 
+    logq.many = lambda z: log_det_many(prob, z)
     for rel in SPLIT_RADII:
         rho = rel * abs(s0)
         n = winding_adaptive(logq, s0, rho)

@@ -61,7 +61,7 @@ import math
 
 import numpy as np
 
-__all__ = ["GROUP", "MERGE", "RESOLVE", "contour_roots", "refine_groups"]
+__all__ = ["GROUP", "MERGE", "RESOLVE", "contour_roots", "log_at", "refine_groups"]
 
 #: roots closer than this (relative) are solved together
 GROUP = 1e-7
@@ -75,10 +75,19 @@ SAMPLES = 256
 MAX_SAMPLES = 1024
 
 
+def log_at(logd, s):
+    """``logd`` at each of the points ``s`` (complex array): through ``logd.many`` (a vectorised form, e.g.
+    :func:`~e2esus.analysis.mode_damped.log_det_many`) where the callable has one, else point by point."""
+    many = getattr(logd, "many", None)
+    if many is not None:
+        return np.asarray(many(np.asarray(s, dtype=complex)), dtype=complex)
+    return np.array([complex(logd(complex(x))) for x in s], dtype=complex)
+
+
 def _winding_and_log(logd, centre, radius, samples):
     theta = 2 * math.pi * np.arange(samples) / samples
     s = centre + radius * np.exp(1j * theta)
-    L = np.array([complex(logd(complex(x))) for x in s])
+    L = log_at(logd, s)
     if not np.all(np.isfinite(L)):
         return None, None
     phase = np.unwrap(np.concatenate([L.imag, L.imag[:1]]))

@@ -21,7 +21,11 @@ from .mode_undamped import GUARD
 _LOG_MAX = float(np.log(np.finfo(float).max))
 
 __all__ = ["CLUSTER", "damped_from", "damped_pole_root", "damped_roots", "damping_parameters", "follow", "is_real",
-           "log_det", "refine_damped_groups", "secant", "window_seeds"]
+           "log_det", "log_det_many", "refine_damped_groups", "secant", "window_seeds"]
+
+
+#: points per batch of :func:`log_det_many` (the matrices of a batch are held at once)
+MANY_CHUNK = 64
 
 
 def log_det(prob, s):
@@ -32,27 +36,58 @@ def log_det(prob, s):
     if val.real == -np.inf and getattr(prob, "deflate", ()):
         # exactly on a root of a divided-out denominator (its loop's rows vanish): 0/0, evaluated beside it
         return log_det(prob, s * (1 + 1e-10))
+    return _with_factors(prob, val, s, prob.z_at(s) if prob.args else ())
+
+
+def log_det_many(prob, s):
+    """:func:`log_det` at each of the points ``s`` (rad/s, complex array): ``log D``, complex array.
+
+    On the reference path (numpy evaluators) the matrices of :data:`MANY_CHUNK` points are evaluated and
+    factorised at once; on the compiled kernel, whose one-point determinant costs tens of microseconds, point
+    by point.  A point where the batch is not finite is evaluated by :func:`log_det` (which steps beside a
+    divided-out denominator's root).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
+    if prob.factor is not None or s.size < 4:
+        return np.array([complex(log_det(prob, x)) for x in s], dtype=complex)
+    ev = prob.ev_det if getattr(prob, "det_numeric", False) else prob.ev
+    val = np.empty(s.size, dtype=complex)
+    for start in range(0, s.size, MANY_CHUNK):
+        sl = slice(start, min(start + MANY_CHUNK, s.size))
+        sign, logabs = np.linalg.slogdet(ev.matrices(s[sl], prob.pvec)["T"])
+        val[sl] = logabs + 1j * np.angle(sign)
+    with np.errstate(all="ignore"):
+        val = _with_factors(prob, val, s, prob.z(s) if prob.args else ())
+    for i in np.nonzero(~np.isfinite(val))[0]:
+        val[i] = log_det(prob, s[i])
+    return val
+
+
+def _with_factors(prob, val, s, z):
+    """``val`` (``log det T`` at ``s``, a point or an array) times the wires' factors, over the divided roots.
+
+    ``z``: the hyperbolic arguments at ``s`` (``(n_args,)`` or ``(n_args, len(s))``).
+    """
     orders = getattr(prob, "pole_orders", None)
     if prob.args and orders is not None:
         # each cut pole removed to its own order (the jump of the count across it: coincident wires' poles
         # cut once, a harmonic's order may differ from another's), by a factor that follows it off the axis
-        z = prob.z_at(s)
         for _, k, n, jump in orders:
             if jump > 0:
-                val += jump * np.log(pole_factor(z[k], prob.args[k][1], n))
+                val = val + jump * np.log(pole_factor(z[k], prob.args[k][1], n))
     elif prob.args:
-        z = prob.z_at(s)
         for (name, kind, _), zk, r in zip(prob.args, z, prob.ranks):
             if r == 0:
                 continue
             f = np.sinh(zk) / zk if kind == "sinh" else np.cosh(zk)
-            val += r * np.log(f)
+            val = val + r * np.log(f)
     for coeffs in getattr(prob, "deflate", ()):
         # an open loop's denominator is an exact factor of det T: divided out (its roots stay put)
-        val -= np.log(complex(coeffs(s)))
+        den = complex(coeffs(s)) if np.ndim(s) == 0 else np.array([complex(coeffs(x)) for x in s])
+        val = val - np.log(den)
     for r, m in getattr(prob, "deflate_roots", ()):
         # roots found already (of a nearly degenerate group): divided out, so the secant finds the next one
-        val -= m * np.log(complex(s - r))
+        val = val - m * np.log(s - r)
     return val
 
 
