@@ -19,6 +19,9 @@ graph:
   ``sympy.cse`` as ``lambdify(..., cse=...)`` takes it;
 * :func:`lambdify`: ``sympy.lambdify`` of the reduced expressions with
   those sub-expressions (its own walks then see the small reduced forms);
+* :func:`lambdify_renamed`: the same for arguments whose names are no
+  identifiers (``sympy.lambdify(..., dummify=True)`` walks the tree once
+  per argument; here one walk of the graph renames them all);
 * :func:`tree_size` and :func:`graph_size`: the two counts.
 
 Results equal sympy's: ``xreplace`` builds the same expressions (the same
@@ -30,7 +33,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-__all__ = ["xreplace", "nodes", "free_symbols", "has_any", "cse", "lambdify", "tree_size", "graph_size"]
+__all__ = ["xreplace", "nodes", "free_symbols", "has_any", "cse", "lambdify", "lambdify_renamed", "tree_size",
+           "graph_size"]
 
 
 def _flat(expr):
@@ -211,3 +215,24 @@ def lambdify(args, expr, modules=None, **kwargs):
     """
     reps, reduced = cse(expr)
     return sp.lambdify(args, reduced, modules=modules, cse=lambda e: (reps, e), **kwargs)
+
+
+def lambdify_renamed(args, expr, modules=None):
+    """``sympy.lambdify(args, expr, modules, dummify=True)``: the arguments renamed to dummies in one walk of
+    the graph (:func:`xreplace`), then :func:`lambdify`.
+
+    Parameters
+    ----------
+    args : sequence of sympy.Symbol
+        Any names (model parameters such as ``tm.m``).
+    expr : sympy expression, Matrix, list or tuple
+    modules : as for ``sympy.lambdify``
+
+    Returns
+    -------
+    callable
+        Of the values of ``args``, positionally.
+    """
+    args = list(args)
+    dummies = [sp.Dummy() for _ in args]
+    return lambdify(dummies, xreplace(expr, dict(zip(args, dummies))), modules=modules)

@@ -70,6 +70,7 @@ import numpy as np
 import sympy as sp
 
 from .assembly import Joint
+from .dag import lambdify_renamed
 from .errors import ModelError, ParameterError
 
 __all__ = ["AuxParameters", "StaticsSystem", "hanging_tensions", "independent_rows"]
@@ -316,7 +317,7 @@ class AuxParameters:
             extra = sorted(str(x) for x in expr.free_symbols - set(self._known))
             if extra:
                 raise ModelError(self.source, f"derived.{name}", f"unknown name(s) {', '.join(extra)}")
-            self._derived_fns.append(sp.lambdify(list(self._known), expr, modules="math", dummify=True))
+            self._derived_fns.append(lambdify_renamed(list(self._known), expr, modules="math"))
             self._known.append(sym)
         self.elements = list(elements)
         self.tension_symbols = {}
@@ -552,7 +553,7 @@ class AuxParameters:
         self.elements = [by_name[el.name] for el in self.elements]
         self._d_fns = []
         if declared:
-            self._d_fns.append(sp.lambdify(list(self._known) + tsyms, [e for _, e in declared], modules="numpy", dummify=True))
+            self._d_fns.append(lambdify_renamed(list(self._known) + tsyms, [e for _, e in declared], modules="numpy"))
             self.symbols = self.symbols + [sym for sym, _ in declared]
         G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
         W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
@@ -563,11 +564,11 @@ class AuxParameters:
         springs = self._spring_compliances(by_name, unknown, member_force)
         self._statics = {
             "labels": [lbl for lbl, _ in rows],
-            "G": sp.lambdify(args, G, modules="numpy", dummify=True),
-            "W": sp.lambdify(args, W, modules="numpy", dummify=True),
-            "K": sp.lambdify(args, K, modules="numpy", dummify=True),
-            "springs": [(sp.lambdify(args, coeff, modules="numpy", dummify=True),
-                         sp.lambdify(args, compliance, modules="numpy", dummify=True)) for coeff, compliance in springs],
+            "G": lambdify_renamed(args, G, modules="numpy"),
+            "W": lambdify_renamed(args, W, modules="numpy"),
+            "K": lambdify_renamed(args, K, modules="numpy"),
+            "springs": [(lambdify_renamed(args, coeff, modules="numpy"),
+                         lambdify_renamed(args, compliance, modules="numpy")) for coeff, compliance in springs],
             "wires": [w.name for w in unknown],
             "n_rows": len(rows),
             # the same quantities as expressions (statics_system)

@@ -100,3 +100,19 @@ def test_matrix_and_scalar_shapes():
     assert dag.xreplace(X + Y, {Y: Z}) == X + Z
     assert dag.xreplace(M, {}) == M
     assert math.isclose(float(dag.lambdify([X, Y], (X + Y) ** 2 + (X + Y))(1.0, 2.0)), 12.0)
+
+
+def test_lambdify_renamed_takes_names_that_are_no_identifiers():
+    """Parameters named like ``tm.m`` or ``w1.T``: the renamed function equals sympy's dummified one, for an
+    expression, a list, a matrix and an empty matrix."""
+    a, b, c = sp.symbols("tm.m w1.T blade-k", positive=True)
+    e = sp.sqrt(a * b) / (c + a) ** 2 + sp.cosh(b / c)
+    args = [a, b, c]
+    vals = (2.5, 0.3, 1.7)
+    for expr in (e, [e, a + b, c], sp.Matrix([[e, a], [b * c, e ** 2]])):
+        got = dag.lambdify_renamed(args, expr, modules="numpy")(*vals)
+        ref = sp.lambdify(args, expr, modules="numpy", dummify=True)(*vals)
+        np.testing.assert_allclose(np.array(got, dtype=float), np.array(ref, dtype=float), rtol=1e-15)
+    assert math.isclose(dag.lambdify_renamed(args, e, modules="math")(*vals),
+                        math.sqrt(2.5 * 0.3) / (1.7 + 2.5) ** 2 + math.cosh(0.3 / 1.7), rel_tol=1e-14)
+    assert np.array(dag.lambdify_renamed(args, sp.zeros(3, 0), modules="numpy")(*vals)).size == 0
