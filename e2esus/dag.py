@@ -218,8 +218,8 @@ def lambdify(args, expr, modules=None, **kwargs):
 
 
 def lambdify_renamed(args, expr, modules=None):
-    """``sympy.lambdify(args, expr, modules, dummify=True)``: the arguments renamed to dummies in one walk of
-    the graph (:func:`xreplace`), then :func:`lambdify`.
+    """``sympy.lambdify(args, expr, modules, dummify=True)``: the arguments renamed to identifiers in one walk
+    of the graph (:func:`xreplace`), then :func:`lambdify`.
 
     Parameters
     ----------
@@ -234,5 +234,14 @@ def lambdify_renamed(args, expr, modules=None):
         Of the values of ``args``, positionally.
     """
     args = list(args)
-    dummies = [sp.Dummy() for _ in args]
-    return lambdify(dummies, xreplace(expr, dict(zip(args, dummies))), modules=modules)
+    # plain symbols with identifier names no other symbol of ``expr`` has (sympy's lambdify dummifies every
+    # argument when one of them is a Dummy)
+    taken = {str(x) for x in free_symbols(expr)}
+    names, k = [], 0
+    for _ in args:
+        while f"_a{k}" in taken:
+            k += 1
+        names.append(f"_a{k}")
+        k += 1
+    plain = [sp.Symbol(n) for n in names]
+    return lambdify(plain, xreplace(expr, dict(zip(args, plain))), modules=modules)
