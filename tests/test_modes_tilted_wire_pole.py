@@ -46,6 +46,11 @@ CLOSED_RE_S = (-6.7529216e-12, 3.2223911e-11)     # rad/s
 FREQ_TOL = 3e-11          # relative
 RE_S_TOL = 3e-12          # rad/s
 WINDOW = 1e-7             # relative: the lines within this of the pole
+#: relative: a line this close to POLE_HZ is at the pole.  The pole follows the wires' tension, which the 3-D
+#: statics solve in double precision: the four w2 tensions (278.5655 N) differ among themselves by up to
+#: 2.4e-12 and move by as much with the rounding of the statics' functions, so the pole lies within ~1e-12
+#: of POLE_HZ; the modes beside it are 2.3e-9 and more away
+AT_POLE = 1e-11
 
 
 def _coupling(par, stage, blades):
@@ -92,7 +97,7 @@ def _window(table, pole_hz):
 def test_damped_quad_compiled_table_at_the_w2_pole():
     table = e2esus.load_model("aligo_quad_3d_damped").modes(490.0, 500.0)
     lines = _window(table, POLE_HZ)
-    at = [m for m in lines if abs(m.frequency / POLE_HZ - 1) <= 1e-13]
+    at = [m for m in lines if abs(m.frequency / POLE_HZ - 1) <= AT_POLE]
     beside = sorted((m for m in lines if m not in at), key=lambda m: m.frequency)
     assert [m.multiplicity for m in at] == [_modes_at_pole(2, blades=True)]
     assert [m.multiplicity for m in beside] == [1, 1]
@@ -112,7 +117,7 @@ def test_damped_quad_compiled_table_at_the_w2_pole():
 def test_undamped_quad_reference_table_at_the_w2_pole():
     table = e2esus.load_model("aligo_quad_3d").modes(493.70, 493.76, backend="numpy", shapes=False)
     lines = _window(table, POLE_HZ)
-    at = [m for m in lines if abs(m.frequency / POLE_HZ - 1) <= 1e-13]
+    at = [m for m in lines if abs(m.frequency / POLE_HZ - 1) <= AT_POLE]
     beside = sorted((m for m in lines if m not in at), key=lambda m: m.frequency)
     assert [m.multiplicity for m in at] == [_modes_at_pole(2, blades=True)]
     assert [m.multiplicity for m in beside] == [1, 1]
