@@ -94,7 +94,7 @@ def test_cli_info_modes_sweep(tmp_path):
 
     r = run("info", "passive_stack")
     assert r.returncode == 0 and "spring6" not in r.stderr and "pad44" in r.stdout and "kind=six-axis" in r.stdout
-    r = run("modes", "passive_stack", "--fmin", "1", "--fmax", "60")
+    r = run("modes", "passive_stack", "--fmin", "25", "--fmax", "35")     # (the whole band: the tests above)
     assert r.returncode == 0 and "resonance(s)" in r.stdout and "vertical/z (stage1)" in r.stdout
     r = run("sweep", "passive_stack", "--fmin", "1", "--fmax", "100", "--points", "50", "--drive", "ground_z",
             "--output", "stage4.z", "--out", str(tmp_path / "out"), "--quiet")
