@@ -145,6 +145,13 @@ class NumpyEvaluator:
                         exprs.append(M[i, k])
         args = [assembly.s, *assembly.parameters]
         self._fn = shared_lambdify(args, exprs, getattr(assembly, "functions", {})) if exprs else None
+        # per matrix: the rows, columns and positions in the function's results of its entries (one point)
+        self._index = {}
+        for j, (key, i, k) in enumerate(self._slots):
+            self._index.setdefault(key, ([], [], []))
+            for lst, v in zip(self._index[key], (i, k, j)):
+                lst.append(v)
+        self._index = {key: tuple(np.array(v, dtype=np.intp) for v in ijk) for key, ijk in self._index.items()}
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).
@@ -158,8 +165,17 @@ class NumpyEvaluator:
         out = {k: np.zeros((s.size,) + shp, dtype=complex) for k, shp in self._shapes.items()}
         if self._fn is None:
             return out
+        pars = [np.float64(v) for v in param_values]     # numpy scalars: overflow gives inf
+        if s.size == 1:
+            # one point (the secant's, the polish's): the entries as numpy scalars, a tenth of the time of
+            # arrays of one point, and placed by index
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                vals = np.array(self._fn(np.complex128(s[0]), *pars), dtype=complex)
+            for key, (i, k, j) in self._index.items():
+                out[key][0, i, k] = vals[j]
+            return out
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            vals = self._fn(s, *[np.float64(v) for v in param_values])   # numpy scalars: overflow gives inf
+            vals = self._fn(s, *pars)
         for (key, i, k), v in zip(self._slots, vals):
             out[key][:, i, k] = v
         return out
