@@ -25,10 +25,16 @@ def _points(n):
     return r * np.exp(1j * rng.uniform(0.0, 2 * math.pi, n))
 
 
+#: the two routes evaluate the entries differently (numpy scalars at one point, arrays in a batch), equal to
+#: the rounding of each matrix's largest entry (test below); ``D`` amplifies that by its conditioning (on the
+#: reference path ``log D`` carries ~1e-9 of rounding next to a root: ``closed_loop_pencil.rounding_error``)
+LOG_TOL = 1e-10
+
+
 def _same(a, b):
     # the same complex logarithm: equal moduli, phases equal modulo 2 pi
-    np.testing.assert_allclose(a.real, b.real, rtol=0, atol=1e-12 * np.max(np.abs(a.real)))
-    assert np.max(np.abs(np.exp(1j * (a.imag - b.imag)) - 1)) < 1e-12
+    np.testing.assert_allclose(a.real, b.real, rtol=0, atol=LOG_TOL * np.max(np.abs(a.real)))
+    assert np.max(np.abs(np.exp(1j * (a.imag - b.imag)) - 1)) < LOG_TOL
 
 
 def test_batch_equals_point_by_point_on_the_reference_path():
@@ -66,3 +72,23 @@ def test_log_at_uses_the_vectorised_form_where_offered():
     calls.clear()
     np.testing.assert_array_equal(log_at(one, pts), plain)
     assert calls == ["many"]
+
+
+def test_one_point_matrices_equal_the_batched_ones():
+    """The numpy evaluator at one point (numpy scalars, placed by index) against the same point in a batch
+    (arrays): every matrix, to the rounding of its largest entry; the same entries infinite."""
+    m = e2esus.load_model("double_pendulum_damped")
+    prob = Problem(m, np.asarray(m.parameter_vector(), dtype=float), data=problem_data(m, False))
+    s = np.concatenate([_points(12), 2j * math.pi * np.array([0.7, 10.0, 250.0])])
+    for ev in (prob.ev, prob.ev_det):
+        batch = ev.matrices(s, prob.pvec)
+        for n, x in enumerate(s):
+            one = ev.matrices(np.array([x]), prob.pvec)
+            assert set(one) == set(batch)
+            for key, M in one.items():
+                ref = batch[key][n]
+                assert M.shape == (1,) + ref.shape
+                fin = np.isfinite(ref)
+                np.testing.assert_array_equal(np.isfinite(M[0]), fin)
+                scale = np.max(np.abs(ref[fin]), initial=0.0)
+                assert np.max(np.abs(M[0][fin] - ref[fin]), initial=0.0) <= 1e-14 * scale
