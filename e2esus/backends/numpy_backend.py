@@ -4,7 +4,10 @@ This is the correctness reference of the package: every nonzero entry of the
 assembled matrices is turned into a numpy function with
 :func:`sympy.lambdify` (with common sub-expressions shared), evaluated on a
 whole chunk of frequencies at once, and the linear systems are solved with a
-batched :func:`numpy.linalg.solve` (LAPACK ``gesv``, partial pivoting).
+batched :func:`numpy.linalg.solve` (LAPACK ``gesv``, partial pivoting).  At
+one point (the mode searches' secant and polish) the entries are evaluated as
+numpy scalars and placed by index: the same values to the rounding of each
+matrix's largest entry, several times faster than arrays of one point.
 """
 
 from __future__ import annotations
