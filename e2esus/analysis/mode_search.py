@@ -47,10 +47,16 @@ import numpy as np
 from .mode_precision import RootInfo, conditioning_error, merge_degenerate
 from .mode_problem import rational_poles
 
-__all__ = ["damped_window_roots", "undamped_on_inertia", "WINDOW"]
+__all__ = ["damped_window_roots", "segment_grid", "undamped_on_inertia", "WINDOW"]
 
 #: relative half-width of the window around a pole of the wires' entries within which nothing is counted
 WINDOW = 1e-7
+
+
+def segment_grid(a, b, n_grid, span):
+    """The count grid of the segment ``[a, b]`` (rad/s): its share of ``n_grid`` points over a band of
+    ``log`` width ``span``, at least 3, geometric."""
+    return np.geomspace(a, b, max(3, int(round(n_grid * math.log(b / a) / span))))
 #: roots of the unfolded pencil within this (relative) of the pole are modes exactly at it
 POLE_RESOLUTION = 1e-10
 #: the smallest relative error claimed for a root next to a pole (the pencil's rounding)
@@ -361,8 +367,7 @@ def undamped_on_inertia(prob, w_lo, w_hi, n_grid, reference):
         for a, b in segments:
             if b <= a:
                 continue
-            npts = max(3, int(round(n_grid * math.log(b / a) / span)))
-            w = np.geomspace(a, b, npts)
+            w = segment_grid(a, b, n_grid, span)
             nw = prob.numeric_count(w)
             if np.any(np.diff(nw) > 0) or (not checked and not prob.counts_agree(w, nw)):
                 raise _Inconsistent

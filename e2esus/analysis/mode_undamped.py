@@ -16,7 +16,7 @@ import sympy as sp
 from ..errors import ModelError
 from .mode_precision import RootInfo, det_error, merge_degenerate, root_error
 from .mode_problem import Problem, problem_data, rational_poles
-from .mode_search import undamped_on_inertia
+from .mode_search import segment_grid, undamped_on_inertia
 
 __all__ = ["GUARD", "undamped_roots", "undamped_search"]
 
@@ -196,8 +196,7 @@ def undamped_roots(prob, w_lo, w_hi, n_grid, pole_grid=4000):
     for a, b in segments:
         if b <= a:
             continue
-        npts = max(3, int(round(n_grid * math.log(b / a) / span)))
-        w = np.geomspace(a, b, npts)
+        w = segment_grid(a, b, n_grid, span)
         nw = prob.neg(w)
         if np.any(np.diff(nw) > 0):
             raise ModelError(prob.model.source, "modes",
