@@ -50,12 +50,7 @@ def log_det_many(prob, s):
     s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
     if prob.factor is not None or s.size < 4:
         return np.array([complex(log_det(prob, x)) for x in s], dtype=complex)
-    ev = prob.ev_det if getattr(prob, "det_numeric", False) else prob.ev
-    val = np.empty(s.size, dtype=complex)
-    for start in range(0, s.size, MANY_CHUNK):
-        sl = slice(start, min(start + MANY_CHUNK, s.size))
-        sign, logabs = np.linalg.slogdet(ev.matrices(s[sl], prob.pvec)["T"])
-        val[sl] = logabs + 1j * np.angle(sign)
+    val = prob.logdet_many(s, numeric=getattr(prob, "det_numeric", False), chunk=MANY_CHUNK)
     with np.errstate(all="ignore"):
         val = _with_factors(prob, val, s, prob.z(s) if prob.args else ())
     for i in np.nonzero(~np.isfinite(val))[0]:

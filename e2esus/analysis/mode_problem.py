@@ -397,6 +397,18 @@ class Problem:
         sign, logabs = np.linalg.slogdet(T)
         return complex(logabs) + 1j * float(np.angle(sign))
 
+    def logdet_many(self, s, numeric=True, chunk=64):
+        """:meth:`logdet` of the numpy evaluators at each of the points ``s`` (complex array), ``chunk`` points'
+        matrices evaluated and factorised at once: complex array."""
+        ev = self.ev_det if numeric else self.ev
+        s = np.asarray(s, dtype=complex).ravel()
+        out = np.empty(s.size, dtype=complex)
+        for start in range(0, s.size, chunk):
+            sl = slice(start, min(start + chunk, s.size))
+            sign, logabs = np.linalg.slogdet(ev.matrices(s[sl], self.pvec)["T"])
+            out[sl] = logabs + 1j * np.angle(sign)
+        return out
+
     def harmonic(self, k, p):
         """The harmonic ``n`` of argument ``k``'s pole at ``p`` (rad/s): ``|Im z| = n pi`` (``(n + 1/2) pi``)."""
         kind = self.args[k][1]

@@ -149,12 +149,10 @@ class NumpyEvaluator:
         args = [assembly.s, *assembly.parameters]
         self._fn = shared_lambdify(args, exprs, getattr(assembly, "functions", {})) if exprs else None
         # per matrix: the rows, columns and positions in the function's results of its entries (one point)
-        self._index = {}
+        by_key = {}
         for j, (key, i, k) in enumerate(self._slots):
-            self._index.setdefault(key, ([], [], []))
-            for lst, v in zip(self._index[key], (i, k, j)):
-                lst.append(v)
-        self._index = {key: tuple(np.array(v, dtype=np.intp) for v in ijk) for key, ijk in self._index.items()}
+            by_key.setdefault(key, []).append((i, k, j))
+        self._index = {key: tuple(np.array(c, dtype=np.intp) for c in zip(*v)) for key, v in by_key.items()}
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).
