@@ -302,9 +302,24 @@ def _carry(elements, joints, stamps, port_rows, row_of, served, by_name, s, sour
 
 
 def _add(d, key, value):
+    """Collect the term ``value`` of entry ``key`` (summed once, by :func:`_summed`)."""
     if value == 0:
         return
-    d[key] = d.get(key, sp.Integer(0)) + value
+    d.setdefault(key, []).append(value)
+
+
+def _signed(c, value):
+    """``c * value`` for a constant coefficient ``c``, without a product where ``c`` is +-1."""
+    if c == 1:
+        return value
+    if c == -1:
+        return -value
+    return c * value
+
+
+def _summed(d):
+    """The entries collected by :func:`_add`, each the sum of its terms (one ``Add`` per entry)."""
+    return {k: v[0] if len(v) == 1 else sp.Add(*v) for k, v in d.items()}
 
 
 def _conditioned(elements, s, P, port_rows, n, build):
@@ -375,7 +390,7 @@ def _conditioned(elements, s, P, port_rows, n, build):
     return build(inc, modal), rename, (inc, modal), qmap
 
 
-def _bordered(elements, stamps, n, build, incidence):
+def _bordered(elements, stamps, n, build, incidence, plain):
     r"""The numeric system bordered with the coordinates of low-rank elements, if that is cheaper.
 
     A rigid body held at ``n`` points contributes a dense ``3n x 3n`` block
@@ -416,6 +431,8 @@ def _bordered(elements, stamps, n, build, incidence):
     incidence : dict or (dict, dict)
         The incidence of the unbordered numeric form: ``P`` itself, or
         ``(inc, modal)`` of the conditioned form.
+    plain : dict
+        The entries of that form's ``T`` (its pattern is what the bordered one is weighed against).
     """
     from .ordering import elimination_cost
 
@@ -438,7 +455,6 @@ def _bordered(elements, stamps, n, build, incidence):
         labels = labels or tuple(f"q{k}" for k in range(r))
         names.extend(f"{el.name}.{lbl}" for lbl in labels)
         q += r
-    plain = build(inc, modal)[0]
     border = build(inc, modal, bordered)
     cost_plain = elimination_cost(set(plain), n)
     cost_border = elimination_cost(set(border[0]), q)
@@ -598,8 +614,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                     for ui, si in inc.get(ri, ()):
                         for a in range(V.cols):
                             if V[i, a] != 0:
-                                _add(T, (ui, q0 + a), si * V[i, a])
-                                _add(T, (q0 + a, ui), si * V[i, a])
+                                _add(T, (ui, q0 + a), _signed(si, V[i, a]))
+                                _add(T, (q0 + a, ui), _signed(si, V[i, a]))
             elif stamped:
                 # a compliant joint: like an accelerance s^2 C at the served ports
                 srows, C = served[el.name], st.joint_compliance.C
@@ -609,7 +625,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                             continue
                         for ui, si in inc.get(ri, ()):
                             for uk, sk in inc.get(rk, ()):
-                                _add(T, (ui, uk), si * sk * s**2 * C[i, k])
+                                _add(T, (ui, uk), _signed(si * sk, s**2 * C[i, k]))
             if el.name in bordered and st.low_rank is not None:
                 q0, lr = bordered[el.name], st.low_rank
                 r = lr.M.rows
@@ -622,8 +638,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                     for ui, si in inc.get(ri, ()):
                         for a in range(r):
                             if lr.G[i, a] != 0:
-                                _add(T, (ui, q0 + a), si * lr.G[i, a])
-                                _add(T, (q0 + a, ui), si * lr.G[i, a])
+                                _add(T, (ui, q0 + a), _signed(si, lr.G[i, a]))
+                                _add(T, (q0 + a, ui), _signed(si, lr.G[i, a]))
                 continue
             if el.name in modal:
                 us, Z = modal[el.name]
@@ -638,9 +654,9 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                             if yv == 0:
                                 continue
                             for uk, sk in inc.get(rk, ()):
-                                _add(T, (ui, uk), si * sk * yv)
+                                _add(T, (ui, uk), _signed(si * sk, yv))
                     for c, col in enumerate(cols):
-                        _add(A, (ui, col), -si * st.B[i, c])
+                        _add(A, (ui, col), _signed(-si, st.B[i, c]))
         for oi, o in enumerate(outputs):
             kind, el, what, rows, cols, _unit = available[o]
             st = stamps[el.name]
@@ -658,14 +674,14 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                 if frow[k] == 0:
                     continue
                 for uk, sk in inc.get(rk, ()):
-                    _add(CR, (oi, uk), sk * frow[k])
+                    _add(CR, (oi, uk), _signed(sk, frow[k]))
             for c, col in enumerate(cols):
                 _add(CX, (oi, col), irow[c])
-        return T, A, CR, CX
+        return _summed(T), _summed(A), _summed(CR), _summed(CX)
 
     T, A, CR, CX = build(P)
     numeric = _conditioned(elements, s, P, port_rows, n, build)
-    bordered = _bordered(elements, stamps, n, build, P if numeric is None else numeric[2])
+    bordered = _bordered(elements, stamps, n, build, P if numeric is None else numeric[2], T if numeric is None else numeric[0][0])
 
     def _mat(d, shape):
         M = sp.zeros(*shape)
