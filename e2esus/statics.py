@@ -555,11 +555,12 @@ class AuxParameters:
         if declared:
             self._d_fns.append(lambdify_renamed(list(self._known) + tsyms, [e for _, e in declared], modules="numpy"))
             self.symbols = self.symbols + [sym for sym, _ in declared]
-        G = [[sp.diff(r, t) for t in tsyms] for _, r in rows]
-        W = [-(r.xreplace({t: 0 for t in tsyms})) for _, r in rows]
+        # the balances are linear in the tensions: G t = W (one walk of each row, not one per tension)
+        if tsyms and rows:
+            G, W = sp.linear_eq_to_matrix([r for _, r in rows], tsyms)
+        else:
+            G, W = sp.zeros(len(rows), len(tsyms)), sp.Matrix([-r for _, r in rows])
         args = list(self._known)
-        G = sp.Matrix(G) if tsyms else sp.zeros(len(rows), 0)
-        W = sp.Matrix(W)
         K = [1 / w.axial_compliance() for w in unknown]
         springs = self._spring_compliances(by_name, unknown, member_force)
         self._statics = {
