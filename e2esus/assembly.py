@@ -308,20 +308,18 @@ def _add(d, key, value):
     d.setdefault(key, []).append(value)
 
 
-def _signed(c, value, negated):
-    """``c * value`` for a constant coefficient ``c``, without a product where ``c`` is +-1.
+def _signed(c, value, products):
+    """``c * value`` for a constant coefficient ``c`` (an incidence sign, or a sum of them).
 
-    ``negated``: the negated entries already formed (``{value: -value}``; the forms of one assembly
-    negate the same stamp entries).
+    ``products``: the products already formed (``{(c, value): c * value}``; the forms of one assembly
+    scale the same stamp entries by the same few constants).
     """
     if c == 1:
         return value
-    if c == -1:
-        hit = negated.get(value)
-        if hit is None:
-            hit = negated[value] = -value
-        return hit
-    return c * value
+    hit = products.get((c, value))
+    if hit is None:
+        hit = products[(c, value)] = c * value
+    return hit
 
 
 def _summed(d):
@@ -594,7 +592,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
             if o not in available:
                 raise ChannelError(source, "outputs", f"unknown output channel {o!r} (known: {', '.join(available)})")
     p_out = len(outputs)
-    negated = {}
+    products = {}
 
     def build(inc, modal=None, bordered=None):
         """Stamp every element through the incidence ``inc`` (row -> [(unknown, coefficient)]).
@@ -622,8 +620,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                     for ui, si in inc.get(ri, ()):
                         for a in range(V.cols):
                             if V[i, a] != 0:
-                                _add(T, (ui, q0 + a), _signed(si, V[i, a], negated))
-                                _add(T, (q0 + a, ui), _signed(si, V[i, a], negated))
+                                _add(T, (ui, q0 + a), _signed(si, V[i, a], products))
+                                _add(T, (q0 + a, ui), _signed(si, V[i, a], products))
             elif stamped:
                 # a compliant joint: like an accelerance s^2 C at the served ports
                 srows, C = served[el.name], st.joint_compliance.C
@@ -633,7 +631,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                             continue
                         for ui, si in inc.get(ri, ()):
                             for uk, sk in inc.get(rk, ()):
-                                _add(T, (ui, uk), _signed(si * sk, s**2 * C[i, k], negated))
+                                _add(T, (ui, uk), _signed(si * sk, s**2 * C[i, k], products))
             if el.name in bordered and st.low_rank is not None:
                 q0, lr = bordered[el.name], st.low_rank
                 r = lr.M.rows
@@ -646,8 +644,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                     for ui, si in inc.get(ri, ()):
                         for a in range(r):
                             if lr.G[i, a] != 0:
-                                _add(T, (ui, q0 + a), _signed(si, lr.G[i, a], negated))
-                                _add(T, (q0 + a, ui), _signed(si, lr.G[i, a], negated))
+                                _add(T, (ui, q0 + a), _signed(si, lr.G[i, a], products))
+                                _add(T, (q0 + a, ui), _signed(si, lr.G[i, a], products))
                 continue
             if el.name in modal:
                 us, Z = modal[el.name]
@@ -662,9 +660,9 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                             if yv == 0:
                                 continue
                             for uk, sk in inc.get(rk, ()):
-                                _add(T, (ui, uk), _signed(si * sk, yv, negated))
+                                _add(T, (ui, uk), _signed(si * sk, yv, products))
                     for c, col in enumerate(cols):
-                        _add(A, (ui, col), _signed(-si, st.B[i, c], negated))
+                        _add(A, (ui, col), _signed(-si, st.B[i, c], products))
         for oi, o in enumerate(outputs):
             kind, el, what, rows, cols, _unit = available[o]
             st = stamps[el.name]
@@ -682,7 +680,7 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
                 if frow[k] == 0:
                     continue
                 for uk, sk in inc.get(rk, ()):
-                    _add(CR, (oi, uk), _signed(sk, frow[k], negated))
+                    _add(CR, (oi, uk), _signed(sk, frow[k], products))
             for c, col in enumerate(cols):
                 _add(CX, (oi, col), irow[c])
         return _summed(T), _summed(A), _summed(CR), _summed(CX)
