@@ -117,6 +117,11 @@ from .wire import WIRE_KEYS, string_compliances, string_conditioned, string_prof
 __all__ = ["Wire3D"]
 
 
+
+def _numbers(exprs, sub):
+    """The expressions ``exprs`` at the parameter values ``sub`` ({Symbol: Float}), as complex numbers."""
+    return [complex(sp.sympify(e).xreplace(sub)) for e in exprs]
+
 class Wire3D(Element):
     """A tensioned, axially elastic wire with three displacement components.
 
@@ -457,17 +462,17 @@ class Wire3D(Element):
     def mode_energy(self, sub, numeric_Y):
         if self.pieces is not None:
             return self._segmented_energy(sub)
-        S = sp.Dummy("s")
         n = self.count
         stiff = (n * self.tension, n * self.tension, n * self.axial_stiffness)
-        sps = [sp.sqrt((S**2 + g * S) * n * self.rho / k) for g, k in zip(self.gammas, stiff)]
-        vals = sps + list(stiff) + [n * self.rho, self.length] + list(self.rotation)
-        fun = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+        # s' = sqrt((s^2 + gamma s) n rho / k) per axis: only s varies, the rest is evaluated once
+        v = _numbers(list(self.gammas) + [n * self.rho / k for k in stiff] + list(stiff)
+                     + [n * self.rho, self.length] + list(self.rotation), sub)
+        gam, coef, stiff = v[0:3], v[3:6], v[6:9]
+        rho, length = v[9].real, v[10].real
+        Rot = np.array(v[11:20]).reshape(3, 3).real
 
         def energy(s, F, y):
-            v = [complex(x) for x in fun(s)]
-            sps, stiff, rho, length = v[0:3], v[3:6], v[6].real, v[7].real
-            Rot = np.array(v[8:17]).reshape(3, 3).real
+            sps = [np.sqrt((s * s + g * s) * c) for g, c in zip(gam, coef)]
             Ft, Fb = Rot @ F[:3], Rot @ F[3:6]
             parts = []
             for k in range(3):
@@ -482,14 +487,14 @@ class Wire3D(Element):
         """Kinetic energy of a wire of segments: the segments' profiles across, the equivalent rod along."""
         n = self.count
         axes = [self._axis_wire(k).numeric_segments(sub) for k in range(2)]
-        S = sp.Dummy("s")
-        vals = [sp.sqrt((S**2 + self.gammas[2] * S) * self.rho / self.axial_stiffness),
-                n * self.axial_stiffness, n * self.rho, self.length, *self.rotation]
-        fun = sp.lambdify(S, [sp.sympify(v).xreplace(sub) for v in vals], modules="numpy")
+        g, coef, stiff, rho_n, length, *rot = _numbers([self.gammas[2], self.rho / self.axial_stiffness,
+                                                        n * self.axial_stiffness, n * self.rho, self.length,
+                                                        *self.rotation], sub)
+        Rot = np.array(rot).reshape(3, 3).real
+        rho_n, length = rho_n.real, length.real
 
         def energy(s, F, y):
-            v = [complex(x) for x in fun(s)]
-            Rot = np.array(v[4:13]).reshape(3, 3).real
+            sp_ = np.sqrt((s * s + g * s) * coef)
             Ft, Fb = Rot @ F[:3], Rot @ F[3:6]
             parts, phases = [], []
             for k, segs in enumerate(axes):
@@ -498,9 +503,9 @@ class Wire3D(Element):
                     e += n * rho * float(np.trapezoid(np.abs(U) ** 2, z))
                 parts.append(abs(s) ** 2 * e)
                 phases.append(sum(np.sqrt(complex(r) * (s * s + b * s) / T) * L for T, _EI, r, b, L in segs))
-            z, U = string_profile(Ft[2], Fb[2], v[0], v[1], v[3].real)
-            parts.append(abs(s) ** 2 * v[2].real * float(np.trapezoid(np.abs(U) ** 2, z)))
-            phases.append(v[0] * v[3].real)
+            z, U = string_profile(Ft[2], Fb[2], sp_, stiff, length)
+            parts.append(abs(s) ** 2 * rho_n * float(np.trapezoid(np.abs(U) ** 2, z)))
+            phases.append(sp_ * length)
             k = int(np.argmax(parts))
             return sum(parts), {"z": phases[k], "component": ("x'", "y'", "z'")[k], "parts": parts}
 
