@@ -20,6 +20,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from .logdet import log_det, log_det_sparse, sparse_suits
 from .mode_precision import dd_inertia_det, mp_inertia_det
 
 __all__ = ["Problem", "hyperbolic_arguments", "mp_negative_count", "numeric_stamps", "rational_poles"]
@@ -393,9 +394,10 @@ class Problem:
             T = self.factor.matrices(np.array([s], dtype=complex), self.pvec)["T"][0]
         else:
             ev = self.ev_det if numeric else self.ev
+            if sparse_suits(ev.assembly.T.rows, ev.t_nonzeros):
+                return log_det_sparse(ev.sparse_T(complex(s), self.pvec))     # a large sparse form
             T = ev.matrices(np.array([s], dtype=complex), self.pvec)["T"][0]
-        sign, logabs = np.linalg.slogdet(T)
-        return complex(logabs) + 1j * float(np.angle(sign))
+        return log_det(T)
 
     def logdet_many(self, s, numeric=True, chunk=64):
         """:meth:`logdet` of the numpy evaluators at each of the points ``s`` (complex array), ``chunk`` points'
@@ -405,6 +407,9 @@ class Problem:
         out = np.empty(s.size, dtype=complex)
         for start in range(0, s.size, chunk):
             sl = slice(start, min(start + chunk, s.size))
+            if sparse_suits(ev.assembly.T.rows, ev.t_nonzeros):
+                out[sl] = [log_det_sparse(ev.sparse_T(x, self.pvec)) for x in s[sl]]    # one sparse LU a point
+                continue
             sign, logabs = np.linalg.slogdet(ev.matrices(s[sl], self.pvec)["T"])
             out[sl] = logabs + 1j * np.angle(sign)
         return out

@@ -153,6 +153,38 @@ class NumpyEvaluator:
         for j, (key, i, k) in enumerate(self._slots):
             by_key.setdefault(key, []).append((i, k, j))
         self._index = {key: tuple(np.array(c, dtype=np.intp) for c in zip(*v)) for key, v in by_key.items()}
+        self._csc = None
+
+    @property
+    def t_nonzeros(self):
+        """Number of structural nonzeros of ``T``."""
+        return int(self._index["T"][0].size) if "T" in self._index else 0
+
+    def sparse_T(self, s, param_values):
+        """``T`` at one Laplace point ``s`` (rad/s) as a :class:`scipy.sparse.csc_matrix` of its structural
+        nonzeros (the entries the assembly does not make zero), without forming the dense matrix.
+
+        Returns
+        -------
+        scipy.sparse.csc_matrix
+            Complex, of the shape of ``T``.
+        """
+        import scipy.sparse
+
+        n = self._shapes["T"]
+        if self._csc is None:
+            i, k, j = self._index.get("T", (np.zeros(0, np.intp),) * 3)
+            order = np.lexsort((i, k))                       # by column, then row
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(k, minlength=n[1]))]).astype(np.intp)
+            self._csc = (j[order], i[order], indptr)
+        j, rows, indptr = self._csc
+        data = np.zeros(j.size, dtype=complex)
+        if self._fn is not None and j.size:
+            pars = [np.float64(v) for v in param_values]
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                vals = np.array(self._fn(np.complex128(s), *pars), dtype=complex)
+            data = vals[j]
+        return scipy.sparse.csc_matrix((data, rows, indptr), shape=n)
 
     def matrices(self, s, param_values):
         """Evaluate ``T, A, C_R, C_X`` at the Laplace points ``s`` (rad/s, complex array).
