@@ -237,8 +237,17 @@ class Filter:
 
         d = self.den.xreplace({k: sp.Float(float(v)) for k, v in values.items()})
         if self.digital is None:
-            coeffs = [complex(c) for c in sp.Poly(d, S).all_coeffs()]
-            return lambda s: complex(np.polyval(coeffs, s))
+            coeffs = tuple(complex(c) for c in sp.Poly(d, S).all_coeffs())
+
+            def horner(s):
+                # (the secant's D divides several of these out at every point: Horner on Python complex numbers,
+                # the same operations as np.polyval without its array conversion)
+                s, v = complex(s), 0j
+                for c in coeffs:
+                    v = v * s + c
+                return v
+
+            return horner
         fn = sp.lambdify([S], d, modules="numpy")
         return lambda s: complex(fn(complex(s)))
 

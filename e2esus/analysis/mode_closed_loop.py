@@ -201,13 +201,14 @@ def closed_loop_mode_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
                 nxt = None
             if nxt is None:
                 nxt = follow(stage, p_cur, p_next, s, at_stage[j], mult=mult, tol=tol)
-            if nxt is None:         # once more with finer steps (a path through a crowded region)
-                nxt = follow(stage, p_cur, p_next, s, at_stage[j], max_move=0.02, h_min=1e-5, mult=mult, tol=tol)
             if nxt is None:
                 # a root the loop hardly moves (a violin mode): its motion is below the secant's rounding, which
-                # the path's reversibility test cannot tell from a jump; the stepped secant, within 1e-6
+                # the path's reversibility test cannot tell from a jump; the stepped secant, within 1e-6 (tried
+                # before the finer path below, which such a root fails as well, at many times the cost)
                 hit = damped_from(stage, p_cur, p_next, s, mult, tol, [], at_stage[j], max_move=1e-6)
                 nxt = None if hit is None else hit[0]
+            if nxt is None:         # once more with finer steps (a path through a crowded region)
+                nxt = follow(stage, p_cur, p_next, s, at_stage[j], max_move=0.02, h_min=1e-5, mult=mult, tol=tol)
             if nxt is None and mult > 1:
                 # a degenerate root the loop splits by less than the members' separation the secant resolves
                 # (a violin pair of a wire the loop barely reaches): its members at the stage's end from the
