@@ -22,8 +22,10 @@ import numpy as np
 
 __all__ = ["SPARSE_MIN_N", "SPARSE_MAX_DENSITY", "log_det", "log_det_sparse", "permutation_sign", "sparse_suits"]
 
-#: matrices at least this large ...
-SPARSE_MIN_N = 160
+#: matrices at least this large ... (per point, entries included, on the shipped forms: 168 x 168 of the active
+#: platform 2.0 ms sparse against 1.5 ms dense; 216, 243 and 294 rows (the passive stack, the quad with its
+#: reaction chain, the quad on the platform) 1.2, 2.9 and 3.2 ms sparse against 2.6, 4.0 and 5.4 ms dense)
+SPARSE_MIN_N = 200
 #: ... with at most this fraction of nonzero entries go to the sparse LU
 SPARSE_MAX_DENSITY = 0.1
 
