@@ -16,6 +16,8 @@ from hypothesis import strategies as st
 
 from e2esus.analysis.logdet import SPARSE_MIN_N, log_det, log_det_sparse, permutation_sign
 
+assert SPARSE_MIN_N <= 240          # (the dispatch test below is at 240 rows)
+
 
 def _inversion_sign(perm):
     n = sum(1 for i, j in itertools.combinations(range(len(perm)), 2) if perm[i] > perm[j])
@@ -58,7 +60,7 @@ def _same_log(a, b, tol):
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.integers(0, 10**6), st.integers(SPARSE_MIN_N, 220), st.floats(0.005, 0.05), st.sampled_from([-4.0, 0.0, 4.0]))
+@given(st.integers(0, 10**6), st.integers(96, 260), st.floats(0.005, 0.05), st.sampled_from([-4.0, 0.0, 4.0]))
 def test_sparse_log_det_equals_the_constructed_determinant(seed, n, density, scale):
     A, ref = _built(seed, n, density, scale)
     got = log_det_sparse(A)
@@ -68,7 +70,7 @@ def test_sparse_log_det_equals_the_constructed_determinant(seed, n, density, sca
 
 
 def test_sparse_and_dense_routes_agree_and_the_dispatch_takes_the_sparse_one():
-    A, ref = _built(11, 180, 0.01, scale=1.0)
+    A, ref = _built(11, 240, 0.01, scale=1.0)
     assert np.count_nonzero(A) < 0.1 * A.size        # the dispatch's sparse case
     sign, logabs = np.linalg.slogdet(A)
     dense = complex(logabs, float(np.angle(sign)))
