@@ -1,9 +1,8 @@
 r"""``log det`` of the reference path's matrices: dense LU for small or dense ones, sparse LU for large sparse ones.
 
-The numeric form of a large model is sparse (the quad on its platform: 294 x 294 with 1840 nonzeros).  Its
-determinant from a sparse LU with partial pivoting (SuperLU, :func:`scipy.sparse.linalg.splu`, COLAMD column
-order) is the same determinant as the dense ``slogdet``'s: ``P_r A P_c = L U`` with ``L`` unit lower
-triangular, so
+The numeric form of a large model is sparse (the quad on its platform: 294 x 294 with 1960 nonzeros).  Its
+determinant from a sparse LU with partial pivoting (SuperLU, :func:`scipy.sparse.linalg.splu`) is the same
+determinant as the dense ``slogdet``'s: ``P_r A P_c = L U`` with ``L`` unit lower triangular, so
 
 .. math::
 
@@ -11,9 +10,12 @@ triangular, so
     \qquad
     \log\det A = \sum_i \log|U_{ii}| + i\,\arg\Big(\pm\prod_i U_{ii}/|U_{ii}|\Big),
 
-the sum of ``log|U_ii|`` kept as a sum (no over- or underflow), the phase from the unit phases.  Both LUs
-pivot for stability by rows; their ``log|det|`` agree to the rounding of the factorisation (relative
-``n eps cond``), which is what the finder's error estimates already allow for.
+the sum of ``log|U_ii|`` kept as a sum (no over- or underflow), the phase from the unit phases.  The columns
+are taken in their natural order (``P_c = I``), so the pivots are chosen as LAPACK's dense LU chooses them,
+by rows over each whole column: where ``T`` is ill-conditioned the two routes then round alike.  (On the
+active platform's blend loops at 0.1-0.3 Hz a COLAMD column order gave a ``log D`` 2e-5 from the dense one,
+enough to make the argument principle's adaptive circles refine without end; the natural order agrees
+with it to 3.8e-11.)
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ import numpy as np
 __all__ = ["SPARSE_MIN_N", "SPARSE_MAX_DENSITY", "log_det", "log_det_sparse", "permutation_sign", "sparse_suits"]
 
 #: matrices at least this large ... (per point, entries included, on the shipped forms: 168 x 168 of the active
-#: platform 2.0 ms sparse against 1.5 ms dense; 216, 243 and 294 rows (the passive stack, the quad with its
-#: reaction chain, the quad on the platform) 1.2, 2.9 and 3.2 ms sparse against 2.6, 4.0 and 5.4 ms dense)
+#: platform 1.49 ms sparse against 1.23 ms dense; 216, 243 and 294 rows (the passive stack, the quad with its
+#: reaction chain, the quad on the platform) 1.65, 0.84 and 1.35 ms sparse against 1.82, 1.70 and 2.80 ms dense)
 SPARSE_MIN_N = 200
 #: ... with at most this fraction of nonzero entries go to the sparse LU
 SPARSE_MAX_DENSITY = 0.1
@@ -71,7 +73,7 @@ def log_det_sparse(T):
     else:
         A = scipy.sparse.csc_matrix(T, dtype=complex)
     try:
-        lu = scipy.sparse.linalg.splu(A)
+        lu = scipy.sparse.linalg.splu(A, permc_spec="NATURAL")
     except RuntimeError:           # "Factor is exactly singular"
         return complex(-np.inf, 0.0)
     d = lu.U.diagonal()
