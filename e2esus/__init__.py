@@ -12,7 +12,6 @@ from .model import Model
 from .modelfile import load_model
 from .pygwinc_params import from_pygwinc
 from .response import FrequencyResponse
-from .studies import study
 
 __all__ = [
     "Assembly", "Joint", "assemble", "Model", "load_model", "from_pygwinc", "FrequencyResponse",
@@ -21,3 +20,12 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # the studies (Dask, Parquet) are imported when first asked for, not with every model
+    if name == "study":
+        from .studies import study
+
+        return study
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

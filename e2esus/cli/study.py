@@ -6,7 +6,6 @@ import os
 
 from ..errors import ModelError, StudyError
 from ..progress import Reporter
-from ..studies import load_spec, read_manifest, read_results, run_study, summarize
 from .common import load_model_arg, output_directory
 
 __all__ = ["cmd_study", "register"]
@@ -44,6 +43,8 @@ def write_plots(directory, manifest, hist, corner):
         The files written.
     """
     from ..plot import close_figure, corner_plot, save_figure, study_histograms
+
+    from ..studies import read_results       # (Dask and Parquet: imported by the study commands only)
 
     table = read_results(directory, columns=sorted(set(hist) | set(corner) | {"status"}))
     name = manifest.get("model", {}).get("name", "study")
@@ -83,6 +84,8 @@ def cmd_study(args):
     e2esus.errors.E2esusError
         A bad model, spec, directory, column or scheduler address.
     """
+    from ..studies import load_spec, read_manifest, run_study, summarize
+
     if args.summary is not None:
         if args.model is not None or args.spec is not None:
             raise StudyError("--summary DIR takes no MODEL or --spec")
