@@ -164,6 +164,13 @@ class NumpyEvaluator:
         """``T`` at one Laplace point ``s`` (rad/s) as a :class:`scipy.sparse.csc_matrix` of its structural
         nonzeros (the entries the assembly does not make zero), without forming the dense matrix.
 
+        Parameters
+        ----------
+        s : complex
+            Laplace point, rad/s.
+        param_values : array_like
+            Parameter vector (SI units).
+
         Returns
         -------
         scipy.sparse.csc_matrix
