@@ -83,7 +83,7 @@ import sympy as sp
 from .table import Key
 
 __all__ = ["Element", "Stamp", "ExtraOutput", "LowRank", "JointCompliance", "CarriedCompliance", "rotation_coupling", "Composite", "register", "element_types", "element_type", "import_plugin",
-           "DOF_WORDS", "hyperbolic_arguments"]
+           "DOF_WORDS", "hyperbolic_arguments", "numeric_values"]
 
 #: entry-point group under which installed packages declare element classes
 ENTRY_POINT_GROUP = "e2esus.elements"
@@ -194,6 +194,23 @@ def import_plugin(spec):
         raise PluginError(f"plugin {spec} raised {type(exc).__name__}: {exc}") from exc
     except Exception as exc:
         raise PluginError(f"plugin {spec} raised {type(exc).__name__}: {exc}") from exc
+
+
+def numeric_values(exprs, sub):
+    """The expressions ``exprs`` at the parameter values ``sub``, as complex numbers.
+
+    Parameters
+    ----------
+    exprs : iterable of sympy expressions or numbers
+        In the model's parameter Symbols (any units: each keeps its own).
+    sub : dict
+        ``{Symbol: sympy.Float}``, the parameter values (SI units).
+
+    Returns
+    -------
+    list of complex
+    """
+    return [complex(sp.sympify(e).xreplace(sub)) for e in exprs]
 
 
 def hyperbolic_arguments(Y):

@@ -96,7 +96,8 @@ import numpy as np
 import sympy as sp
 
 from ..loss import Loss
-from .base import Composite, Element, ExtraOutput, JointCompliance, LowRank, Stamp, register, rotation_coupling
+from .base import (Composite, Element, ExtraOutput, JointCompliance, LowRank, Stamp, numeric_values, register,
+                   rotation_coupling)
 from .cantilever import beam_roots, cantilever_receptance, clamped_free_roots, two_port
 from .mass import XYZ
 from .table import LOSS_KEYS, Key
@@ -421,7 +422,7 @@ class Blade(Element):
             return nothing
         mb = float(sp.sympify(self.beam_mass()).xreplace(sub))
         mt = float(sp.sympify(self.tip_mass).xreplace(sub)) if self.tip_mass is not None else 0.0
-        n = np.array([complex(sp.sympify(c).xreplace(sub)) for c in self._unit()])
+        n = np.array(numeric_values(self._unit(), sub))
         M0 = np.array([[mb + mt, 3 * mb / 8 + mt], [3 * mb / 8 + mt, 33 * mb / 140 + mt]])
         x_of = {}
         if self.beam is not None:

@@ -145,7 +145,7 @@ import sympy as sp
 
 from ..loss import Loss
 from . import segments as seg
-from .base import Stamp
+from .base import Stamp, numeric_values
 from .table import Key
 from .wire import Wire, string_compliances
 
@@ -951,7 +951,7 @@ class SegmentedStiffWire(Wire):
         ``lossy``: the complex bending stiffness at the point ``s`` (rad/s).
         """
         def num(e):
-            return complex(sp.sympify(e).xreplace(sub))
+            return numeric_values([e], sub)[0]
 
         T = num(self.tension).real
         beta = num(self.gamma_over_rho)

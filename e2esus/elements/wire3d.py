@@ -108,7 +108,7 @@ import sympy as sp
 from ..frames import wire_frame
 from ..loss import Loss
 from . import segments as seg
-from .base import Element, Stamp, hyperbolic_arguments, register
+from .base import Element, Stamp, hyperbolic_arguments, numeric_values, register
 from .mass import EZ
 from .stiff_wire import SEGMENT_KEYS, TAPER_KEYS, SegmentedStiffWire
 from .table import LOSS_KEYS, Key
@@ -116,11 +116,6 @@ from .wire import WIRE_KEYS, string_compliances, string_conditioned, string_prof
 
 __all__ = ["Wire3D"]
 
-
-
-def _numbers(exprs, sub):
-    """The expressions ``exprs`` at the parameter values ``sub`` ({Symbol: Float}), as complex numbers."""
-    return [complex(sp.sympify(e).xreplace(sub)) for e in exprs]
 
 class Wire3D(Element):
     """A tensioned, axially elastic wire with three displacement components.
@@ -465,7 +460,7 @@ class Wire3D(Element):
         n = self.count
         stiff = (n * self.tension, n * self.tension, n * self.axial_stiffness)
         # s' = sqrt((s^2 + gamma s) n rho / k) per axis: only s varies, the rest is evaluated once
-        v = _numbers(list(self.gammas) + [n * self.rho / k for k in stiff] + list(stiff)
+        v = numeric_values(list(self.gammas) + [n * self.rho / k for k in stiff] + list(stiff)
                      + [n * self.rho, self.length] + list(self.rotation), sub)
         gam, coef, stiff = v[0:3], v[3:6], v[6:9]
         rho, length = v[9].real, v[10].real
@@ -487,9 +482,9 @@ class Wire3D(Element):
         """Kinetic energy of a wire of segments: the segments' profiles across, the equivalent rod along."""
         n = self.count
         axes = [self._axis_wire(k).numeric_segments(sub) for k in range(2)]
-        g, coef, stiff, rho_n, length, *rot = _numbers([self.gammas[2], self.rho / self.axial_stiffness,
-                                                        n * self.axial_stiffness, n * self.rho, self.length,
-                                                        *self.rotation], sub)
+        g, coef, stiff, rho_n, length, *rot = numeric_values([self.gammas[2], self.rho / self.axial_stiffness,
+                                                              n * self.axial_stiffness, n * self.rho, self.length,
+                                                              *self.rotation], sub)
         Rot = np.array(rot).reshape(3, 3).real
         rho_n, length = rho_n.real, length.real
 
