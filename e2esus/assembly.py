@@ -687,7 +687,8 @@ def assemble(elements, joints, parameters, outputs=None, source="<model>", s=S) 
 
     T, A, CR, CX = build(P)
     numeric = _conditioned(elements, s, P, port_rows, n, build)
-    bordered = _bordered(elements, stamps, n, build, P if numeric is None else numeric[2], T if numeric is None else numeric[0][0])
+    bordered = _bordered(elements, stamps, n, build, P if numeric is None else numeric[2],
+                         T if numeric is None else numeric[0][0])
 
     def _mat(d, shape):
         M = sp.zeros(*shape)

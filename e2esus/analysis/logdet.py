@@ -99,7 +99,7 @@ def log_det(T):
     complex
         ``log|det T| + i arg det T`` (``-inf`` real part where singular).
     """
-    if sparse_suits(T.shape[0], np.count_nonzero(T)):
+    if T.shape[0] >= SPARSE_MIN_N and sparse_suits(T.shape[0], np.count_nonzero(T)):    # (no count below)
         return log_det_sparse(T)
     sign, logabs = np.linalg.slogdet(T)
     return complex(logabs) + 1j * float(np.angle(sign))

@@ -404,12 +404,11 @@ class Problem:
         matrices evaluated and factorised at once: complex array."""
         ev = self.ev_det if numeric else self.ev
         s = np.asarray(s, dtype=complex).ravel()
+        if sparse_suits(ev.assembly.T.rows, ev.t_nonzeros):
+            return np.array([log_det_sparse(ev.sparse_T(x, self.pvec)) for x in s], dtype=complex)  # a point each
         out = np.empty(s.size, dtype=complex)
         for start in range(0, s.size, chunk):
             sl = slice(start, min(start + chunk, s.size))
-            if sparse_suits(ev.assembly.T.rows, ev.t_nonzeros):
-                out[sl] = [log_det_sparse(ev.sparse_T(x, self.pvec)) for x in s[sl]]    # one sparse LU a point
-                continue
             sign, logabs = np.linalg.slogdet(ev.matrices(s[sl], self.pvec)["T"])
             out[sl] = logabs + 1j * np.angle(sign)
         return out
