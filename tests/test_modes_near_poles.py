@@ -69,3 +69,22 @@ def test_mp_inertia_count_equals_eigenvalue_count(n, vals, exps, zero):
         big = max(abs(e) for e in ev)
         assume(big > 0 and min(abs(e) for e in ev) > mpmath.mpf(10) ** -20 * big)
         assert _mp_negative_count(K) == sum(1 for e in ev if e < 0)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.lists(st.floats(1.0, 1e4), min_size=0, max_size=12), st.floats(1e-9, 1e-5),
+       st.floats(1.0, 1e4), st.floats(1e-12, 1e-2))
+def test_widened_polish_stays_clear_of_poles(poles, near, a, width):
+    """The segment a widened polish may search keeps the bracket and enters no pole's neighbourhood, where the
+    double-precision determinant is rounding."""
+    from e2esus.analysis.mode_undamped import clear_of_poles
+
+    b = a * (1 + width)
+    poles = sorted(poles)
+    assume(all(abs(x / q - 1) >= near * 1.01 for q in poles for x in (a, b)) and
+           not any(a <= q <= b for q in poles))
+    lo, hi = 0.5 * a, 2.0 * b
+    nlo, nhi = clear_of_poles(poles, near, a, b, lo, hi)
+    assert lo <= nlo <= a and b <= nhi <= hi
+    for q in poles:     # each neighbourhood (q (1 - near), q (1 + near)) lies outside (nlo, nhi)
+        assert q * (1 + near) <= nlo or q * (1 - near) >= nhi

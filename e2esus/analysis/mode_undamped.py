@@ -18,7 +18,7 @@ from .mode_precision import RootInfo, det_error, merge_degenerate, root_error
 from .mode_problem import Problem, problem_data, rational_poles
 from .mode_search import segment_grid, undamped_on_inertia
 
-__all__ = ["GUARD", "undamped_roots", "undamped_search"]
+__all__ = ["GUARD", "clear_of_poles", "undamped_roots", "undamped_search"]
 
 
 GUARD = 1e-11          # relative half-width of the cut around a pole of T's entries
@@ -163,7 +163,7 @@ def undamped_roots(prob, w_lo, w_hi, n_grid, pole_grid=4000):
                 return
             # the eigenvalue brackets the root to 1e-9; the determinant polishes it to rounding
             root = brentq(lambda x: prob.eig(x, k), a, b, xtol=1e-9 * b, rtol=1e-9)
-            polished = _polish(prob, a, b, root, lo, hi)
+            polished = _polish(prob, a, b, root, *clear_of_poles(prob.pole_list, near_pole, a, b, lo, hi))
             on_det = polished != root and a <= polished <= b
             if not on_det:
                 # no sign change of the determinant in the bracket: the eigenvalue refined, kept in case the
@@ -235,6 +235,38 @@ def undamped_search(prob, w_lo, w_hi, n_grid):
         return out
 
     return undamped_on_inertia(prob, w_lo, w_hi, n_grid, reference)
+
+
+def clear_of_poles(poles, near_pole, a, b, lo, hi):
+    """The part of the segment ``(lo, hi)`` around the bracket ``(a, b)`` (rad/s) that stays outside every
+    pole's neighbourhood of relative half-width ``near_pole``.
+
+    There the double-precision determinant is rounding: on the quad it changes sign 5.5e-9 above the w4
+    wires' pole, where the 30-digit counts show no mode.  A widened polish (:func:`_polish`) of a bracket
+    outside those neighbourhoods must not reach into one.
+
+    Parameters
+    ----------
+    poles : sequence of float
+        Poles of the wires' entries on the axis, rad/s.
+    near_pole : float
+        Relative half-width of a pole's neighbourhood.
+    a, b : float
+        Bracket, rad/s, outside every neighbourhood.
+    lo, hi : float
+        Segment between pole cuts containing the bracket, rad/s.
+
+    Returns
+    -------
+    (float, float)
+        The narrowed ``(lo, hi)``, rad/s.
+    """
+    for q in poles:
+        if q < a:
+            lo = max(lo, q * (1 + near_pole * (1 + 1e-6)))
+        elif q > b:
+            hi = min(hi, q * (1 - near_pole * (1 + 1e-6)))
+    return lo, hi
 
 
 def _polish(prob, a, b, root, lo=None, hi=None, reach=0.02):
