@@ -67,8 +67,8 @@ import numpy as np
 
 from ..errors import ModelError
 from .mode_closed_loop import closed_loop_mode_roots
-from .mode_damped import CLUSTER, damped_roots, damping_parameters, is_real, refine_damped_groups
-from .mode_precision import RootInfo
+from .mode_damped import CLUSTER, damped_roots, damping_parameters, det_matrix, is_real, refine_damped_groups
+from .mode_precision import RootInfo, damped_conditioning
 from .mode_problem import Problem, numeric_stamps, problem_data
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
 from .mode_undamped import undamped_roots, undamped_search
@@ -452,6 +452,11 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             s = complex(0.0, s.imag)
         if s.real == 0:
             s = complex(0.0, abs(s.imag))
+        if refine and method == "double" and damped_at is None:
+            # a damped root's last secant step says nothing of the rounding of T: its conditioning does
+            cond = damped_conditioning(lambda z: det_matrix(prob, z), s, mult)
+            if math.isfinite(cond):
+                err = max(err, cond)
         vectors = _shape_vectors(prob, s, mult, damped_at, asm) if sh is not None else None
         lines.append((s, mult, err, method, vectors, key))
     table = []
