@@ -17,7 +17,8 @@ determinant.
 Every root carries an error estimate (:func:`conditioning_error`): the
 root's last Brent step, and the distance over which rounding of the matrix
 can move its smallest singular value through zero (``eps ||T|| / |d
-sigma_min / d omega|``).
+sigma_min / d omega|``); a damped root, the first-order bound of its perturbation
+(:func:`damped_conditioning`).
 
 A mode exactly at a pole leaves both bodies at rest (its wires' end forces
 cancel); damping of the bodies or the loops does not move it, only the
