@@ -173,7 +173,7 @@ def _window_modes(prob, p, gap):
     Roots within ``POLE_RESOLUTION`` relative of the pole are one entry (the modes at the pole); the others
     one mode each.  The two steps must place every root within ``POLE_RESOLUTION`` of each other.  ``error``: half the difference between the two steps' roots (rad/s;
     rounding, which grows as ``1 / d``, dominates it: the root at ``d / 2`` is off by about twice the root at
-    ``d``).
+    ``d``), for a root beside the pole at least the rounding scale ``eps / d`` of ``p``.
     """
     d = min(RESIDUE_STEP, gap / p / 100)
     r1, m1, ok1 = _unfolded(prob, p, d)
@@ -195,7 +195,10 @@ def _window_modes(prob, p, gap):
         out.append((p, len(at), err, [V[:, j] for j in range(V.shape[1])]))
     for e, e2, v in pairs:
         if abs(e) > POLE_RESOLUTION:
-            out.append((p * (1 + e), 1, max(0.5 * abs(e - e2), POLE_FLOOR) * p, [v]))
+            # at least the rounding scale eps / d, as beside a damped pole (damped_window_roots): the two
+            # steps can agree by chance (the HSTS-like triple's root 1.7e-9 above its w3 pole: the steps 7.8e-13
+            # apart, the root 1.45e-11 from where the 30-digit counts place it)
+            out.append((p * (1 + e), 1, max(0.5 * abs(e - e2), np.finfo(float).eps / d, POLE_FLOOR) * p, [v]))
     return r1, out, True
 
 
