@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from e2esus.analysis import mode_closed_bands as bands
 from e2esus.analysis import mode_closed_loop as closed
@@ -354,3 +356,23 @@ def test_the_rings_find_the_roots_a_continuation_missed(model):
         assert meta_kept[s][0] < 1e-9 * abs(s)               # each with its error estimate
     df, dq = _compare([s for s, m in kept + new for _ in range(m)], ref)
     assert df < 1e-10 and dq < 1e-10, (df, dq)
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(st.floats(1e-2, 1e4), st.floats(1.001, 2.0))
+def test_the_rings_discs_cover_the_ring(a, ratio):
+    """Every point of the ring ``a <= |s| <= b``, its edges midway between two centres included (where the
+    covering is thinnest), is inside one of the discs that search it for missing roots."""
+    b = a * ratio
+    rho, centres = bands.ring_discs(a, b)
+    n = len(centres)
+    half = np.pi / n
+    angles = np.concatenate([np.linspace(0.0, 2 * np.pi, 8 * n, endpoint=False), half + 2 * np.pi * np.arange(n) / n])
+    radii = np.linspace(a, b, 21)
+    pts = (radii[:, None] * np.exp(1j * angles)[None, :]).ravel()
+    # the centres nearest each point in angle: the one below it and the one above
+    k = np.floor(np.angle(pts) % (2 * np.pi) / (2 * half)).astype(int) % n
+    dist = np.minimum(np.abs(pts - centres[k]), np.abs(pts - centres[(k + 1) % n]))
+    assert np.all(dist <= rho)
+    # and the discs stay near the ring: no wider than it needs (at most twice the circle's length in centres)
+    assert n <= 2 * math.ceil(2 * math.pi * math.sqrt(a * b) / (b - a))

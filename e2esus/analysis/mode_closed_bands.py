@@ -16,7 +16,7 @@ from .closed_loop_pencil import EDGE, closed_loop_roots, gap_radius, in_band, wi
 from .mode_clusters import contour_roots
 from .mode_damped import log_det, log_det_many, secant
 
-__all__ = ["check_band_count", "missing_roots", "pencil_below_poles", "pencil_roots", "shared_denominators",
+__all__ = ["check_band_count", "missing_roots", "ring_discs", "pencil_below_poles", "pencil_roots", "shared_denominators",
            "shared_loops"]
 
 
@@ -165,6 +165,32 @@ def pencil_below_poles(prob, w_lo, w_hi, poles):
     return None
 
 
+def ring_discs(a, b):
+    """Discs covering the ring ``a <= |s| <= b``: their radius ``rho = 0.75 (b - a)`` and their centres, on the
+    circle ``|s| = sqrt(a b)``, as many as that every point of the ring is within ``rho`` of one.
+
+    A point at radius ``r`` midway (in angle ``D/2``) between two centres at radius ``m`` is at the distance
+    ``sqrt(m^2 + r^2 - 2 m r cos(D/2))`` from them; it must be at most ``rho`` at both edges ``r = a, b``
+    (the outer edge binds: centres 1.1 widths apart along the middle circle, as before, left slivers of a
+    ring of ratio 1.2 next to its outer edge uncovered).  The spacing is then shrunk by 2 % for margin.
+
+    Parameters
+    ----------
+    a, b : float
+        The ring's radii, ``0 < a < b``, rad/s.
+
+    Returns
+    -------
+    (float, numpy.ndarray)
+        ``rho`` (rad/s) and the complex centres (rad/s).
+    """
+    mid, rho = math.sqrt(a * b), 0.75 * (b - a)
+    cos_half = max((mid**2 + r**2 - rho**2) / (2 * mid * r) for r in (a, b))
+    step = 0.98 * 2 * math.acos(min(1.0, cos_half))
+    n_disc = max(3, int(math.ceil(2 * math.pi / step)))
+    return rho, mid * np.exp(2j * math.pi * np.arange(n_disc) / n_disc)
+
+
 def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     """The roots of ``D`` in ``[w_lo, w_hi)`` (rad/s) that the continuation did not reach, by the argument principle.
 
@@ -175,8 +201,7 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     below the real axis, each polished by the secant from the conjugate; not the modes at the wires' poles,
     which are no zeros of ``D``), the winding of the quotient along a circle ``|s| = R`` is the number of
     roots missing inside it (:func:`~e2esus.analysis.closed_loop_pencil.winding_adaptive`).  The band is cut
-    into rings of ratio ``ratio``; a ring that misses roots is covered by discs (radius ``0.75`` of its width,
-    centres on its middle circle ``1.1`` widths apart), each disc's missing roots found from the quotient
+    into rings of ratio ``ratio``; a ring that misses roots is covered by discs (:func:`ring_discs`), each disc's missing roots found from the quotient
     (:func:`~e2esus.analysis.mode_clusters.contour_roots`) and polished by the secant.  The band's count
     (:func:`check_band_count`) then checks the whole.
 
@@ -212,11 +237,8 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
         if inner is None or outer is None:
             return [(s, 1) for s in new]
         if outer - inner > 0:
-            mid, width = math.sqrt(a * b), b - a
-            rho, step = 0.75 * width, 1.1 * width
-            n_disc = int(math.ceil(2 * math.pi * mid / step))
-            for j in range(n_disc):
-                c = mid * np.exp(1j * 2 * math.pi * j / n_disc)
+            rho, centres = ring_discs(a, b)
+            for c in centres:
                 count = winding_adaptive(logq, c, rho)
                 if not count or count < 0:
                     continue
