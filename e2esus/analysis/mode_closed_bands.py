@@ -234,9 +234,9 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     inner = winding_adaptive(logq, 0.0, edges[0])
     for a, b in zip(edges[:-1], edges[1:]):
         outer = winding_adaptive(logq, 0.0, b)
-        if inner is None or outer is None:
-            return [(s, 1) for s in new]
-        if outer - inner > 0:
+        # a ring whose circles' windings did not converge is searched disc by disc all the same (each disc's
+        # count is its own); the band's count then says whether anything is still missing
+        if inner is None or outer is None or outer - inner > 0:
             rho, centres = ring_discs(a, b)
             for c in centres:
                 count = winding_adaptive(logq, c, rho)
