@@ -452,8 +452,9 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             s = complex(0.0, s.imag)
         if s.real == 0:
             s = complex(0.0, abs(s.imag))
-        if refine and method == "double" and damped_at is None:
-            # a damped root's last secant step says nothing of the rounding of T: its conditioning does
+        if refine and method in ("double", "pencil") and damped_at is None:
+            # a damped root's last secant step (or the pencil's residual) says nothing of the rounding of T: its
+            # conditioning does
             cond = damped_conditioning(lambda z: det_matrix(prob, z), s, mult)
             if math.isfinite(cond):
                 err = max(err, cond)
