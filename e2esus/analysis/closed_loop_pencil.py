@@ -208,11 +208,11 @@ def winding_adaptive(logd, centre, radius, samples=512, max_samples=1 << 17, max
         vals = list(np.concatenate([vals, new_v])[order])
 
 
-def rounding_error(logd, r, rel=1e-7, samples=16):
-    """The error of a simple root ``r`` (rad/s) of ``D`` from the rounding of ``log D`` beside it, rad/s.
+def rounding_error(logd, r, rel=1e-7, samples=16, mult=1):
+    """The error of a root ``r`` (rad/s) of ``D`` from the rounding of ``log D`` beside it, rad/s.
 
-    On the circle ``|s - r| = rho`` (``rho = rel |r|``, no other root nearby) ``log D(s) - log(s - r)`` is
-    analytic, so its Fourier coefficients of negative order vanish; what they hold is the rounding of
+    On the circle ``|s - r| = rho`` (``rho = rel |r|``, no other root nearby) ``log D(s) - mult log(s - r)`` is
+    analytic (``mult``: the multiplicity of the root, a degenerate group's members within rounding of it), so its Fourier coefficients of negative order vanish; what they hold is the rounding of
     ``log D`` (relative, of ``D``).  A rounding of ``delta`` at each of the ``N`` samples, uncorrelated, gives
     each coefficient a variance ``delta^2 / N``, so ``delta = sqrt(N mean |c_k|^2)`` over the negative
     orders.  An absolute rounding ``delta |D| = delta |D'| rho`` of ``D`` moves its root by ``delta rho``: the
@@ -230,6 +230,8 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
         ``rho / |r|``.
     samples : int
         Points on the circle.
+    mult : int
+        Multiplicity of the root.
 
     Returns
     -------
@@ -239,7 +241,7 @@ def rounding_error(logd, r, rel=1e-7, samples=16):
     rho = rel * abs(r)
     theta = 2 * math.pi * np.arange(samples) / samples
     e = np.exp(1j * theta)
-    g = log_at(logd, r + rho * e) - np.log(rho * e)
+    g = log_at(logd, r + rho * e) - mult * np.log(rho * e)
     if not np.all(np.isfinite(g)):
         return math.inf
     g = g.real + 1j * np.unwrap(g.imag)

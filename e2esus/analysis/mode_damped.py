@@ -20,8 +20,7 @@ from .mode_undamped import GUARD
 #: largest argument of ``exp`` that a double holds
 _LOG_MAX = float(np.log(np.finfo(float).max))
 
-__all__ = ["CLUSTER", "damped_from", "damped_pole_root", "damped_roots", "damping_parameters", "det_matrix", "follow",
-           "is_real",
+__all__ = ["CLUSTER", "damped_from", "damped_pole_root", "damped_roots", "damping_parameters", "follow", "is_real",
            "log_det", "log_det_many", "refine_damped_groups", "secant", "window_seeds"]
 
 
@@ -33,23 +32,11 @@ def log_det(prob, s):
     """``log D(s)`` with ``D = det T * prod (sinh z / z)^r`` (or ``cosh z``), complex."""
     # the numeric form (bordered: no poles at the bodies' own frequencies; loops as polynomial rows), always
     # on the compiled kernel; the reference path keeps the joint form for the plant
-    val = prob.logdet(s, numeric=_on_numeric(prob))
+    val = prob.logdet(s, numeric=getattr(prob, "det_numeric", False) or prob.factor is not None)
     if val.real == -np.inf and getattr(prob, "deflate", ()):
         # exactly on a root of a divided-out denominator (its loop's rows vanish): 0/0, evaluated beside it
         return log_det(prob, s * (1 + 1e-10))
     return _with_factors(prob, val, s, prob.z_at(s) if prob.args else ())
-
-
-def _on_numeric(prob):
-    """Whether :func:`log_det` of ``prob`` is that of the numeric form (else of the joint form)."""
-    return getattr(prob, "det_numeric", False) or prob.factor is not None
-
-
-def det_matrix(prob, s):
-    """The matrix whose determinant :func:`log_det` takes at the Laplace point ``s`` (rad/s): complex
-    square array."""
-    point = np.array([s], dtype=complex)
-    return (prob.numeric_matrices(point) if _on_numeric(prob) else prob.matrices(point))["T"][0]
 
 
 def log_det_many(prob, s):

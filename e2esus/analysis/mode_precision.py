@@ -17,8 +17,7 @@ determinant.
 Every root carries an error estimate (:func:`conditioning_error`): the
 root's last Brent step, and the distance over which rounding of the matrix
 can move its smallest singular value through zero (``eps ||T|| / |d
-sigma_min / d omega|``); a damped root, the first-order bound of its perturbation
-(:func:`damped_conditioning`).
+sigma_min / d omega|``).
 
 A mode exactly at a pole leaves both bodies at rest (its wires' end forces
 cancel); damping of the bodies or the loops does not move it, only the
@@ -35,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MERGE_FACTOR", "MERGE_MAX", "METHOD_RANK", "RootInfo", "conditioning_error", "damped_conditioning", "damped_pole", "dd_inertia_det",
+__all__ = ["MERGE_FACTOR", "MERGE_MAX", "METHOD_RANK", "RootInfo", "conditioning_error", "damped_pole", "dd_inertia_det",
            "det_error", "merge_degenerate", "mp_inertia_det", "pole_factor", "root_error"]
 
 EPS = float(np.finfo(float).eps)
@@ -143,74 +142,6 @@ def conditioning_error(matrix, w, step=0.0, h=1e-7):
     if slope <= 0:
         return math.inf
     return float(max(step, EPS * sv[1][0] / slope, EPS * w))
-
-
-def _null_spaces(M, mult):
-    """Orthonormal bases ``(X, Y)`` of the right and left null spaces (the ``mult`` smallest singular
-    directions) of a matrix singular to rounding: two steps of block inverse iteration on one LU (the
-    iteration lands on them at once), or the SVD where a pivot is exactly zero."""
-    import warnings
-
-    import scipy.linalg
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-        lu = scipy.linalg.lu_factor(M, check_finite=False)
-        if np.all(np.diag(lu[0]) != 0):
-            rng = np.random.default_rng(0)
-            X = rng.standard_normal((M.shape[0], mult)) + 0j
-            Y = X.copy()
-            for _ in range(2):
-                X = np.linalg.qr(scipy.linalg.lu_solve(lu, X, check_finite=False))[0]
-                Y = np.linalg.qr(scipy.linalg.lu_solve(lu, Y, trans=2, check_finite=False))[0]
-            if np.all(np.isfinite(X)) and np.all(np.isfinite(Y)):
-                return X, Y
-    U, _, Vh = np.linalg.svd(M)
-    return Vh[-mult:].conj().T, U[:, -mult:]
-
-
-def damped_conditioning(matrix, s, mult=1, h=1e-6):
-    """Rounding error estimate (rad/s) of a complex root ``s`` of ``det M(s)``, of multiplicity ``mult``.
-
-    First-order perturbation of a (semi-simple) root of a matrix function: with ``X`` and ``Y`` orthonormal
-    bases of the right and left null spaces of ``M(s)`` (its ``mult`` smallest singular directions), a
-    perturbation ``E`` moves the roots by the eigenvalues of ``(Y^H M'(s) X)^{-1} Y^H E X``, at most
-    ``||E|| / sigma_min(Y^H M' X)``.  Rounding the entries gives ``||E||_2 <= eps ||M||_F``; the estimate is
-    ``eps ||M(s)||_F / sigma_min(Y^H M'(s) X)``, ``M'`` by the central difference of relative step ``h``.
-
-    Parameters
-    ----------
-    matrix : callable
-        ``matrix(s)`` -> the complex square matrix at the Laplace point ``s`` (rad/s).
-    s : complex
-        Root, rad/s.
-    mult : int
-        Multiplicity of the root (the dimension of the null spaces).
-    h : float
-        Relative step of the derivative.
-
-    Returns
-    -------
-    float
-        Estimated absolute error of ``s``, rad/s (``inf`` if it cannot be estimated).
-    """
-    import scipy.linalg
-
-    s = complex(s)
-    try:
-        with np.errstate(all="ignore"):
-            M = np.asarray(matrix(s), dtype=complex)
-            step = h * abs(s)
-            dM = (np.asarray(matrix(s + step), dtype=complex) - np.asarray(matrix(s - step), dtype=complex)) / (2 * step)
-            if not (np.all(np.isfinite(M)) and np.all(np.isfinite(dM))):
-                return math.inf
-            X, Y = _null_spaces(M, mult)
-            smin = float(np.linalg.svd(Y.conj().T @ dM @ X, compute_uv=False)[-1])
-    except (ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgError):
-        return math.inf
-    if not smin > 0:
-        return math.inf
-    return float(max(EPS * np.linalg.norm(M) / smin, EPS * abs(s)))
 
 
 def pole_factor(z, kind, n):

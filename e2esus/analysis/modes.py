@@ -67,8 +67,9 @@ import numpy as np
 
 from ..errors import ModelError
 from .mode_closed_loop import closed_loop_mode_roots
-from .mode_damped import CLUSTER, damped_roots, damping_parameters, det_matrix, is_real, refine_damped_groups
-from .mode_precision import RootInfo, damped_conditioning
+from .mode_damped import CLUSTER, damped_roots, damping_parameters, is_real, log_det, refine_damped_groups
+from .closed_loop_pencil import rounding_error
+from .mode_precision import RootInfo
 from .mode_problem import Problem, numeric_stamps, problem_data
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
 from .mode_undamped import undamped_roots, undamped_search
@@ -453,11 +454,10 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
         if s.real == 0:
             s = complex(0.0, abs(s.imag))
         if refine and method in ("double", "pencil") and damped_at is None:
-            # a damped root's last secant step (or the pencil's residual) says nothing of the rounding of T: its
-            # conditioning does
-            cond = damped_conditioning(lambda z: det_matrix(prob, z), s, mult)
-            if math.isfinite(cond):
-                err = max(err, cond)
+            # a damped root's last secant step (or the pencil's residual) says nothing of the rounding of D: the
+            # rounding of log D beside it does
+            err = max(err, rounding_estimate(lambda z: log_det(prob, z), s, mult,
+                                             [complex(k) for k, _ in roots if k != key], getattr(prob, "pole_list", None)))
         vectors = _shape_vectors(prob, s, mult, damped_at, asm) if sh is not None else None
         lines.append((s, mult, err, method, vectors, key))
     table = []
@@ -478,6 +478,50 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
                           order=order, multiplicity=mult, shape=shape, energy=frac, family=fam,
                           open_frequency=of, open_q=oq, error=float(err), method=method))
     return ModeTable(table, fmin, fmax, model.name)
+
+
+#: relative radius of the circle on which the rounding of ``log D`` beside a damped root is measured ...
+ROUNDING_CIRCLE = 1e-7
+#: ... or this fraction of the distance to the nearest other root or pole, if less: that root's terms
+#: ``(rho / d)^k / k`` alias into the 16 samples' negative orders from ``k = 9`` on, below 1e-16 here
+ROUNDING_CLEAR = 0.02
+
+
+def rounding_estimate(logd, s, mult, others=(), poles=None):
+    """The error (rad/s) of a damped root ``s`` of ``D`` from the rounding of ``log D`` on a small circle about
+    it (:func:`~e2esus.analysis.closed_loop_pencil.rounding_error`).
+
+    The circle's radius is :data:`ROUNDING_CIRCLE` of ``|s|``, or less, so that it encloses no other line
+    and no pole of the wires' entries: at most :data:`ROUNDING_CLEAR` of the distance to the nearest.  (A first-order bound
+    from ``T``'s conditioning, ``eps ||T||_F / |y^H T' x|``, was tried first; on the 3-D quad's violin lines
+    beside the wires' poles it gave 1e-7 to 1.5e-3 (relative), where the two paths' roots agree to 1e-15:
+    the rounding of the large entries there moves the poles, and the roots with them.)
+
+    Parameters
+    ----------
+    logd : callable
+        ``z -> log D(z)``, complex, ``z`` in rad/s.
+    s : complex
+        The root, rad/s.
+    mult : int
+        Its multiplicity.
+    others : sequence of complex
+        The other roots (rad/s).
+    poles : sequence of float, optional
+        Poles of the wires' entries on the axis, rad/s.
+
+    Returns
+    -------
+    float
+        The estimate, rad/s; 0 where it cannot be made (a neighbour closer than 1e-13 relative, or
+        ``log D`` not finite on the circle).
+    """
+    near = [abs(s - q) for q in others] + [abs(abs(s) - p) for p in (poles or [])]
+    rel = min([ROUNDING_CIRCLE] + [ROUNDING_CLEAR * d / abs(s) for d in near if d > 0])
+    if rel < 1e-13:
+        return 0.0
+    err = rounding_error(logd, s, rel=rel, mult=mult)
+    return err if math.isfinite(err) else 0.0
 
 
 def _shape_vectors(prob, s, mult, damped_at, asm):
