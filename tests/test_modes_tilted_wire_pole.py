@@ -138,3 +138,16 @@ def test_closed_loop_roots_beside_the_w2_pole_on_the_reference_form():
         assert abs(abs(s) / (2 * math.pi * f) - 1) <= FREQ_TOL, (s, f)
         assert abs(s.real - re_s) <= RE_S_TOL, (s, re_s)
         assert err >= abs(abs(s) - 2 * math.pi * f)        # the error estimate covers the error
+
+
+@pytest.mark.skipif(not kernel_available(), reason="no C compiler")
+def test_damped_quad_second_fibre_violin_group_is_in_the_fibres():
+    """The fibres' second violin group (987.835-987.838 Hz) with the loops closed: at twice their first violin
+    frequency, 1000 times the pendulum modes, the bodies hardly move, so its energy is the fibres', and every
+    line of it, the pair 0.84 mHz above the pole included, is labelled as theirs (its null space once held the
+    top mass's actuator force, labelled "vertical/z (top)")."""
+    table = e2esus.load_model("aligo_quad_3d_damped").modes(987.83, 987.84)
+    assert sum(m.multiplicity for m in table) == 8
+    for m in table:
+        assert "w4_" in m.label, (m.frequency, m.label)
+        assert sum(v for k, v in m.energy.items() if k.startswith("w4_")) >= 0.99, (m.frequency, m.energy)

@@ -247,7 +247,21 @@ def numeric_null_vectors(prob, s, mult):
     Q = joint_map(prob)
     Rs, ys = [], []
     T = M["T"][0]
-    for v in null_vectors(T, mult):
+    vs = null_vectors(T, mult)
+    if mult > 1:
+        # block inverse iteration sharpens the SVD's null space as it does a single vector (below): the
+        # equilibrated matrix's smallest singular directions can hold a direction the equilibration raised
+        # (the damped quad's 987.836 Hz pair of w4 violin modes took the top mass's actuator force, labelled
+        # "vertical/z (top)"), which T^-1 does not amplify as it does the modes
+        try:
+            V = np.array(vs).T
+            for _ in range(2):
+                V = np.linalg.qr(np.linalg.solve(T, V))[0]
+            if np.all(np.isfinite(V)):
+                vs = [V[:, j] for j in range(mult)]
+        except np.linalg.LinAlgError:
+            pass
+    for v in vs:
         if mult == 1:
             # inverse iteration on the (nearly) singular T sharpens the SVD's null vector
             try:
