@@ -335,6 +335,26 @@ def test_the_band_count_rejects_a_missing_root(model):
         bands.check_band_count(model, prob, roots[1:], {}, w_lo, w_hi)
 
 
+def test_the_band_count_takes_the_roots_merged_into_a_damped_pole_line(model):
+    """A line of a wire's damped pole stands for its modes exactly at the pole (no zeros of ``D``: the wires'
+    factors remove them) and for the roots beside it merged into it (zeros of ``D``).  A root of the state
+    space marked as such a line with no mode at the pole is still counted; marked as a pole's mode, it is not
+    (and the count fails); the recovery of missing roots does not find it again."""
+    pvec = model.parameter_vector({})
+    prob = Problem(model, pvec, data=problem_data(model))
+    prob.det_numeric = True
+    ref = _in_band(_reference_poles(), 5.0, 500.0)
+    roots = [(complex(r), 1) for r in ref]
+    w_lo, w_hi = 2 * math.pi * 5.0, 2 * math.pi * 500.0
+    r0 = next(r for r, _ in roots if abs(r.imag) > 1e-6 * abs(r))
+    merged = {r0: (0.0, "damped pole", None, 0)}
+    bands.check_band_count(model, prob, roots, merged, w_lo, w_hi)
+    assert bands.missing_roots(prob, roots, merged, w_lo, w_hi) == []
+    at_pole = {r0: (0.0, "damped pole", None, 1)}
+    with pytest.raises(ModelError):
+        bands.check_band_count(model, prob, roots, at_pole, w_lo, w_hi)
+
+
 def test_the_rings_find_the_roots_a_continuation_missed(model):
     """``missing_roots``: the roots of ``D`` that a search did not reach, found ring by ring by the argument
     principle with the known roots divided out.  A third of the pencil's roots (complex pairs and real roots)

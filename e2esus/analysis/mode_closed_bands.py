@@ -214,7 +214,9 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     known = []
     for r, m in roots:
         if meta.get(r, (0.0, "double"))[1] == "damped pole":
-            continue
+            # its merged members (roots beside the pole within the finder's resolution) are zeros of D: at
+            # the pole, to that resolution
+            m = merged_zeros(r, m, meta)
         known += [r] * m
         if abs(r.imag) > 1e-9 * abs(r):
             img, ok = secant(prob, r.conjugate(), tol=1e-13, maxit=200)
@@ -263,6 +265,15 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     return [(s, 1) for s in new]
 
 
+def merged_zeros(s, mult, meta):
+    """How many of the ``mult`` modes of the damped-pole line ``s`` are zeros of ``D``: the roots beside the
+    pole merged into its line (within the finder's resolution, ``MERGE_MAX``), not the modes exactly at it
+    (``meta[s][3]``), which the wires' factors remove from ``D``.  On the quad on the platform the w3
+    wires' second violin pole (844.6 Hz) has two modes at it and two 5e-11 and 1.7e-10 above it, one line
+    of four."""
+    return mult - int(meta[s][3])
+
+
 def check_band_count(model, prob, roots, meta, w_lo, w_hi):
     """Check the continuation's roots in ``[w_lo, w_hi)`` (rad/s) against the argument principle.
 
@@ -282,10 +293,11 @@ def check_band_count(model, prob, roots, meta, w_lo, w_hi):
         raise ModelError(model.source, "modes", f"the count of closed-loop roots between "
                          f"{w_lo / (2 * math.pi):.6g} and {w_hi / (2 * math.pi):.6g} Hz did not converge")
     want = counts[1] - counts[0]
-    have = sum(m * (1 if abs(s.imag) <= 1e-9 * abs(s) else 2) for s, m in roots
-               if meta.get(s, (0.0, "double"))[1] != "damped pole")
+    have = sum((m if meta.get(s, (0.0, "double"))[1] != "damped pole" else merged_zeros(s, m, meta))
+               * (1 if abs(s.imag) <= 1e-9 * abs(s) else 2) for s, m in roots)
     if want != have:
-        at_poles = sum(m for s, m in roots if meta.get(s, (0.0, "double"))[1] == "damped pole")
+        at_poles = sum(m - merged_zeros(s, m, meta) for s, m in roots
+                       if meta.get(s, (0.0, "double"))[1] == "damped pole")
         raise ModelError(model.source, "modes", f"{have} closed-loop roots found between "
                          f"{w_lo / (2 * math.pi):.6g} and {w_hi / (2 * math.pi):.6g} Hz (with their images "
                          f"below the real axis; {at_poles} modes at the wires' poles left out), where the "

@@ -114,8 +114,9 @@ def closed_loop_mode_roots(model, prob, params, damping, w_lo, w_hi, n_grid):
             if sp_.imag < 0:
                 sp_ = sp_.conjugate()
             if in_band(sp_, w_lo, w_hi):
-                # (roots merged with the pole, within the finder's resolution of it, go with it)
-                meta[sp_] = (max(err, inf.error), "damped pole", inf.pole, m)
+                # (roots merged with the pole, within the finder's resolution of it, go with it: zeros of D
+                # beside the pole, m - at_pole of them, which the band's count and recovery take as found)
+                meta[sp_] = (max(err, inf.error), "damped pole", inf.pole, inf.at_pole)
                 seeds.append((sp_, m, "pole"))
             continue
         seeds.append((1j * w, m, None))

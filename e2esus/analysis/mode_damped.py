@@ -396,7 +396,7 @@ def damped_roots(model, prob, prob0, p0, pvec, seeds, w_lo, w_hi):
             # evaluated at the pole itself)
             if w_lo <= abs(sp_) <= w_hi:
                 roots.append((sp_, mult))
-                meta[sp_] = (max(err, inf.error), "damped pole", inf.pole, mult)
+                meta[sp_] = (max(err, inf.error), "damped pole", inf.pole, inf.at_pole)
             mult = 0
         if mult > 0:
             rest.append((w0, mult, inf))
