@@ -215,8 +215,9 @@ def missing_roots(prob, roots, meta, w_lo, w_hi, ratio=1.2):
     for r, m in roots:
         if meta.get(r, (0.0, "double"))[1] == "damped pole":
             # its merged members (roots beside the pole within the finder's resolution) are zeros of D: at
-            # the pole, to that resolution
-            m = merged_zeros(r, m, meta)
+            # the pole and its image, to that resolution (D is not evaluated at the pole itself)
+            known += [r, r.conjugate()] * merged_zeros(r, m, meta)
+            continue
         known += [r] * m
         if abs(r.imag) > 1e-9 * abs(r):
             img, ok = secant(prob, r.conjugate(), tol=1e-13, maxit=200)
