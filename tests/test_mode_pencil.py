@@ -322,14 +322,17 @@ def test_above_a_pretended_wire_pole_the_continuation_with_the_shared_poles_divi
         assert any(abs(m.frequency / f - 1) < 1e-12 for m in table)
 
 
+def _band_5_500(model):
+    """The numeric-form problem of the reduced platform and the state space's roots in 5-500 Hz."""
+    prob = Problem(model, model.parameter_vector({}), data=problem_data(model))
+    prob.det_numeric = True
+    roots = [(complex(r), 1) for r in _in_band(_reference_poles(), 5.0, 500.0)]
+    return prob, roots, 2 * math.pi * 5.0, 2 * math.pi * 500.0
+
+
 def test_the_band_count_rejects_a_missing_root(model):
     """The argument-principle check of the continuation's band fails when a root found is left out."""
-    pvec = model.parameter_vector({})
-    prob = Problem(model, pvec, data=problem_data(model))
-    prob.det_numeric = True
-    ref = _in_band(_reference_poles(), 5.0, 500.0)
-    roots = [(complex(r), 1) for r in ref]
-    w_lo, w_hi = 2 * math.pi * 5.0, 2 * math.pi * 500.0
+    prob, roots, w_lo, w_hi = _band_5_500(model)
     bands.check_band_count(model, prob, roots, {}, w_lo, w_hi)
     with pytest.raises(ModelError):
         bands.check_band_count(model, prob, roots[1:], {}, w_lo, w_hi)
@@ -340,12 +343,7 @@ def test_the_band_count_takes_the_roots_merged_into_a_damped_pole_line(model):
     factors remove them) and for the roots beside it merged into it (zeros of ``D``).  A root of the state
     space marked as such a line with no mode at the pole is still counted; marked as a pole's mode, it is not
     (and the count fails); the recovery of missing roots does not find it again."""
-    pvec = model.parameter_vector({})
-    prob = Problem(model, pvec, data=problem_data(model))
-    prob.det_numeric = True
-    ref = _in_band(_reference_poles(), 5.0, 500.0)
-    roots = [(complex(r), 1) for r in ref]
-    w_lo, w_hi = 2 * math.pi * 5.0, 2 * math.pi * 500.0
+    prob, roots, w_lo, w_hi = _band_5_500(model)
     r0 = next(r for r, _ in roots if abs(r.imag) > 1e-6 * abs(r))
     merged = {r0: (0.0, "damped pole", None, 0)}
     bands.check_band_count(model, prob, roots, merged, w_lo, w_hi)
