@@ -486,9 +486,9 @@ class Problem:
         p = np.asarray(poles)
         return np.min(np.abs(w[:, None] / p[None, :] - 1), axis=1) < self.NEAR_POLE
 
-    def _mp_K(self, w):
-        """``K(w) = -Re(T + T^T)(i w) / (2 w^2)`` in 30-digit arithmetic (next to a pole the entries reach
-        1e8 and more, and double precision no longer resolves the signs of the small eigenvalues)."""
+    def mp_T(self, s):
+        """The conditioned joint form's ``T(s)`` at the Laplace point ``s`` (rad/s, complex) in 30-digit
+        arithmetic: an ``mpmath.matrix`` (its numbers at 30 digits; evaluate under ``mpmath.workdps(30)``)."""
         import mpmath
 
         if getattr(self, "_mp_T", None) is None:
@@ -505,8 +505,17 @@ class Problem:
             self._mp_T = dag.lambdify([S, *plain], T, modules=mods)
         with mpmath.workdps(30):
             pm = [mpmath.mpf(float(v)) for v in self.pvec]
+            z = s if isinstance(s, mpmath.mpc) else mpmath.mpc(complex(s).real, complex(s).imag)
+            return mpmath.matrix(self._mp_T(z, *pm))
+
+    def _mp_K(self, w):
+        """``K(w) = -Re(T + T^T)(i w) / (2 w^2)`` in 30-digit arithmetic (next to a pole the entries reach
+        1e8 and more, and double precision no longer resolves the signs of the small eigenvalues)."""
+        import mpmath
+
+        with mpmath.workdps(30):
             ww = mpmath.mpf(float(w))
-            T = mpmath.matrix(self._mp_T(mpmath.mpc(0, ww), *pm))
+            T = self.mp_T(mpmath.mpc(0, ww))
             n = T.rows
             K = mpmath.matrix(n, n)
             for i in range(n):
@@ -525,12 +534,9 @@ class Problem:
         """``K(w)`` from the 30-digit ``T`` (:meth:`_mp_K`'s) as double-double parts ``(hi, lo)``, each ``(n, n)``."""
         import mpmath
 
-        if getattr(self, "_mp_T", None) is None:
-            self._mp_K(w)
         with mpmath.workdps(30):
-            pm = [mpmath.mpf(float(v)) for v in self.pvec]
             ww = mpmath.mpf(float(w))
-            T = mpmath.matrix(self._mp_T(mpmath.mpc(0, ww), *pm))
+            T = self.mp_T(mpmath.mpc(0, ww))
             n = T.rows
             hi, lo = np.zeros((n, n)), np.zeros((n, n))
             scale = -1 / (2 * ww**2)
