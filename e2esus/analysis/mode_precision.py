@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["MERGE_FACTOR", "MERGE_MAX", "METHOD_RANK", "RootInfo", "conditioning_error", "damped_pole", "dd_inertia_det",
-           "det_error", "merge_degenerate", "mp_inertia_det", "pole_factor", "root_error"]
+           "det_error", "merge_degenerate", "mp_inertia_det", "mp_polish", "pole_factor", "root_error"]
 
 EPS = float(np.finfo(float).eps)
 
@@ -142,6 +142,50 @@ def conditioning_error(matrix, w, step=0.0, h=1e-7):
     if slope <= 0:
         return math.inf
     return float(max(step, EPS * sv[1][0] / slope, EPS * w))
+
+
+def mp_polish(prob, s, rel=1e-9):
+    """A simple root ``s`` (rad/s) of ``det T`` refined in 30-digit arithmetic: the secant on the
+    determinant of the conditioned joint form's 30-digit ``T(s)`` (:meth:`Problem.mp_T`), from ``s`` and
+    ``s + rel |s| (1 + i)``.
+
+    For a root known in double precision to ``e`` (relative), each secant step leaves about the product of
+    the last two errors: ``e rel``, then ``e^2 rel``; from ``e`` = 1e-8 the third determinant is the last.
+
+    Parameters
+    ----------
+    prob : Problem
+    s : complex
+        The root in double precision, rad/s.
+    rel : float
+        Relative offset of the second start.
+
+    Returns
+    -------
+    (complex, float) or None
+        The root (rad/s) and its last step (rad/s), or ``None`` if the determinant did not change between
+        two points.
+    """
+    import mpmath
+
+    with mpmath.workdps(30):
+        def det(z):
+            return mpmath.det(prob.mp_T(z))
+
+        z0 = mpmath.mpc(complex(s).real, complex(s).imag)
+        z1 = z0 + rel * abs(z0) * mpmath.mpc(1, 1)
+        f0, f1 = det(z0), det(z1)
+        step = mpmath.mpf(0)
+        for _ in range(4):
+            if f1 == f0:
+                return None
+            z2 = z1 - f1 * (z1 - z0) / (f1 - f0)
+            step = abs(z2 - z1)
+            z0, f0, z1 = z1, f1, z2
+            if step <= mpmath.mpf("1e-12") * abs(z2):
+                break       # (the next step would be below 1e-20 of |s|: z2 is the root to far below a double)
+            f1 = det(z1)
+        return complex(z1), float(step)
 
 
 def pole_factor(z, kind, n):

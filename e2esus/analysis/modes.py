@@ -69,7 +69,7 @@ from ..errors import ModelError
 from .mode_closed_loop import closed_loop_mode_roots
 from .mode_damped import CLUSTER, damped_roots, damping_parameters, is_real, log_det, refine_damped_groups
 from .closed_loop_pencil import rounding_error
-from .mode_precision import RootInfo
+from .mode_precision import RootInfo, mp_polish
 from .mode_problem import Problem, numeric_stamps, problem_data
 from .mode_shapes import Shapes, joint_map, label_mode, null_vectors, numeric_null_vectors
 from .mode_undamped import undamped_roots, undamped_search
@@ -458,6 +458,13 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             # rounding of log D beside it does
             err = max(err, rounding_estimate(lambda z: log_det(prob, z), s, mult,
                                              [complex(k) for k, _ in roots if k != key], getattr(prob, "pole_list", None)))
+            if (prob.factor is None and err > CAREFUL_ABOVE * abs(s) and mult == 1
+                    and model.assembly.T.rows <= CAREFUL_MAX_ROWS):
+                # the reference path: a root its double-precision D does not resolve to the finder's
+                # resolution is refined on the 30-digit determinant (the careful path, for it alone)
+                hit = mp_polish(prob, s)
+                if hit is not None and abs(hit[0] - s) <= 100 * err:
+                    s, err, method = hit[0], max(hit[1], 4 * np.finfo(float).eps * abs(hit[0])), "30-digit"
         vectors = _shape_vectors(prob, s, mult, damped_at, asm) if sh is not None else None
         lines.append((s, mult, err, method, vectors, key))
     table = []
@@ -479,6 +486,15 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
                           open_frequency=of, open_q=oq, error=float(err), method=method))
     return ModeTable(table, fmin, fmax, model.name)
 
+
+#: on the reference path a damped root whose error estimate is above this (relative) is refined on the
+#: 30-digit determinant (:func:`~e2esus.analysis.mode_precision.mp_polish`) ...
+CAREFUL_ABOVE = 1e-9
+#: ... where the joint form has at most this many rows (its determinant costs ``n^3 / 3`` operations in
+#: software arithmetic: about 1 s at 84 rows).  (On the compiled path the same roots, whose estimates are
+#: the secant's restarts, were 1e-15 and 2.4e-14 from the 30-digit roots on the tapered and thermal 3-D
+#: quads; refining them there cost 8 s a model, and 80-100 s on the damped quad and the active platform.)
+CAREFUL_MAX_ROWS = 100
 
 #: relative radius of the circle on which the rounding of ``log D`` beside a damped root is measured ...
 ROUNDING_CIRCLE = 1e-7
