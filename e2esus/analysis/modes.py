@@ -261,8 +261,8 @@ _HOW_NOTE = {
               "from the unfolded pencil of T_n about the pole (docs/modes.md)",
     "pencil": "the continuation from the open loop failed: every root at once from the eigenvalues of the "
               "linearised (rational) numeric form, polished by the secant on D (docs/modes.md)",
-    "30-digit": "next to a pole of T's entries, where double precision cannot resolve it: counted and refined "
-                "in 30-digit arithmetic",
+    "30-digit": "where double precision cannot resolve it (next to a pole of T's entries; on the reference "
+                "path, a damped root estimated above 1e-9): counted or refined in 30-digit arithmetic",
     "pole": "exactly at a pole of T's entries (wires vibrating between motionless ends): counted across it "
             "in 30 digits, err = the cut's half-width",
     "damped pole": "a mode at a wire's pole, carried to the damped wire's pole (z(s) = i n pi; the bodies do not "
