@@ -164,7 +164,7 @@ def mp_polish(prob, s, rel=1e-9):
     -------
     (complex, float) or None
         The root (rad/s) and its last step (rad/s), or ``None`` if the determinant did not change between
-        two points.
+        two points or the steps did not fall below 1e-12 of ``|s|`` within four.
     """
     import mpmath
 
@@ -183,9 +183,12 @@ def mp_polish(prob, s, rel=1e-9):
             step = abs(z2 - z1)
             z0, f0, z1 = z1, f1, z2
             if step <= mpmath.mpf("1e-12") * abs(z2):
-                break       # (the next step would be below 1e-20 of |s|: z2 is the root to far below a double)
+                # (the next step would be below 1e-20 of |s|: z2 is the root to far below a double)
+                return complex(z1), float(step)
             f1 = det(z1)
-        return complex(z1), float(step)
+    # no superlinear convergence: a double root, or two closer than the starts (the active platform's real
+    # roots at 0.10-0.11 Hz, 2e-7 from their neighbours, where four steps left the secant 1e-6 away)
+    return None
 
 
 def pole_factor(z, kind, n):

@@ -458,10 +458,13 @@ def find_modes(model, fmin, fmax, params=None, damping=None, n_grid=2000, shapes
             # rounding of log D beside it does
             err = max(err, rounding_estimate(lambda z: log_det(prob, z), s, mult,
                                              [complex(k) for k, _ in roots if k != key], getattr(prob, "pole_list", None)))
-            if (prob.factor is None and err > CAREFUL_ABOVE * abs(s) and mult == 1
+            if (prob.factor is None and err > CAREFUL_ABOVE * abs(s) and mult == 1 and abs(s.imag) > 1e-3 * abs(s)
                     and model.assembly.T.rows <= CAREFUL_MAX_ROWS):
                 # the reference path: a root its double-precision D does not resolve to the finder's
-                # resolution is refined on the 30-digit determinant (the careful path, for it alone)
+                # resolution is refined on the 30-digit determinant (the careful path, for it alone).  Not a
+                # root on or next to the real axis: the active platform's real roots at 0.10-0.11 Hz (estimates
+                # 2e-7) went to complex points 2e-7 to 5e-7 off the axis there, pairs that double precision
+                # does not tell from one real root
                 hit = mp_polish(prob, s)
                 if hit is not None and abs(hit[0] - s) <= 100 * err:
                     s, err, method = hit[0], max(hit[1], 4 * np.finfo(float).eps * abs(hit[0])), "30-digit"
