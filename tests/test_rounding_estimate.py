@@ -1,4 +1,4 @@
-"""The error estimate of a damped root from the rounding of ``log D`` beside it (``modes.rounding_estimate``),
+"""The error estimate of a damped root from the rounding of ``log D`` beside it (``mode_precision.rounding_estimate``),
 on determinants with known roots and rounding of a known size added."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from e2esus.analysis.modes import rounding_estimate
+from e2esus.analysis.mode_precision import rounding_estimate
 
 
 def noisy_logd(roots, mults, delta, seed):

@@ -34,8 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MERGE_FACTOR", "MERGE_MAX", "METHOD_RANK", "RootInfo", "conditioning_error", "damped_pole", "dd_inertia_det",
-           "det_error", "merge_degenerate", "mp_inertia_det", "mp_polish", "pole_factor", "root_error"]
+from .closed_loop_pencil import rounding_error
+
+__all__ = ["CAREFUL_ABOVE", "CAREFUL_MAX_ROWS", "MERGE_FACTOR", "MERGE_MAX", "METHOD_RANK", "RootInfo",
+           "conditioning_error", "damped_pole", "dd_inertia_det", "det_error", "merge_degenerate", "mp_inertia_det",
+           "mp_polish", "pole_factor", "root_error", "rounding_estimate"]
 
 EPS = float(np.finfo(float).eps)
 
@@ -189,6 +192,59 @@ def mp_polish(prob, s, rel=1e-9):
     # no superlinear convergence: a double root, or two closer than the starts (the active platform's real
     # roots at 0.10-0.11 Hz, 2e-7 from their neighbours, where four steps left the secant 1e-6 away)
     return None
+
+
+#: on the reference path a damped root whose error estimate is above this (relative) is refined on the
+#: 30-digit determinant (:func:`~e2esus.analysis.mode_precision.mp_polish`) ...
+CAREFUL_ABOVE = 1e-9
+#: ... where the joint form has at most this many rows (its determinant costs ``n^3 / 3`` operations in
+#: software arithmetic: about 1 s at 84 rows).  (On the compiled path the same roots, whose estimates are
+#: the secant's restarts, were 1e-15 and 2.4e-14 from the 30-digit roots on the tapered and thermal 3-D
+#: quads; refining them there cost 8 s a model, and 80-100 s on the damped quad and the active platform.)
+CAREFUL_MAX_ROWS = 100
+
+#: relative radius of the circle on which the rounding of ``log D`` beside a damped root is measured ...
+ROUNDING_CIRCLE = 1e-7
+#: ... or this fraction of the distance to the nearest other root or pole, if less: that root's terms
+#: ``(rho / d)^k / k`` alias into the 16 samples' negative orders from ``k = 9`` on, below 1e-16 here
+ROUNDING_CLEAR = 0.02
+
+
+def rounding_estimate(logd, s, mult, others=(), poles=None):
+    """The error (rad/s) of a damped root ``s`` of ``D`` from the rounding of ``log D`` on a small circle about
+    it (:func:`~e2esus.analysis.closed_loop_pencil.rounding_error`).
+
+    The circle's radius is :data:`ROUNDING_CIRCLE` of ``|s|``, or less, so that it encloses no other line
+    and no pole of the wires' entries: at most :data:`ROUNDING_CLEAR` of the distance to the nearest.  (A first-order bound
+    from ``T``'s conditioning, ``eps ||T||_F / |y^H T' x|``, was tried first; on the 3-D quad's violin lines
+    beside the wires' poles it gave 1e-7 to 1.5e-3 (relative), where the two paths' roots agree to 1e-15:
+    the rounding of the large entries there moves the poles, and the roots with them.)
+
+    Parameters
+    ----------
+    logd : callable
+        ``z -> log D(z)``, complex, ``z`` in rad/s.
+    s : complex
+        The root, rad/s.
+    mult : int
+        Its multiplicity.
+    others : sequence of complex
+        The other roots (rad/s).
+    poles : sequence of float, optional
+        Poles of the wires' entries on the axis, rad/s.
+
+    Returns
+    -------
+    float
+        The estimate, rad/s; 0 where it cannot be made (a neighbour closer than 1e-13 relative, or
+        ``log D`` not finite on the circle).
+    """
+    near = [abs(s - q) for q in others] + [abs(abs(s) - p) for p in (poles or [])]
+    rel = min([ROUNDING_CIRCLE] + [ROUNDING_CLEAR * d / abs(s) for d in near if d > 0])
+    if rel < 1e-13:
+        return 0.0
+    err = rounding_error(logd, s, rel=rel, mult=mult)
+    return err if math.isfinite(err) else 0.0
 
 
 def pole_factor(z, kind, n):
